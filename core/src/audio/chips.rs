@@ -1,0 +1,241 @@
+//! From samples to soft chips: a ring of recent samples with integrals over fractional intervals, and a chip
+//! clock that finds and follows the beacon's real chip rate.
+//!
+//! A chip's soft value is the mean of the signal over the chip's interval `[t, t + T)` (the matched filter
+//! of a rectangular chip), `y_k = (1/T) integral x`, with `t` and `T` in samples and fractional: the signal
+//! is taken as constant over each sample, so a fractional edge takes that fraction of its sample.
+//!
+//! The clock is a second-order timing loop with an integrate-and-dump Gardner detector. For the boundary
+//! `t_k` between chips `k-1` and `k`, the straddling integral `S_k = (1/T) integral_{t_k - T/2}^{t_k + T/2} x`
+//! equals the mean of its two neighbours `(y_{k-1} + y_k) / 2` when the boundary is in the right place (or
+//! when there is no transition); a boundary that really lies `delta` later leaves
+//! `S_k - (y_{k-1} + y_k)/2 = (y_{k-1} - y_k) delta / (2T)`. The error
+//! `e_k = (S_k - (y_{k-1} + y_k)/2)(y_{k-1} - y_k)`, normalized by a running mean of `(y_{k-1} - y_k)^2`, is
+//! therefore proportional to `delta / T` whatever the level, and a constant or linearly varying baseline
+//! (flicker, AC-coupling droop) cancels from the first factor. The loop moves the next boundary by
+//! `kp e T` and the period by `ki e T`.
+
+/// The last samples of a stream, addressed by absolute sample index.
+#[derive(Debug, Clone)]
+pub(crate) struct SampleRing {
+    buf: Vec<f32>,
+    mask: usize,
+    /// Samples ever written; the next sample's absolute index.
+    written: u64,
+}
+
+impl SampleRing {
+    pub fn new(min_capacity: usize) -> Self {
+        let capacity = min_capacity.next_power_of_two();
+        Self { buf: vec![0.0; capacity], mask: capacity - 1, written: 0 }
+    }
+
+    pub fn capacity(&self) -> usize {
+        self.buf.len()
+    }
+
+    pub fn written(&self) -> u64 {
+        self.written
+    }
+
+    /// Appends samples; at most `capacity` of them are kept.
+    pub fn extend(&mut self, samples: &[f32]) {
+        for &x in samples {
+            self.buf[self.written as usize & self.mask] = x;
+            self.written += 1;
+        }
+    }
+
+    /// The oldest absolute position still held.
+    pub fn oldest(&self) -> f64 {
+        self.written.saturating_sub(self.buf.len() as u64) as f64
+    }
+
+    /// `integral_a^b x`, for `oldest() <= a <= b <= written()`: whole samples plus the fractions at the ends.
+    pub fn integral(&self, a: f64, b: f64) -> f64 {
+        let (ia, ib) = (a.floor(), b.floor());
+        let (na, nb) = (ia as u64, ib as u64);
+        let at = |n: u64| f64::from(self.buf[n as usize & self.mask]);
+        if na == nb {
+            return (b - a) * at(na);
+        }
+        let mut sum = 0.0f32;
+        let mut n = na + 1;
+        while n < nb {
+            sum += self.buf[n as usize & self.mask];
+            n += 1;
+        }
+        let tail = if nb < self.written { (b - ib) * at(nb) } else { 0.0 };
+        f64::from(sum) + (ia + 1.0 - a) * at(na) + tail
+    }
+}
+
+/// Loop gains: per chip, the share of the measured timing error taken into the phase and into the period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Gains {
+    pub kp: f64,
+    pub ki: f64,
+}
+
+/// Wide gains for pulling in an unknown clock of up to a few percent.
+pub(crate) const ACQUIRE: Gains = Gains { kp: 0.06, ki: 0.0025 };
+/// Narrow gains once frames decode: little jitter, still follows a slow drift.
+pub(crate) const TRACK: Gains = Gains { kp: 0.03, ki: 0.0006 };
+
+/// How far the clock may stray from the nominal chip rate.
+const MAX_CLOCK_ERROR: f64 = 0.035;
+
+/// One soft chip.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct Chip {
+    /// Start of the chip, absolute samples.
+    pub start: f64,
+    /// The clock's period when the chip was read, samples.
+    pub period: f64,
+    /// Mean signal over the chip, full-scale units.
+    pub value: f64,
+}
+
+/// The chip clock: a timing loop over a [`SampleRing`].
+#[derive(Debug, Clone)]
+pub(crate) struct ChipClock {
+    nominal: f64,
+    period: f64,
+    next_start: f64,
+    prev_value: Option<f64>,
+    /// Running mean of `(y_{k-1} - y_k)^2`.
+    transition_power: f64,
+    gains: Gains,
+}
+
+impl ChipClock {
+    pub fn new(samples_per_chip: f64) -> Self {
+        Self {
+            nominal: samples_per_chip,
+            period: samples_per_chip,
+            next_start: samples_per_chip,
+            prev_value: None,
+            transition_power: 0.0,
+            gains: ACQUIRE,
+        }
+    }
+
+    pub fn set_gains(&mut self, gains: Gains) {
+        self.gains = gains;
+    }
+
+    /// Samples of look-back and look-ahead the clock needs around the next chip.
+    pub fn reach(&self) -> f64 {
+        self.nominal * (1.0 + MAX_CLOCK_ERROR) * 2.0 + 2.0
+    }
+
+    /// The next chip, if the ring holds all the samples it needs.
+    pub fn next_chip(&mut self, ring: &SampleRing) -> Option<Chip> {
+        let (t, period) = (self.next_start, self.period);
+        let half = 0.5 * period;
+        if t + period > ring.written() as f64 || t - half < ring.oldest() {
+            return None;
+        }
+        let first_half = ring.integral(t, t + half);
+        let value = (first_half + ring.integral(t + half, t + period)) / period;
+        let mut correction = 0.0;
+        if let Some(prev) = self.prev_value {
+            let straddle = (ring.integral(t - half, t) + first_half) / period;
+            let step = prev - value;
+            self.transition_power += 0.02 * (step * step - self.transition_power);
+            if self.transition_power > 1e-20 {
+                let e = (straddle - 0.5 * (prev + value)) * step / self.transition_power;
+                correction = e.clamp(-1.0, 1.0);
+            }
+        }
+        self.prev_value = Some(value);
+        self.next_start = t + period * (1.0 + self.gains.kp * correction);
+        let (lo, hi) = (self.nominal * (1.0 - MAX_CLOCK_ERROR), self.nominal * (1.0 + MAX_CLOCK_ERROR));
+        self.period = (period * (1.0 + self.gains.ki * correction)).clamp(lo, hi);
+        Some(Chip { start: t, period, value })
+    }
+}
+
+/// The last chips read, addressed by absolute chip index.
+#[derive(Debug, Clone)]
+pub(crate) struct ChipRing {
+    buf: Vec<Chip>,
+    mask: usize,
+    /// Chips ever pushed; the next chip's index.
+    count: u64,
+}
+
+impl ChipRing {
+    pub fn new(min_capacity: usize) -> Self {
+        let capacity = min_capacity.next_power_of_two();
+        Self { buf: vec![Chip::default(); capacity], mask: capacity - 1, count: 0 }
+    }
+
+    pub fn push(&mut self, chip: Chip) {
+        self.buf[self.count as usize & self.mask] = chip;
+        self.count += 1;
+    }
+
+    pub fn count(&self) -> u64 {
+        self.count
+    }
+
+    /// Chip `k`, which must be among the last `capacity` pushed.
+    pub fn get(&self, k: u64) -> &Chip {
+        &self.buf[k as usize & self.mask]
+    }
+
+    pub fn value(&self, k: u64) -> f64 {
+        self.get(k).value
+    }
+}
+
+/// Drives a chip consumer over pushed samples: feeds the ring in pieces it can hold and reads every chip
+/// whose samples have arrived, so that the chips do not depend on how the samples were chunked.
+pub(crate) fn feed(
+    ring: &mut SampleRing,
+    clock: &mut ChipClock,
+    samples: &[f32],
+    mut on_chip: impl FnMut(Chip, &mut ChipClock),
+) {
+    let piece = (ring.capacity() - clock.reach().ceil() as usize - 8).max(1);
+    for part in samples.chunks(piece) {
+        ring.extend(part);
+        while let Some(chip) = clock.next_chip(ring) {
+            on_chip(chip, clock);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn integrals_take_fractions_of_edge_samples() {
+        let mut ring = SampleRing::new(8);
+        ring.extend(&[1.0, 2.0, 3.0, 4.0]);
+        assert!((ring.integral(0.0, 4.0) - 10.0).abs() < 1e-12);
+        assert!((ring.integral(0.5, 2.25) - (0.5 + 2.0 + 0.75)).abs() < 1e-12);
+        assert!((ring.integral(1.25, 1.75) - 1.0).abs() < 1e-12);
+        ring.extend(&[0.0; 10]);
+        assert_eq!(ring.oldest(), 6.0);
+    }
+
+    #[test]
+    fn clock_locks_onto_an_offset_square_wave() {
+        // An alternating chip pattern 1.5 % fast at 11.025 nominal samples a chip: the clock must settle on
+        // the true period, 11.025 / 1.015 samples.
+        let true_period = 11.025 / 1.015;
+        let x: Vec<f32> = (0..40_000)
+            .map(|n| if ((n as f64 + 0.5) / true_period).floor() as i64 % 3 == 0 { 1.0 } else { -0.2 })
+            .collect();
+        let mut ring = SampleRing::new(1024);
+        let mut clock = ChipClock::new(11.025);
+        let mut periods = Vec::new();
+        feed(&mut ring, &mut clock, &x, |chip, _| periods.push(chip.period));
+        let settled = &periods[periods.len() - 500..];
+        let mean = settled.iter().sum::<f64>() / settled.len() as f64;
+        assert!((mean - true_period).abs() / true_period < 5e-4, "{mean} vs {true_period}");
+    }
+}

@@ -1,0 +1,191 @@
+//! The photodiode-through-microphone receiver: WAV files, the paper's decoder (the baseline every figure
+//! compares to), and the production streaming decoder of all three modes of `FRAME.md`.
+//!
+//! ```
+//! use lumisurvey_core::audio::{DecoderConfig, RobustDecoder};
+//! use lumisurvey_core::frame::BeaconId;
+//! use lumisurvey_core::sim::{AudioScenario, Beacon};
+//!
+//! let signal = AudioScenario::new(Beacon::new("0x1234".parse().unwrap())).render();
+//! let config = DecoderConfig::new(48_000.0).check().unwrap();
+//! let report = RobustDecoder::new(&config).decode(&signal);
+//! assert_eq!(report.beacons[0].id, BeaconId::Manchester(0x1234));
+//! ```
+
+mod chips;
+mod manchester;
+mod nrz;
+mod paper;
+mod report;
+mod tone;
+pub mod wav;
+
+pub use manchester::ManchesterDecoder;
+pub use nrz::NrzDecoder;
+pub use paper::{PaperDecoder, PaperTrace};
+pub use report::{BeaconSummary, Detection, Report, amplitude_dbfs, summarize};
+pub use tone::ToneDecoder;
+
+use crate::frame::{CHIP_RATE_RANGE_HZ, DEFAULT_CHIP_RATE_HZ, DEFAULT_PATTERN_BITS, MANCHESTER_FRAME_CHIPS, Mode};
+
+/// Errors of decoder configuration.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DecodeError {
+    #[error("sample rate {0} Hz is not a positive number")]
+    SampleRate(f64),
+    #[error("chip rate {chip_rate_hz} chips/s is impossible at {sample_rate_hz} Hz: it must be positive and at most half the sample rate")]
+    ChipRate { chip_rate_hz: f64, sample_rate_hz: f64 },
+    #[error("pattern length {0} is not a multiple of 4 from 8 to 64")]
+    PatternBits(usize),
+}
+
+/// What the decoder is told about the beacons and the sound card.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DecoderConfig {
+    pub sample_rate_hz: f64,
+    pub mode: Mode,
+    /// Nominal chip rate of `manchester` and `nrz-pattern` beacons; the real one may differ by a few percent.
+    pub chip_rate_hz: f64,
+    /// Pattern length of `nrz-pattern` beacons, bits.
+    pub pattern_bits: usize,
+    /// The amplifier inverts (more light, lower sample); `manchester` finds out by itself from the sync.
+    pub inverted: bool,
+}
+
+impl DecoderConfig {
+    pub fn new(sample_rate_hz: f64) -> Self {
+        Self {
+            sample_rate_hz,
+            mode: Mode::Manchester,
+            chip_rate_hz: DEFAULT_CHIP_RATE_HZ,
+            pattern_bits: DEFAULT_PATTERN_BITS,
+            inverted: false,
+        }
+    }
+
+    /// Checks the configuration once, into the form the decoders take.
+    pub fn check(self) -> Result<ValidConfig, DecodeError> {
+        if !(self.sample_rate_hz.is_finite() && self.sample_rate_hz > 0.0) {
+            return Err(DecodeError::SampleRate(self.sample_rate_hz));
+        }
+        let chip_ok = self.chip_rate_hz.is_finite() && self.chip_rate_hz > 0.0;
+        if self.mode != Mode::Tone && !(chip_ok && self.chip_rate_hz <= 0.5 * self.sample_rate_hz) {
+            return Err(DecodeError::ChipRate { chip_rate_hz: self.chip_rate_hz, sample_rate_hz: self.sample_rate_hz });
+        }
+        if self.mode == Mode::NrzPattern && (!(8..=64).contains(&self.pattern_bits) || self.pattern_bits % 4 != 0) {
+            return Err(DecodeError::PatternBits(self.pattern_bits));
+        }
+        Ok(ValidConfig(self))
+    }
+}
+
+/// A [`DecoderConfig`] that passed [`DecoderConfig::check`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ValidConfig(DecoderConfig);
+
+impl ValidConfig {
+    pub fn get(&self) -> &DecoderConfig {
+        &self.0
+    }
+
+    /// Whether the chip rate lies in FRAME.md's allowed range (decoding outside it is still attempted).
+    pub fn chip_rate_in_range(&self) -> bool {
+        (CHIP_RATE_RANGE_HZ.0..=CHIP_RATE_RANGE_HZ.1).contains(&self.0.chip_rate_hz)
+    }
+
+    /// The duration of one frame as the detections count it: a Manchester frame, a pattern period, or a
+    /// tone's analysis hop.
+    pub fn frame_duration_s(&self) -> f64 {
+        let c = &self.0;
+        match c.mode {
+            Mode::Manchester => MANCHESTER_FRAME_CHIPS as f64 / c.chip_rate_hz,
+            Mode::NrzPattern => c.pattern_bits as f64 / c.chip_rate_hz,
+            Mode::Tone => tone::hop_samples(c.sample_rate_hz) as f64 / c.sample_rate_hz,
+        }
+    }
+}
+
+/// The production decoder of any mode: streaming, `push(&[f32])` with any chunking gives the same
+/// detections as one call on the whole signal.
+#[derive(Debug, Clone)]
+pub enum RobustDecoder {
+    Manchester(ManchesterDecoder),
+    NrzPattern(NrzDecoder),
+    Tone(ToneDecoder),
+}
+
+impl RobustDecoder {
+    pub fn new(config: &ValidConfig) -> Self {
+        let c = config.get();
+        match c.mode {
+            Mode::Manchester => Self::Manchester(ManchesterDecoder::new(c.sample_rate_hz, c.chip_rate_hz)),
+            Mode::NrzPattern => Self::NrzPattern(NrzDecoder::new(c.sample_rate_hz, c.chip_rate_hz, c.pattern_bits, c.inverted)),
+            Mode::Tone => Self::Tone(ToneDecoder::new(c.sample_rate_hz, c.inverted)),
+        }
+    }
+
+    /// Decodes more samples; new detections are appended to `out`.
+    pub fn push(&mut self, samples: &[f32], out: &mut Vec<Detection>) {
+        match self {
+            Self::Manchester(d) => d.push(samples, out),
+            Self::NrzPattern(d) => d.push(samples, out),
+            Self::Tone(d) => d.push(samples, out),
+        }
+    }
+
+    pub fn reset(&mut self) {
+        match self {
+            Self::Manchester(d) => d.reset(),
+            Self::NrzPattern(d) => d.reset(),
+            Self::Tone(d) => d.reset(),
+        }
+    }
+
+    /// The chip rate measured so far, for the modes that have chips.
+    pub fn chip_rate_hz(&self) -> Option<f64> {
+        match self {
+            Self::Manchester(d) => d.chip_rate_hz(),
+            Self::NrzPattern(d) => d.chip_rate_hz(),
+            Self::Tone(_) => None,
+        }
+    }
+
+    /// Decodes a whole capture at once.
+    pub fn decode(mut self, samples: &[f32]) -> Report {
+        let mut detections = Vec::new();
+        self.push(samples, &mut detections);
+        let config = self.config();
+        build_report(&config, samples.len(), "robust", self.chip_rate_hz(), detections)
+    }
+
+    fn config(&self) -> ValidConfig {
+        match self {
+            Self::Manchester(d) => d.config(),
+            Self::NrzPattern(d) => d.config(),
+            Self::Tone(d) => d.config(),
+        }
+    }
+}
+
+/// A report from detections.
+pub fn build_report(
+    config: &ValidConfig,
+    samples: usize,
+    decoder: &'static str,
+    measured_chip_rate_hz: Option<f64>,
+    detections: Vec<Detection>,
+) -> Report {
+    let c = config.get();
+    Report {
+        sample_rate_hz: c.sample_rate_hz,
+        samples,
+        decoder,
+        mode: c.mode,
+        chip_rate_hz: measured_chip_rate_hz.unwrap_or(c.chip_rate_hz),
+        beacons: summarize(&detections, config.frame_duration_s()),
+        detections,
+    }
+}
+
+#[cfg(test)]
+mod tests;

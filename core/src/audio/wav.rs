@@ -1,0 +1,343 @@
+//! WAV files: RIFF/WAVE with PCM integer samples of 8, 16, 24 or 32 bits, or IEEE float of 32 bits, any
+//! number of channels (`WAVE_FORMAT_EXTENSIBLE` too). Reading checks every length against the file, so a
+//! broken file is an error that names the problem, never a panic. Samples come out as `f32` in full-scale
+//! units (`[-1, 1)`).
+
+use std::io::Write;
+use std::path::Path;
+
+/// Errors reading or writing a WAV file.
+#[derive(Debug, thiserror::Error)]
+pub enum WavError {
+    #[error("cannot read {path}: {source}")]
+    Read { path: String, source: std::io::Error },
+    #[error("cannot write {path}: {source}")]
+    Write { path: String, source: std::io::Error },
+    #[error("not a WAV file: {0}")]
+    NotWav(&'static str),
+    #[error("truncated WAV file: {0}")]
+    Truncated(String),
+    #[error("unsupported WAV format: {0}")]
+    Unsupported(String),
+    #[error("the WAV file holds no samples")]
+    Empty,
+    #[error("channel {channel} asked for, but the file has {channels} channel(s) (channels count from 0)")]
+    NoSuchChannel { channel: usize, channels: usize },
+    #[error("sample {index} of channel {channel} is not a finite number ({value})")]
+    NonFinite { index: usize, channel: usize, value: f32 },
+}
+
+/// How the samples of a WAV file are stored.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SampleFormat {
+    Int(u16),
+    Float32,
+}
+
+impl std::fmt::Display for SampleFormat {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Int(bits) => write!(f, "{bits}-bit integer"),
+            Self::Float32 => f.write_str("32-bit float"),
+        }
+    }
+}
+
+/// One channel of a WAV file, and what the file held.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WavAudio {
+    pub sample_rate_hz: u32,
+    pub channels: usize,
+    /// The channel these samples came from.
+    pub channel: usize,
+    pub format: SampleFormat,
+    pub samples: Vec<f32>,
+}
+
+/// Reads one channel of the WAV file at `path`.
+pub fn read_wav(path: &Path, channel: usize) -> Result<WavAudio, WavError> {
+    let bytes = std::fs::read(path).map_err(|source| WavError::Read { path: path.display().to_string(), source })?;
+    parse_wav(&bytes, channel)
+}
+
+fn u16_at(b: &[u8], at: usize) -> u16 {
+    u16::from_le_bytes([b[at], b[at + 1]])
+}
+
+fn u32_at(b: &[u8], at: usize) -> u32 {
+    u32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]])
+}
+
+struct Fmt {
+    format: SampleFormat,
+    channels: usize,
+    sample_rate_hz: u32,
+    block_align: usize,
+}
+
+fn parse_fmt(body: &[u8]) -> Result<Fmt, WavError> {
+    if body.len() < 16 {
+        return Err(WavError::NotWav("its fmt chunk is shorter than 16 bytes"));
+    }
+    let mut tag = u16_at(body, 0);
+    let channels = usize::from(u16_at(body, 2));
+    let sample_rate_hz = u32_at(body, 4);
+    let block_align = usize::from(u16_at(body, 12));
+    let bits = u16_at(body, 14);
+    if tag == 0xfffe {
+        if body.len() < 26 {
+            return Err(WavError::NotWav("its extensible fmt chunk is shorter than 26 bytes"));
+        }
+        tag = u16_at(body, 24); // the first two bytes of the sub-format GUID
+    }
+    let format = match (tag, bits) {
+        (1, 8 | 16 | 24 | 32) => SampleFormat::Int(bits),
+        (3, 32) => SampleFormat::Float32,
+        (1 | 3, _) => return Err(WavError::Unsupported(format!("{bits} bits a sample (format tag {tag})"))),
+        _ => return Err(WavError::Unsupported(format!("format tag {tag} (only PCM 1 and IEEE float 3)"))),
+    };
+    if channels == 0 {
+        return Err(WavError::Unsupported("zero channels".into()));
+    }
+    if sample_rate_hz == 0 {
+        return Err(WavError::Unsupported("a sample rate of 0 Hz".into()));
+    }
+    let bytes_per_sample = usize::from(bits / 8);
+    if block_align != channels * bytes_per_sample {
+        return Err(WavError::Unsupported(format!(
+            "block align {block_align} for {channels} channel(s) of {bits} bits"
+        )));
+    }
+    Ok(Fmt { format, channels, sample_rate_hz, block_align })
+}
+
+/// Parses a WAV file held in memory and returns channel `channel`.
+pub fn parse_wav(bytes: &[u8], channel: usize) -> Result<WavAudio, WavError> {
+    if bytes.len() < 12 || &bytes[0..4] != b"RIFF" {
+        return Err(WavError::NotWav("it does not start with RIFF"));
+    }
+    if &bytes[8..12] != b"WAVE" {
+        return Err(WavError::NotWav("its RIFF type is not WAVE"));
+    }
+    let mut at = 12;
+    let mut fmt = None;
+    let mut data = None;
+    while at + 8 <= bytes.len() {
+        let id = &bytes[at..at + 4];
+        let declared = u32_at(bytes, at + 4);
+        let body_start = at + 8;
+        let remaining = bytes.len() - body_start;
+        if id == b"data" {
+            // 0xffffffff is what a recorder writes while it streams: the data runs to the end of the file.
+            let len = if declared == u32::MAX { remaining } else { declared as usize };
+            if len > remaining {
+                return Err(WavError::Truncated(format!(
+                    "the data chunk declares {len} bytes but the file holds {remaining}"
+                )));
+            }
+            data = Some(&bytes[body_start..body_start + len]);
+            if fmt.is_some() {
+                break;
+            }
+        } else {
+            let len = declared as usize;
+            if len > remaining {
+                return Err(WavError::Truncated(format!(
+                    "the {} chunk declares {len} bytes but the file holds {remaining}",
+                    String::from_utf8_lossy(id)
+                )));
+            }
+            if id == b"fmt " {
+                fmt = Some(parse_fmt(&bytes[body_start..body_start + len])?);
+                if data.is_some() {
+                    break;
+                }
+            }
+        }
+        at = body_start + declared as usize + (declared as usize & 1);
+    }
+    let fmt = fmt.ok_or(WavError::NotWav("it has no fmt chunk"))?;
+    let data = data.ok_or(WavError::Truncated("it has no data chunk".into()))?;
+    if channel >= fmt.channels {
+        return Err(WavError::NoSuchChannel { channel, channels: fmt.channels });
+    }
+    if data.len() % fmt.block_align != 0 {
+        return Err(WavError::Truncated(format!(
+            "the data chunk ends inside a sample frame ({} bytes, frames of {})",
+            data.len(),
+            fmt.block_align
+        )));
+    }
+    let frames = data.len() / fmt.block_align;
+    if frames == 0 {
+        return Err(WavError::Empty);
+    }
+    let samples = convert_channel(data, &fmt, channel)?;
+    Ok(WavAudio {
+        sample_rate_hz: fmt.sample_rate_hz,
+        channels: fmt.channels,
+        channel,
+        format: fmt.format,
+        samples,
+    })
+}
+
+fn convert_channel(data: &[u8], fmt: &Fmt, channel: usize) -> Result<Vec<f32>, WavError> {
+    let width = fmt.block_align / fmt.channels;
+    let offset = channel * width;
+    let frames = data.chunks_exact(fmt.block_align).map(|frame| &frame[offset..offset + width]);
+    let samples: Vec<f32> = match fmt.format {
+        SampleFormat::Int(8) => frames.map(|s| (f32::from(s[0]) - 128.0) / 128.0).collect(),
+        SampleFormat::Int(16) => frames.map(|s| f32::from(i16::from_le_bytes([s[0], s[1]])) / 32_768.0).collect(),
+        SampleFormat::Int(24) => frames
+            .map(|s| (i32::from_le_bytes([0, s[0], s[1], s[2]]) >> 8) as f32 / 8_388_608.0)
+            .collect(),
+        SampleFormat::Int(_) => frames
+            .map(|s| (f64::from(i32::from_le_bytes([s[0], s[1], s[2], s[3]])) / 2_147_483_648.0) as f32)
+            .collect(),
+        SampleFormat::Float32 => frames.map(|s| f32::from_le_bytes([s[0], s[1], s[2], s[3]])).collect(),
+    };
+    if let Some(index) = samples.iter().position(|s| !s.is_finite()) {
+        return Err(WavError::NonFinite { index, channel, value: samples[index] });
+    }
+    Ok(samples)
+}
+
+/// Writes mono samples as a WAV file: 16-bit PCM (clipped to full scale), or 32-bit float. The file is
+/// written beside its final name and renamed over it, so a failed write leaves no half file.
+pub fn write_wav(path: &Path, samples: &[f32], sample_rate_hz: u32, format: SampleFormat) -> Result<(), WavError> {
+    let write_err = |source| WavError::Write { path: path.display().to_string(), source };
+    let bytes = encode_wav(samples, sample_rate_hz, format)?;
+    let tmp = path.with_extension("wav.partial");
+    let result = (|| {
+        let mut file = std::fs::File::create(&tmp)?;
+        file.write_all(&bytes)?;
+        file.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.map_err(write_err)
+}
+
+/// The bytes of a mono WAV file.
+pub fn encode_wav(samples: &[f32], sample_rate_hz: u32, format: SampleFormat) -> Result<Vec<u8>, WavError> {
+    let (tag, bits): (u16, u16) = match format {
+        SampleFormat::Int(16) => (1, 16),
+        SampleFormat::Float32 => (3, 32),
+        SampleFormat::Int(bits) => return Err(WavError::Unsupported(format!("writing {bits}-bit integer"))),
+    };
+    let bytes_per_sample = usize::from(bits / 8);
+    let data_len = samples.len() * bytes_per_sample;
+    if data_len > (u32::MAX - 36) as usize {
+        return Err(WavError::Unsupported("more than 4 GiB of samples".into()));
+    }
+    let mut out = Vec::with_capacity(44 + data_len);
+    out.extend_from_slice(b"RIFF");
+    out.extend_from_slice(&((36 + data_len) as u32).to_le_bytes());
+    out.extend_from_slice(b"WAVEfmt ");
+    out.extend_from_slice(&16u32.to_le_bytes());
+    out.extend_from_slice(&tag.to_le_bytes());
+    out.extend_from_slice(&1u16.to_le_bytes());
+    out.extend_from_slice(&sample_rate_hz.to_le_bytes());
+    out.extend_from_slice(&(sample_rate_hz * u32::from(bits / 8)).to_le_bytes());
+    out.extend_from_slice(&(bits / 8).to_le_bytes());
+    out.extend_from_slice(&bits.to_le_bytes());
+    out.extend_from_slice(b"data");
+    out.extend_from_slice(&(data_len as u32).to_le_bytes());
+    match format {
+        SampleFormat::Float32 => samples.iter().for_each(|s| out.extend_from_slice(&s.to_le_bytes())),
+        _ => samples.iter().for_each(|s| {
+            let q = (f64::from(*s) * 32_768.0).round().clamp(-32_768.0, 32_767.0) as i16;
+            out.extend_from_slice(&q.to_le_bytes());
+        }),
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A WAV header and data for `channels` interleaved channels of raw little-endian samples.
+    fn raw_wav(tag: u16, bits: u16, channels: u16, data: &[u8]) -> Vec<u8> {
+        let mut out = Vec::new();
+        out.extend_from_slice(b"RIFF");
+        out.extend_from_slice(&((36 + data.len()) as u32).to_le_bytes());
+        out.extend_from_slice(b"WAVEfmt ");
+        out.extend_from_slice(&16u32.to_le_bytes());
+        out.extend_from_slice(&tag.to_le_bytes());
+        out.extend_from_slice(&channels.to_le_bytes());
+        out.extend_from_slice(&48_000u32.to_le_bytes());
+        let align = channels * bits / 8;
+        out.extend_from_slice(&(48_000 * u32::from(align)).to_le_bytes());
+        out.extend_from_slice(&align.to_le_bytes());
+        out.extend_from_slice(&bits.to_le_bytes());
+        out.extend_from_slice(b"data");
+        out.extend_from_slice(&(data.len() as u32).to_le_bytes());
+        out.extend_from_slice(data);
+        out
+    }
+
+    #[test]
+    fn round_trip_16_bit_and_float() {
+        let x: Vec<f32> = (0..100).map(|i| ((i as f32) * 0.1).sin() * 0.5).collect();
+        let w16 = parse_wav(&encode_wav(&x, 44_100, SampleFormat::Int(16)).unwrap(), 0).unwrap();
+        assert_eq!(w16.sample_rate_hz, 44_100);
+        assert!(w16.samples.iter().zip(&x).all(|(a, b)| (a - b).abs() <= 1.0 / 32_768.0));
+        let wf = parse_wav(&encode_wav(&x, 48_000, SampleFormat::Float32).unwrap(), 0).unwrap();
+        assert_eq!(wf.samples, x);
+    }
+
+    #[test]
+    fn every_integer_width_reads_to_full_scale_units() {
+        // Half of full scale negative, in each width.
+        let cases: [(u16, Vec<u8>); 4] = [
+            (8, vec![64]),
+            (16, (-16_384i16).to_le_bytes().to_vec()),
+            (24, vec![0x00, 0x00, 0xc0]),
+            (32, (-1_073_741_824i32).to_le_bytes().to_vec()),
+        ];
+        for (bits, data) in cases {
+            let w = parse_wav(&raw_wav(1, bits, 1, &data), 0).unwrap();
+            assert_eq!(w.format, SampleFormat::Int(bits));
+            assert!((w.samples[0] + 0.5).abs() < 1e-6, "{bits} bits: {}", w.samples[0]);
+        }
+    }
+
+    #[test]
+    fn stereo_picks_the_channel() {
+        let data: Vec<u8> = [1000i16, -2000, 3000, -4000].iter().flat_map(|s| s.to_le_bytes()).collect();
+        let file = raw_wav(1, 16, 2, &data);
+        let right = parse_wav(&file, 1).unwrap();
+        assert_eq!(right.channels, 2);
+        assert_eq!(right.samples, vec![-2000.0 / 32_768.0, -4000.0 / 32_768.0]);
+        assert!(matches!(parse_wav(&file, 2), Err(WavError::NoSuchChannel { channel: 2, channels: 2 })));
+    }
+
+    #[test]
+    fn broken_files_are_named_errors() {
+        assert!(matches!(parse_wav(b"hello world, not a wav", 0), Err(WavError::NotWav(_))));
+        assert!(matches!(parse_wav(b"", 0), Err(WavError::NotWav(_))));
+        let good = raw_wav(1, 16, 1, &[0u8; 200]);
+        assert!(matches!(parse_wav(&good[..good.len() - 11], 0), Err(WavError::Truncated(_))));
+        assert!(matches!(parse_wav(&good[..30], 0), Err(WavError::NotWav(_) | WavError::Truncated(_))));
+        assert!(matches!(parse_wav(&raw_wav(1, 16, 1, &[]), 0), Err(WavError::Empty)));
+        assert!(matches!(parse_wav(&raw_wav(1, 12, 1, &[0; 4]), 0), Err(WavError::Unsupported(_))));
+        assert!(matches!(parse_wav(&raw_wav(2, 16, 1, &[0; 4]), 0), Err(WavError::Unsupported(_))));
+        let nan: Vec<u8> = [0.5f32, f32::NAN].iter().flat_map(|s| s.to_le_bytes()).collect();
+        assert!(matches!(parse_wav(&raw_wav(3, 32, 1, &nan), 0), Err(WavError::NonFinite { index: 1, .. })));
+        let inf: Vec<u8> = f32::INFINITY.to_le_bytes().to_vec();
+        assert!(matches!(parse_wav(&raw_wav(3, 32, 1, &inf), 0), Err(WavError::NonFinite { index: 0, .. })));
+    }
+
+    #[test]
+    fn every_prefix_of_a_file_is_an_error_or_a_shorter_capture() {
+        let x: Vec<f32> = (0..64).map(|i| (i as f32 / 64.0) - 0.5).collect();
+        let file = encode_wav(&x, 48_000, SampleFormat::Int(16)).unwrap();
+        for len in 0..file.len() {
+            assert!(parse_wav(&file[..len], 0).is_err(), "prefix of {len} bytes parsed");
+        }
+    }
+}

@@ -1,0 +1,10 @@
+//! lumisurvey-core: the signal processing, models and file formats of lumisurvey. No GUI, no audio device:
+//! it takes samples (`&[f32]`) and returns plain data.
+//!
+//! - [`frame`]: the beacon frame format of `FRAME.md` (Manchester, sync, CRC-8, NRZ patterns, tones).
+//! - [`sim`]: the physical simulator, deterministic from a seed: beacons, optics, sound card, noise.
+//! - [`audio`]: WAV files, the paper's decoder and the production streaming decoder.
+
+pub mod audio;
+pub mod frame;
+pub mod sim;
