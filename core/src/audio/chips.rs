@@ -15,6 +15,9 @@
 //! (flicker, AC-coupling droop) cancels from the first factor. The loop moves the next boundary by
 //! `kp e T` and the period by `ki e T`.
 
+/// The largest sample magnitude the decoders take (full scale is 1).
+pub(crate) const MAX_SAMPLE: f32 = 1e6;
+
 /// The last samples of a stream, addressed by absolute sample index.
 #[derive(Debug, Clone)]
 pub(crate) struct SampleRing {
@@ -38,9 +41,11 @@ impl SampleRing {
         self.written
     }
 
-    /// Appends samples; at most `capacity` of them are kept.
+    /// Appends samples; at most `capacity` of them are kept. A sample that is not a number counts as 0, and
+    /// magnitudes are limited to [`MAX_SAMPLE`], so no sum can overflow.
     pub fn extend(&mut self, samples: &[f32]) {
         for &x in samples {
+            let x = if x.is_nan() { 0.0 } else { x.clamp(-MAX_SAMPLE, MAX_SAMPLE) };
             self.buf[self.written as usize & self.mask] = x;
             self.written += 1;
         }
@@ -145,7 +150,9 @@ impl ChipClock {
             self.transition_power += 0.02 * (step * step - self.transition_power);
             if self.transition_power > 1e-20 {
                 let e = (straddle - 0.5 * (prev + value)) * step / self.transition_power;
-                correction = e.clamp(-1.0, 1.0);
+                if e.is_finite() {
+                    correction = e.clamp(-1.0, 1.0);
+                }
             }
         }
         self.prev_value = Some(value);

@@ -5,8 +5,10 @@
 //! - Bits: for data bit `m` with chips `(c0, c1)`, `d_m = y_c0 - y_c1` (positive for bit 0 in normal
 //!   polarity). Its pair sum `s_m = y_c0 + y_c1` holds no data (every Manchester bit has one chip on and one
 //!   off), only twice the baseline, so the baseline's slope under the bit is `(s_{m+1} - s_{m-1}) / 8` a chip
-//!   and `d_m + slope` is free of any baseline that is linear over five bits: mains flicker 20 dB above the
-//!   beacon and AC-coupling droop leave only third-order residue.
+//!   and `d_m + slope` is free of any baseline that is quadratic over three bits: mains flicker 20 dB above
+//!   the beacon and AC-coupling droop leave only third-order residue. The first and last bits take their
+//!   outer neighbour from the sync chips around the frame (`0 0` before, the next frame's `1 1` after), less
+//!   their known data.
 //! - Noise: the third difference `r_m = s_{m-1} - 3 s_m + 3 s_{m+1} - s_{m+2}` is data-free too and blind to
 //!   a baseline curved like flicker; `sigma_d^2 = mean(r^2) / 20` estimates the noise on `d_m` (chip noise
 //!   `sigma_c`: `var s = 2 sigma_c^2`, `var r = 20 var s`, `var d = 2 sigma_c^2`). Confidence is
@@ -21,12 +23,15 @@
 //! misses in a row return it to searching.
 
 use super::chips::{ACQUIRE, Chip, ChipClock, ChipRing, SampleRing, TRACK, feed};
+use super::flicker::FlickerCanceller;
 use super::report::Detection;
 use crate::frame::{BeaconId, MANCHESTER_FRAME_BITS, MANCHESTER_FRAME_CHIPS, check_frame_word};
 
 const FRAME: u64 = MANCHESTER_FRAME_CHIPS as u64;
 /// Chips before the frame that its reading uses (the last two bits of the previous frame).
 const LEAD: u64 = 4;
+/// Chips after the frame that its reading uses (the first two sync chips of the next frame).
+const TRAIL: u64 = 2;
 /// A frame needs this bit SNR (`mean |d| / sigma_d`) to be taken while searching.
 const ACQUIRE_MIN_SNR: f64 = 2.0;
 /// Misses in a row that end a lock.
@@ -57,7 +62,8 @@ impl FrameRead {
     }
 }
 
-/// Reads the frame whose first sync chip is chip `j` (chips `j - LEAD .. j + 54` must be in the ring).
+/// Reads the frame whose first sync chip is chip `j` (chips `j - LEAD .. j + 54 + TRAIL` must be in the
+/// ring).
 fn read_frame(chips: &ChipRing, j: u64) -> FrameRead {
     let y = |k: u64| chips.value(k);
     let mut d = [0.0f64; MANCHESTER_FRAME_BITS];
@@ -69,23 +75,25 @@ fn read_frame(chips: &ChipRing, j: u64) -> FrameRead {
     }
     let last = MANCHESTER_FRAME_BITS - 1;
     let mut corrected = [0.0f64; MANCHESTER_FRAME_BITS];
-    for m in 0..MANCHESTER_FRAME_BITS {
-        let slope = match m {
-            0 => (s[1] - s[0]) / 4.0,
-            m if m == last => (s[last] - s[last - 1]) / 4.0,
-            m => (s[m + 1] - s[m - 1]) / 8.0,
-        };
-        corrected[m] = d[m] + slope;
+    for m in 1..last {
+        corrected[m] = d[m] + (s[m + 1] - s[m - 1]) / 8.0;
     }
+    let interior_amplitude = corrected[1..last].iter().map(|v| v.abs()).sum::<f64>() / (last - 1) as f64;
+    let z = sync_chips(chips, j);
+    let sync_sum = z[0] + z[1] + z[2] - z[3] - z[4] - z[5];
+    // The edge bits' slopes reach into the sync chips around the frame, whose data is known: the last two
+    // sync chips are off (`0 0`), the next frame's first two on (`1 1`).
+    let polarity = if sync_sum < 0.0 { -1.0 } else { 1.0 };
+    let sync_before = y(j + 4) + y(j + 5) + polarity * interior_amplitude;
+    let sync_after = y(j + FRAME) + y(j + FRAME + 1) - polarity * interior_amplitude;
+    corrected[0] = d[0] + (s[1] - sync_before) / 8.0;
+    corrected[last] = d[last] + (sync_after - s[last - 1]) / 8.0;
     let residual_power = (1..last - 1)
         .map(|m| (s[m - 1] - 3.0 * s[m] + 3.0 * s[m + 1] - s[m + 2]).powi(2))
         .sum::<f64>()
         / (last - 2) as f64;
     let sigma = (residual_power / 20.0).sqrt();
     let amplitude = corrected.iter().map(|v| v.abs()).sum::<f64>() / MANCHESTER_FRAME_BITS as f64;
-
-    let z = sync_chips(chips, j);
-    let sync_sum = z[0] + z[1] + z[2] - z[3] - z[4] - z[5];
     let sync = sync_sum / (3.0 * amplitude).max(1e-30);
 
     let inverted = sync < 0.0;
@@ -164,6 +172,7 @@ pub struct ManchesterDecoder {
     ring: SampleRing,
     clock: ChipClock,
     chips: ChipRing,
+    flicker: FlickerCanceller,
     state: State,
     /// Sum of chip periods and their count over good frames, for the measured chip rate.
     period_sum: f64,
@@ -181,6 +190,7 @@ impl ManchesterDecoder {
             ring,
             clock,
             chips: ChipRing::new(2 * MANCHESTER_FRAME_CHIPS + 16),
+            flicker: FlickerCanceller::new(sample_rate_hz),
             state: State::Search,
             period_sum: 0.0,
             period_frames: 0,
@@ -206,15 +216,15 @@ impl ManchesterDecoder {
 
     /// Decodes more samples; detections are appended to `out` in time order.
     pub fn push(&mut self, samples: &[f32], out: &mut Vec<Detection>) {
-        let Self { ring, clock, chips, state, sample_rate_hz, period_sum, period_frames, .. } = self;
+        let Self { ring, clock, chips, flicker, state, sample_rate_hz, period_sum, period_frames, .. } = self;
         let fs = *sample_rate_hz;
         feed(ring, clock, samples, |chip, clock| {
-            chips.push(chip);
+            chips.push(Chip { value: flicker.process(chip.value, chip.period), ..chip });
             let count = chips.count();
-            if count < FRAME + LEAD {
+            if count < LEAD + FRAME + TRAIL {
                 return;
             }
-            let j = count - FRAME; // the frame that ends with this chip
+            let j = count - FRAME - TRAIL; // the frame whose reading this chip completes
             step(state, chips, j, fs, clock, out, period_sum, period_frames);
         });
     }
@@ -253,10 +263,11 @@ fn step(
     match *state {
         State::Search => {
             // Cheap gate first: the six sync chips, less their baseline, must show a run of three and
-            // three (either polarity).
+            // three: every one of the first three above every one of the last three (or, inverted, below).
             let z = sync_chips(chips, j);
-            let first = z[0] > 0.0;
-            if (z[1] > 0.0) != first || (z[2] > 0.0) != first || z[3..].iter().any(|&v| (v > 0.0) == first) {
+            let (lo_first, hi_first) = (z[0].min(z[1]).min(z[2]), z[0].max(z[1]).max(z[2]));
+            let (lo_last, hi_last) = (z[3].min(z[4]).min(z[5]), z[3].max(z[4]).max(z[5]));
+            if lo_first <= hi_last && hi_first >= lo_last {
                 return;
             }
             let read = read_frame(chips, j);

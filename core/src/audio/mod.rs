@@ -13,6 +13,7 @@
 //! ```
 
 mod chips;
+mod flicker;
 mod manchester;
 mod nrz;
 mod paper;

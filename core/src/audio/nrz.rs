@@ -1,7 +1,9 @@
 //! `nrz-pattern` beacons: plain on-off keying of one `P`-bit pattern repeated forever.
 //!
-//! The production decoder reads soft chips with the chip clock, and decides each chip against a baseline
-//! that follows the signal's slow wander (flicker, AC-coupling droop): an alpha-beta tracker of level and
+//! The production decoder reads soft chips with the chip clock, takes the mains flicker out of them
+//! ([`super::flicker`], blind until a pattern locks and then aided by the decisions, since a repeating
+//! pattern has spectral lines the blind fit would take for flicker), and decides each chip against a
+//! baseline that follows the remaining slow wander (AC-coupling droop): an alpha-beta tracker of level and
 //! slope whose input has the data removed by the decision itself, `r_k = y_k - (b_k + a (c_k - 1/2))`.
 //!
 //! The [`PatternTracker`] turns hard chips into detections, for this decoder and the paper's alike: a
@@ -9,12 +11,15 @@
 //! then once a period while the periods keep agreeing.
 
 use super::chips::{ACQUIRE, ChipClock, ChipRing, SampleRing, TRACK, feed};
+use super::flicker::FlickerCanceller;
 use super::manchester::q_function;
 use super::report::Detection;
 use crate::frame::{BeaconId, Pattern};
 
 /// Misses in a row that end a lock.
 const MAX_MISSES: u32 = 3;
+/// The least margin over the swing a chip may have in the periods that make a lock.
+const MIN_LOCK_MARGIN: f64 = 0.1;
 
 /// Soft facts about one chip, for the tracker's detections.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -25,6 +30,8 @@ pub(crate) struct ChipInfo {
     pub amplitude: f64,
     /// Probability this chip was decided right.
     pub reliability: f64,
+    /// The chip's distance from the threshold over the swing: 0.5 for a clean chip, near 0 for a doubtful one.
+    pub margin: f64,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -134,6 +141,11 @@ impl PatternTracker {
         if self.agree_run < 2 * self.period || !present {
             return;
         }
+        // No doubtful chip in the three periods: a chip that a slow error pushes the same wrong way every
+        // period would otherwise make a wrong pattern agree with itself.
+        if (self.count - 3 * p..self.count).any(|k| self.chip_info(k).margin < MIN_LOCK_MARGIN) {
+            return;
+        }
         self.last_period(scratch);
         let Ok(pattern) = Pattern::from_chips(scratch) else { return };
         let id = BeaconId::Pattern(pattern);
@@ -162,20 +174,25 @@ pub struct NrzDecoder {
     clock: ChipClock,
     chips: ChipRing,
     baseline: Baseline,
+    flicker: FlickerCanceller,
     tracker: PatternTracker,
     scratch: Vec<u8>,
     period_sum: f64,
     period_count: u64,
 }
 
-/// The alpha-beta tracker of the decision threshold: level `b`, slope `s` a chip, swing `a`, noise `sigma`.
+/// The decision threshold: an alpha-beta tracker of the baseline's level and slope, fed each chip's
+/// baseline `u_k = y_k - a (c_k - 1/2)` (its soft value less its decided data), so the data does not pull the
+/// threshold. The swing `a` is measured at transitions: the step between two chips decided apart, signed by
+/// the decisions, to which a baseline's slope adds on rising steps what it takes on falling ones.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 struct Baseline {
     level: f64,
     slope: f64,
+    /// The last chip's soft value and decision.
+    last: Option<(f64, u8)>,
     swing: f64,
     noise_power: f64,
-    primed: bool,
 }
 
 impl Baseline {
@@ -183,18 +200,23 @@ impl Baseline {
     const BETA: f64 = 0.06;
     const GAMMA: f64 = 0.05;
 
-    /// Decides one chip: 1 if above the predicted threshold.
+    /// Decides one chip: 1 if above the predicted baseline. Returns the chip and its margin.
     fn decide(&mut self, y: f64) -> (u8, f64) {
-        if !self.primed {
-            *self = Self { level: y, primed: true, ..Self::default() };
-        }
+        let Some((y_last, c_last)) = self.last else {
+            *self = Self { level: y, last: Some((y, 0)), ..Self::default() };
+            return (0, 0.0);
+        };
         let predicted = self.level + self.slope;
         let chip = u8::from(y > predicted);
         let margin = (y - predicted).abs();
-        let residual = y - (predicted + self.swing * (f64::from(chip) - 0.5));
+        let residual = y - self.swing * (f64::from(chip) - 0.5) - predicted;
         self.level = predicted + Self::ALPHA * residual;
         self.slope += Self::BETA * residual;
-        self.swing += Self::GAMMA * (2.0 * margin - self.swing);
+        if c_last != chip {
+            let step = (y - y_last) * (f64::from(chip) - f64::from(c_last));
+            self.swing += Self::GAMMA * (step - self.swing);
+        }
+        self.last = Some((y, chip));
         self.noise_power += Self::GAMMA * (residual * residual - self.noise_power);
         (chip, margin)
     }
@@ -217,6 +239,7 @@ impl NrzDecoder {
             clock,
             chips: ChipRing::new(16),
             baseline: Baseline::default(),
+            flicker: FlickerCanceller::new(sample_rate_hz),
             tracker: PatternTracker::new(pattern_bits),
             scratch: Vec::with_capacity(pattern_bits),
             period_sum: 0.0,
@@ -243,19 +266,27 @@ impl NrzDecoder {
     }
 
     pub fn push(&mut self, samples: &[f32], out: &mut Vec<Detection>) {
-        let Self { ring, clock, chips, baseline, tracker, scratch, sample_rate_hz, inverted, period_sum, period_count, .. } =
-            self;
+        let Self {
+            ring, clock, chips, baseline, flicker, tracker, scratch, sample_rate_hz, inverted, period_sum, period_count, ..
+        } = self;
         let fs = *sample_rate_hz;
         let sign = if *inverted { -1.0 } else { 1.0 };
         feed(ring, clock, samples, |chip, clock| {
             chips.push(chip);
-            let (hard, margin) = baseline.decide(sign * chip.value);
+            // Blind until a pattern locks, then aided by the decisions.
+            let aided = tracker.is_locked();
+            let (hard, margin) = flicker.process_aided(sign * chip.value, chip.period, |cleaned| {
+                let (hard, margin) = baseline.decide(cleaned);
+                let data = if aided { baseline.swing * (f64::from(hard) - 0.5) } else { 0.0 };
+                ((hard, margin), data)
+            });
             let snr = baseline.snr();
             let info = ChipInfo {
                 start_s: chip.start / fs,
                 chip_rate_hz: fs / chip.period,
                 amplitude: baseline.swing,
                 reliability: 1.0 - q_function(margin / baseline.noise_power.sqrt().max(1e-30)),
+                margin: margin / baseline.swing.max(1e-30),
             };
             let before = out.len();
             tracker.push(hard, info, snr > 1.5, scratch, out);
@@ -281,7 +312,7 @@ mod tests {
         let mut tracker = PatternTracker::new(32);
         let mut out = Vec::new();
         let mut scratch = Vec::new();
-        let info = ChipInfo { start_s: 0.0, chip_rate_hz: 4000.0, amplitude: 0.1, reliability: 1.0 };
+        let info = ChipInfo { start_s: 0.0, chip_rate_hz: 4000.0, amplitude: 0.1, reliability: 1.0, margin: 0.5 };
         // Start mid-pattern, as a receiver does.
         let stream: Vec<u8> = chips.iter().cycle().skip(7).take(32 * 5).copied().collect();
         for (i, &c) in stream.iter().enumerate() {
@@ -303,7 +334,7 @@ mod tests {
         let mut scratch = Vec::new();
         for _ in 0..100_000 {
             let c = u8::from(rng.uniform() < 0.5);
-            tracker.push(c, ChipInfo::default(), true, &mut scratch, &mut out);
+            tracker.push(c, ChipInfo { margin: 0.5, ..ChipInfo::default() }, true, &mut scratch, &mut out);
         }
         // Three agreeing periods of 8 random chips: 2^-16 a position, so about 1.5 chance hits in 1e5
         // chips; each would be a single lock. Far fewer than the 12,500 periods heard.

@@ -112,7 +112,7 @@ impl PaperDecoder {
                 let (mut out, mut scratch) = (Vec::new(), Vec::new());
                 for (k, &chip) in trace.chips.iter().enumerate() {
                     let chip = chip ^ u8::from(c.inverted);
-                    let info = ChipInfo { start_s: chip_time(k), chip_rate_hz: rate, amplitude: 0.0, reliability: 1.0 };
+                    let info = ChipInfo { start_s: chip_time(k), chip_rate_hz: rate, amplitude: 0.0, reliability: 1.0, margin: 0.5 };
                     tracker.push(chip, info, true, &mut scratch, &mut out);
                 }
                 for d in &mut out {

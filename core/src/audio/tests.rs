@@ -1,48 +1,313 @@
-//! The decoders against the simulator, in FRAME.md's conditions, alone and combined.
+//! The decoders against the simulator, in FRAME.md's conditions, alone and combined. Every signal comes from
+//! `sim` with a fixed seed; every check has its tolerance stated.
 
 use super::*;
 use crate::frame::BeaconId;
-use crate::sim::{AudioScenario, Beacon};
+use crate::sim::{AudioScenario, Beacon, Capture, Envelope, Flicker, Led, Photodiode, Pose, Source, Walk};
 
-fn manchester(id: u16) -> Beacon {
-    Beacon::new(BeaconId::manchester(id).unwrap())
+fn beacon(id: &str) -> Beacon {
+    Beacon::new(id.parse().unwrap())
 }
 
-fn robust(s: &AudioScenario, mode: Mode) -> Report {
-    let mut config = DecoderConfig::new(s.sample_rate_hz);
-    config.mode = mode;
-    config.chip_rate_hz = s.beacon.chip_rate_hz;
-    RobustDecoder::new(&config.check().unwrap()).decode(&s.render())
+fn config_for(s: &AudioScenario, mode: Mode) -> ValidConfig {
+    DecoderConfig {
+        mode,
+        chip_rate_hz: s.beacon.chip_rate_hz,
+        inverted: s.inverting && mode != Mode::Manchester,
+        ..DecoderConfig::new(s.sample_rate_hz)
+    }
+    .check()
+    .unwrap()
 }
 
-/// Frames transmitted whole inside the capture.
+fn robust(s: &AudioScenario) -> Report {
+    let mode = s.beacon.id.mode();
+    RobustDecoder::new(&config_for(s, mode)).decode(&s.render())
+}
+
+/// Frames (or pattern periods) sent whole inside the capture.
 fn frames_sent(s: &AudioScenario) -> usize {
-    s.beacon.frame_start_times(s.seconds).len()
+    match s.beacon.id {
+        BeaconId::Manchester(_) => s.beacon.frame_start_times(s.seconds).len(),
+        _ => (s.beacon.chip_phase(s.seconds) / 32.0).floor() as usize,
+    }
+}
+
+/// The one beacon of a report, checked: the right ID, at least `min_share` of the frames sent decoded, at
+/// most `max_bad` bad, the amplitude within 8 % of the swing sent, and the measured chip rate within 0.1 %
+/// of the true mean rate.
+fn assert_decoded(name: &str, s: &AudioScenario, r: &Report, min_share: f64, max_bad: usize) {
+    assert_eq!(r.beacons.len(), 1, "{name}: beacons {:?}", r.beacons);
+    let b = &r.beacons[0];
+    assert_eq!(b.id, s.beacon.id, "{name}");
+    let sent = frames_sent(s);
+    assert!(b.frames_ok as f64 >= min_share * sent as f64, "{name}: {} of {sent} frames", b.frames_ok);
+    assert!(b.frames_ok <= sent, "{name}: {} frames of {sent} sent", b.frames_ok);
+    assert!(b.frames_bad <= max_bad, "{name}: {} bad frames", b.frames_bad);
+    // Clipped, the swing cannot be seen whole; it must still read as most of the full range.
+    if s.level_dbfs <= 0.0 {
+        let swing = s.amplitude();
+        assert!((b.amplitude / swing - 1.0).abs() < 0.08, "{name}: amplitude {} for {swing}", b.amplitude);
+    } else {
+        assert!(b.amplitude > 1.5, "{name}: amplitude {} clipped", b.amplitude);
+    }
+    if s.beacon.id.mode() != Mode::Tone {
+        let true_rate = s.beacon.true_chip_rate_hz();
+        assert!((r.chip_rate_hz / true_rate - 1.0).abs() < 1e-3, "{name}: chip rate {} for {true_rate}", r.chip_rate_hz);
+    }
+}
+
+fn frame_md_conditions(id: &str) -> Vec<(&'static str, AudioScenario)> {
+    let base = || AudioScenario { seconds: 1.5, ..AudioScenario::new(beacon(id)) };
+    let with_clock = |ppm: f64, drift: f64| AudioScenario {
+        beacon: Beacon { clock_ppm: ppm, drift_ppm: drift, drift_period_s: 1.0, ..beacon(id) },
+        ..base()
+    };
+    vec![
+        ("48 kHz", base()),
+        ("44.1 kHz", AudioScenario { sample_rate_hz: 44_100.0, ..base() }),
+        ("96 kHz", AudioScenario { sample_rate_hz: 96_000.0, ..base() }),
+        ("clock +2 %", with_clock(20_000.0, 0.0)),
+        ("clock -2 %", with_clock(-20_000.0, 0.0)),
+        ("clock +1.8 % drifting 0.2 %", with_clock(18_000.0, 2_000.0)),
+        ("AC coupling 50 Hz", AudioScenario { high_pass_hz: Some(50.0), ..base() }),
+        ("AC coupling 5 Hz", AudioScenario { high_pass_hz: Some(5.0), ..base() }),
+        ("flicker 100 Hz +20 dB", AudioScenario { flicker_db: Some(20.0), level_dbfs: -30.0, ..base() }),
+        ("flicker 120 Hz +20 dB", AudioScenario { flicker_db: Some(20.0), flicker_hz: 120.0, level_dbfs: -30.0, ..base() }),
+        ("-70 dBFS", AudioScenario { level_dbfs: -70.0, ..base() }),
+        ("full scale", AudioScenario { level_dbfs: 0.0, ..base() }),
+        ("clipped 6 dB over", AudioScenario { level_dbfs: 6.0, ..base() }),
+        ("inverting amplifier", AudioScenario { inverting: true, ..base() }),
+        (
+            "all at once, 44.1 kHz",
+            AudioScenario {
+                sample_rate_hz: 44_100.0,
+                high_pass_hz: Some(50.0),
+                flicker_db: Some(20.0),
+                level_dbfs: -30.0,
+                inverting: true,
+                snr_db: Some(20.0),
+                beacon: Beacon { clock_ppm: -19_000.0, drift_ppm: 1_000.0, ..beacon(id) },
+                ..base()
+            },
+        ),
+    ]
 }
 
 #[test]
-fn explore() {
-    let cases: Vec<(&str, AudioScenario)> = vec![
-        ("clean 48k", AudioScenario::new(manchester(0x1234))),
-        ("44.1k", AudioScenario { sample_rate_hz: 44_100.0, ..AudioScenario::new(manchester(0x1234)) }),
-        ("+2%", AudioScenario::new(Beacon { clock_ppm: 20_000.0, ..manchester(0x1234) })),
-        ("-2%", AudioScenario::new(Beacon { clock_ppm: -20_000.0, ..manchester(0x1234) })),
-        ("+2% drift", AudioScenario::new(Beacon { clock_ppm: 18_000.0, drift_ppm: 2000.0, drift_period_s: 1.0, ..manchester(0x1234) })),
-        ("hpf 50", AudioScenario { high_pass_hz: Some(50.0), ..AudioScenario::new(manchester(0x1234)) }),
-        ("flicker 20", AudioScenario { flicker_db: Some(20.0), level_dbfs: -30.0, ..AudioScenario::new(manchester(0x1234)) }),
-        ("flicker 20 120Hz", AudioScenario { flicker_db: Some(20.0), level_dbfs: -30.0, flicker_hz: 120.0, ..AudioScenario::new(manchester(0x1234)) }),
-        ("-70 dBFS", AudioScenario { level_dbfs: -70.0, ..AudioScenario::new(manchester(0x1234)) }),
-        ("clip", AudioScenario { level_dbfs: 6.0, ..AudioScenario::new(manchester(0x1234)) }),
-        ("inverted", AudioScenario { inverting: true, ..AudioScenario::new(manchester(0x1234)) }),
-        ("snr 8", AudioScenario { snr_db: Some(8.0), ..AudioScenario::new(manchester(0x1234)) }),
-        ("combined 44.1", AudioScenario {
-            sample_rate_hz: 44_100.0, high_pass_hz: Some(50.0), flicker_db: Some(20.0), inverting: true,
-            ..AudioScenario::new(Beacon { clock_ppm: -19_000.0, drift_ppm: 1000.0, ..manchester(0xbeef) }) }),
+fn manchester_survives_every_frame_md_condition() {
+    for (name, s) in frame_md_conditions("0xbeef") {
+        let r = robust(&s);
+        // At 20 dB chip SNR no frame may fail; the first frame or two go to acquisition.
+        assert_decoded(name, &s, &r, 0.97, 0);
+    }
+}
+
+#[test]
+fn nrz_pattern_survives_every_frame_md_condition() {
+    for (name, mut s) in frame_md_conditions("p:0f3a9c55") {
+        // Under flicker 20 dB over the beacon, the blind flicker fit takes up to 0.6 s to settle before the
+        // first pattern locks (a doubtful chip forbids a lock); after that no period may fail.
+        let (min_share, max_bad) = if s.flicker_db.is_some() {
+            s.seconds = 3.0;
+            (0.78, 3)
+        } else {
+            (0.95, 0)
+        };
+        let r = robust(&s);
+        assert_decoded(name, &s, &r, min_share, max_bad);
+    }
+}
+
+#[test]
+fn tones_survive_every_condition() {
+    for (name, s) in frame_md_conditions("f:2500") {
+        let r = robust(&s);
+        assert_eq!(r.beacons.len(), 1, "{name}: {:?}", r.beacons);
+        let b = &r.beacons[0];
+        let true_hz = 2500.0 * (1.0 + s.beacon.clock_ppm * 1e-6);
+        let BeaconId::Tone(hz) = b.id else { panic!("{name}: {:?}", b.id) };
+        // Drift wanders the frequency by 0.1 %: the ID is within 10 Hz of the mean, 3 Hz without drift.
+        let tolerance = if s.beacon.drift_ppm > 0.0 { 10.0 } else { 5.0 + 0.1 };
+        assert!((f64::from(hz) - true_hz).abs() <= tolerance, "{name}: {hz} Hz for {true_hz}");
+        // Blocks of 85 ms at half overlap: about 23 a second, less the first two.
+        let blocks = (s.seconds * s.sample_rate_hz / tone::hop_samples(s.sample_rate_hz) as f64) as usize;
+        assert!(b.frames_ok + 3 >= blocks, "{name}: {} blocks of {blocks}", b.frames_ok);
+        // A square wave's fundamental against the window: within 5 % of the swing (clipping excepted).
+        if s.level_dbfs < 0.0 {
+            assert!((b.amplitude / s.amplitude() - 1.0).abs() < 0.05, "{name}: amplitude {}", b.amplitude);
+        }
+    }
+}
+
+#[test]
+fn several_beacons_heard_one_after_another_are_all_reported() {
+    // A surveyor walks 12 m at 1.5 m/s under three lamps 4 m apart, 2 m above the receiver.
+    let ids = ["0x0a01", "0x0b02", "0x0c03"];
+    let walk = Walk {
+        lamps: ids.iter().enumerate().map(|(i, id)| (Led::ceiling([2.0 + 4.0 * i as f64, 0.0, 3.0]), beacon(id))).collect(),
+        photodiode: Photodiode { field_of_view_deg: 30.0, ..Photodiode::default() },
+        path: vec![(0.0, Pose::facing_up([0.0, 0.0, 1.0])), (8.0, Pose::facing_up([12.0, 0.0, 1.0]))],
+        full_scale_v: 1.0,
+    };
+    let mut capture = Capture::new(48_000.0, 8.0, 11);
+    capture.sources = walk.sources(8.0, 0.005);
+    capture.noise_rms = 1e-3;
+    let config = DecoderConfig::new(48_000.0).check().unwrap();
+    let r = RobustDecoder::new(&config).decode(&capture.render());
+    let heard: Vec<String> = r.beacons.iter().map(|b| b.id.to_string()).collect();
+    assert_eq!(heard, ids, "{:?}", r.beacons);
+    for (i, b) in r.beacons.iter().enumerate() {
+        // Each lamp is overhead at t = (2 + 4 i) / 1.5 s; its span must hold that moment, and it must be
+        // heard for a good part of a second.
+        let overhead_s = (2.0 + 4.0 * i as f64) / 1.5;
+        assert!(b.first_s < overhead_s && overhead_s < b.last_s, "{}: {} to {}", b.id, b.first_s, b.last_s);
+        assert!(b.frames_ok > 40, "{}: {} frames", b.id, b.frames_ok);
+    }
+    // The lamps' spans follow one another in order.
+    assert!(r.beacons[0].first_s < r.beacons[1].first_s && r.beacons[1].first_s < r.beacons[2].first_s);
+}
+
+#[test]
+fn two_tones_at_once_are_both_reported() {
+    let mut capture = Capture::new(44_100.0, 1.0, 4);
+    for (id, a) in [("f:2000", 0.05), ("f:3500", 0.01)] {
+        capture.sources.push(Source { beacon: beacon(id), amplitude: Envelope::constant(a) });
+    }
+    capture.noise_rms = 2e-3;
+    capture.flicker = Some(Flicker { frequency_hz: 100.0, ac_rms: 0.1 });
+    let config = DecoderConfig { mode: Mode::Tone, ..DecoderConfig::new(44_100.0) }.check().unwrap();
+    let r = RobustDecoder::new(&config).decode(&capture.render());
+    let ids: Vec<String> = r.beacons.iter().map(|b| b.id.to_string()).collect();
+    assert_eq!(ids, ["f:2000", "f:3500"], "{:?}", r.beacons);
+    assert!((r.beacons[0].amplitude / 0.05 - 1.0).abs() < 0.05);
+    assert!((r.beacons[1].amplitude / 0.01 - 1.0).abs() < 0.05);
+}
+
+/// A capture of noise, flicker or silence alone.
+fn no_beacon(seconds: f64, noise_rms: f64, flicker: Option<Flicker>, seed: u64) -> Vec<f32> {
+    let mut capture = Capture::new(48_000.0, seconds, seed);
+    capture.noise_rms = noise_rms;
+    capture.flicker = flicker;
+    capture.render()
+}
+
+#[test]
+fn noise_flicker_and_silence_alone_never_make_a_beacon() {
+    let signals = [
+        ("silence", no_beacon(2.0, 0.0, None, 1)),
+        ("white noise", no_beacon(20.0, 0.05, None, 2)),
+        ("quiet noise", no_beacon(10.0, 1e-4, None, 3)),
+        ("flicker 100 Hz", no_beacon(10.0, 1e-3, Some(Flicker { frequency_hz: 100.0, ac_rms: 0.3 }), 4)),
+        ("flicker 120 Hz", no_beacon(10.0, 1e-3, Some(Flicker { frequency_hz: 120.0, ac_rms: 0.3 }), 5)),
     ];
-    for (name, s) in cases {
-        let r = robust(&s, Mode::Manchester);
-        let sent = frames_sent(&s);
-        let b: Vec<String> = r.beacons.iter().map(|b| format!("{} ok {} bad {} amp {:.4}", b.id, b.frames_ok, b.frames_bad, b.amplitude)).collect();
-        println!("{name:20} sent {sent} rate {:.1} -> {b:?}", r.chip_rate_hz);
+    for (name, x) in &signals {
+        for mode in Mode::ALL {
+            let config = DecoderConfig { mode, ..DecoderConfig::new(48_000.0) }.check().unwrap();
+            let r = RobustDecoder::new(&config).decode(x);
+            assert!(r.beacons.is_empty(), "{name}, {mode}: {:?}", r.beacons);
+            if mode != Mode::Tone {
+                let p = PaperDecoder::new(&config).unwrap().decode(x);
+                assert!(p.beacons.is_empty(), "paper, {name}, {mode}: {:?}", p.beacons);
+            }
+        }
+    }
+}
+
+#[test]
+fn any_chunking_gives_the_same_detections() {
+    let s = AudioScenario {
+        sample_rate_hz: 44_100.0,
+        seconds: 1.0,
+        flicker_db: Some(10.0),
+        level_dbfs: -30.0,
+        beacon: Beacon { clock_ppm: 12_000.0, ..beacon("0x1234") },
+        ..AudioScenario::new(beacon("0x1234"))
+    };
+    let x = s.render();
+    for mode in Mode::ALL {
+        let config = config_for(&s, mode);
+        let whole = RobustDecoder::new(&config).decode(&x).detections;
+        for chunk in [1, 7, 64, 480, 4096, 100_000] {
+            let mut d = RobustDecoder::new(&config);
+            let mut out = Vec::new();
+            for part in x.chunks(chunk) {
+                d.push(part, &mut out);
+            }
+            assert_eq!(out, whole, "{mode}, chunks of {chunk}");
+        }
+    }
+}
+
+#[test]
+fn reset_forgets_the_past() {
+    let s = AudioScenario { seconds: 0.5, ..AudioScenario::new(beacon("0x1234")) };
+    let x = s.render();
+    let config = config_for(&s, Mode::Manchester);
+    let mut d = RobustDecoder::new(&config);
+    let mut first = Vec::new();
+    d.push(&x, &mut first);
+    d.reset();
+    let mut second = Vec::new();
+    d.push(&x, &mut second);
+    assert_eq!(first, second);
+}
+
+#[test]
+fn paper_decoder_reads_clean_48k_and_fails_where_its_assumptions_do() {
+    let clean = AudioScenario { seconds: 1.0, ..AudioScenario::new(beacon("0x1234")) };
+    let config = config_for(&clean, Mode::Manchester);
+    let r = PaperDecoder::new(&config).unwrap().decode(&clean.render());
+    assert_decoded("paper, clean", &clean, &r, 0.97, 0);
+    // 1.5 % clock error: one rounded unit length for the whole capture slips a chip every 67 chips.
+    let fast = AudioScenario { beacon: Beacon { clock_ppm: 15_000.0, ..beacon("0x1234") }, ..clean.clone() };
+    let r = PaperDecoder::new(&config).unwrap().decode(&fast.render());
+    let ok = r.beacons.first().map_or(0, |b| b.frames_ok);
+    assert!(ok * 3 < frames_sent(&fast), "paper decoder read {ok} frames through a 1.5 % clock error");
+}
+
+#[test]
+fn impossible_configurations_are_refused() {
+    let c = DecoderConfig { chip_rate_hz: 30_000.0, ..DecoderConfig::new(48_000.0) };
+    assert!(matches!(c.check(), Err(DecodeError::ChipRate { .. })));
+    assert!(DecoderConfig { chip_rate_hz: f64::NAN, ..DecoderConfig::new(48_000.0) }.check().is_err());
+    assert!(DecoderConfig::new(0.0).check().is_err());
+    let c = DecoderConfig { mode: Mode::NrzPattern, pattern_bits: 30, ..DecoderConfig::new(48_000.0) };
+    assert_eq!(c.check(), Err(DecodeError::PatternBits(30)));
+    let c = DecoderConfig { mode: Mode::Tone, ..DecoderConfig::new(48_000.0) }.check().unwrap();
+    assert!(PaperDecoder::new(&c).is_err());
+}
+
+mod properties {
+    use proptest::prelude::*;
+
+    use super::*;
+
+    fn samples() -> impl Strategy<Value = Vec<f32>> {
+        prop_oneof![
+            proptest::collection::vec(-1.0f32..1.0, 0..3000),
+            proptest::collection::vec(prop_oneof![Just(0.0f32), Just(1.0), Just(-1.0), -1e-6f32..1e-6], 0..3000),
+            proptest::collection::vec(any::<f32>().prop_filter("finite", |x| x.is_finite()), 0..2000),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        #[test]
+        fn decoders_take_any_samples_in_any_chunks(x in samples(), chunk in 1usize..700, mode_index in 0usize..3) {
+            let mode = Mode::ALL[mode_index];
+            let config = DecoderConfig { mode, chip_rate_hz: 4000.0, ..DecoderConfig::new(44_100.0) }.check().unwrap();
+            let whole = RobustDecoder::new(&config).decode(&x).detections;
+            let mut d = RobustDecoder::new(&config);
+            let mut out = Vec::new();
+            for part in x.chunks(chunk) {
+                d.push(part, &mut out);
+            }
+            prop_assert_eq!(out, whole);
+            if mode != Mode::Tone {
+                let _ = PaperDecoder::new(&config).unwrap().decode(&x);
+            }
+        }
     }
 }

@@ -130,7 +130,7 @@ impl ToneDecoder {
     pub fn push(&mut self, samples: &[f32], out: &mut Vec<Detection>) {
         for &x in samples {
             let at = self.written as usize % self.block;
-            self.ring[at] = x;
+            self.ring[at] = if x.is_nan() { 0.0 } else { x.clamp(-super::chips::MAX_SAMPLE, super::chips::MAX_SAMPLE) };
             self.written += 1;
             if self.written == self.next_block_end {
                 self.analyse_block(out);
@@ -195,13 +195,18 @@ impl ToneDecoder {
                 self.peaks.push(Peak { frequency_hz, amplitude: c / gain, over_floor_db: 20.0 * (c / floor).log10() });
             }
         }
-        // Odd harmonics of a stronger tone are not tones of their own.
+        // Odd harmonics of a stronger tone (a square wave has them, and those above half the sample rate
+        // fold back into the band) are not tones of their own.
         let peaks = &self.peaks;
+        let fs = self.sample_rate_hz;
         let is_harmonic = |p: &Peak| {
             peaks.iter().any(|q| {
-                [3.0, 5.0].iter().any(|h| {
-                    (h * q.frequency_hz - p.frequency_hz).abs() < 0.01 * p.frequency_hz && q.amplitude > 1.5 * p.amplitude
-                })
+                q.amplitude > 1.5 * p.amplitude
+                    && (3..64).step_by(2).any(|h| {
+                        let folded = (f64::from(h) * q.frequency_hz).rem_euclid(fs);
+                        let folded = folded.min(fs - folded);
+                        (folded - p.frequency_hz).abs() < 0.005 * p.frequency_hz
+                    })
             })
         };
         let mut keep = [true; MAX_TRACKS * 2];

@@ -9,10 +9,10 @@ use std::path::Path;
 /// Errors reading or writing a WAV file.
 #[derive(Debug, thiserror::Error)]
 pub enum WavError {
-    #[error("cannot read {path}: {source}")]
-    Read { path: String, source: std::io::Error },
-    #[error("cannot write {path}: {source}")]
-    Write { path: String, source: std::io::Error },
+    #[error("cannot read ({cause}): {path}")]
+    Read { path: String, cause: std::io::Error },
+    #[error("cannot write ({cause}): {path}")]
+    Write { path: String, cause: std::io::Error },
     #[error("not a WAV file: {0}")]
     NotWav(&'static str),
     #[error("truncated WAV file: {0}")]
@@ -56,7 +56,7 @@ pub struct WavAudio {
 
 /// Reads one channel of the WAV file at `path`.
 pub fn read_wav(path: &Path, channel: usize) -> Result<WavAudio, WavError> {
-    let bytes = std::fs::read(path).map_err(|source| WavError::Read { path: path.display().to_string(), source })?;
+    let bytes = std::fs::read(path).map_err(|cause| WavError::Read { path: path.display().to_string(), cause })?;
     parse_wav(&bytes, channel)
 }
 
@@ -206,7 +206,7 @@ fn convert_channel(data: &[u8], fmt: &Fmt, channel: usize) -> Result<Vec<f32>, W
 /// Writes mono samples as a WAV file: 16-bit PCM (clipped to full scale), or 32-bit float. The file is
 /// written beside its final name and renamed over it, so a failed write leaves no half file.
 pub fn write_wav(path: &Path, samples: &[f32], sample_rate_hz: u32, format: SampleFormat) -> Result<(), WavError> {
-    let write_err = |source| WavError::Write { path: path.display().to_string(), source };
+    let write_err = |cause| WavError::Write { path: path.display().to_string(), cause };
     let bytes = encode_wav(samples, sample_rate_hz, format)?;
     let tmp = path.with_extension("wav.partial");
     let result = (|| {

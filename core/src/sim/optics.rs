@@ -130,8 +130,8 @@ mod tests {
         let pd = Photodiode::default();
         let below = channel_gain(&led, &pd, &Pose::facing_up([0.0, 0.0, 1.0]));
         let aside = channel_gain(&led, &pd, &Pose::facing_up([2.0, 0.0, 1.0]));
-        // d^2 doubles, cos(phi) = cos(psi) = 1/sqrt(2): a quarter, then halved twice more by the cosines.
-        assert!((aside / below - 0.125).abs() < 1e-9);
+        // d^2 doubles and cos(phi) = cos(psi) = 1/sqrt(2): half, then half again by the cosines.
+        assert!((aside / below - 0.25).abs() < 1e-9);
         assert_eq!(channel_gain(&led, &pd, &Pose::facing_up([0.0, 0.0, 4.0])), 0.0);
         let narrow = Led { half_power_angle_deg: 15.0, ..led };
         assert!(narrow.lambertian_order() > 19.0);

@@ -1,0 +1,52 @@
+//! The command line: one file a subcommand. Every subcommand returns `anyhow::Result`; [`run`] prints an
+//! error once, on one line, and turns it into a non-zero exit.
+
+mod decode_audio;
+mod simulate;
+
+use std::ffi::OsString;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Debug, Parser)]
+#[command(name = "lumisurvey", version, about = "Survey and debug visible-light (LED) beacons heard through a microphone input")]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Make test signals with the physical simulator.
+    #[command(subcommand)]
+    Simulate(simulate::Simulate),
+    /// Decode the beacons in a WAV recording of the photodiode.
+    DecodeAudio(decode_audio::Args),
+}
+
+/// Runs the command line given by `args` (the program name first).
+pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> ExitCode {
+    let cli = match Cli::try_parse_from(args) {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() { ExitCode::from(2) } else { ExitCode::SUCCESS };
+        }
+    };
+    let result = match cli.command {
+        Some(Command::Simulate(cmd)) => simulate::run(cmd),
+        Some(Command::DecodeAudio(args)) => decode_audio::run(&args),
+        None => {
+            println!("lumisurvey: the window is not built yet; the command line is. Try `lumisurvey --help`.");
+            Ok(())
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,140 @@
+//! A canceller of mains flicker, run on the soft chips.
+//!
+//! Other lamps flicker at twice the mains frequency with harmonics: 100, 200, .. Hz (50 Hz mains) or 120,
+//! 240, .. Hz (60 Hz mains). The canceller models the chip values as that Fourier series plus the beacon,
+//! `y_k = c + sum_h (alpha_h cos(h w t_k) + beta_h sin(h w t_k)) + data_k`, for both mains families, and fits
+//! the coefficients by least mean squares, `alpha_h += mu e_k cos(h w t_k)` with `e_k` the residual. The
+//! beacon's data is zero-mean and uncorrelated with the references, so it only adds noise to the fit; with
+//! `mu` = 0.0015 the fit averages over about 1300 chips (a third of a second at 4000 chips/s) and follows a
+//! mains frequency that wanders by a few hundredths of a percent. A term is subtracted only where it stands
+//! clear of its own estimation noise (variance about `mu var(e) / 4` a coefficient), so a capture without
+//! flicker is left as it was. The fitted flicker (not its mean, which the decoders' own baselines take) is
+//! subtracted from each chip before any decision.
+//!
+//! A beacon whose data repeats has spectral lines of its own, which a term sitting on one would fit and take
+//! away: the decoder of such beacons aids the fit with its decisions ([`FlickerCanceller::process_aided`]),
+//! so the residual holds no data.
+//!
+//! Phases come from a phasor per harmonic, advanced by each chip's own duration, so a chip clock that runs
+//! fast or slow still sees the flicker at its true frequency.
+
+/// Harmonics fitted for each mains family.
+const HARMONICS: usize = 6;
+/// The two families: 100 Hz and 120 Hz fundamentals.
+const FAMILIES_HZ: [f64; 2] = [100.0, 120.0];
+const TERMS: usize = HARMONICS * FAMILIES_HZ.len();
+const MU: f64 = 0.0015;
+/// A term is subtracted only when its fitted power stands this many times above its estimation noise.
+const SIGNIFICANCE: f64 = 16.0;
+
+/// The flicker canceller's state.
+#[derive(Debug, Clone)]
+pub(crate) struct FlickerCanceller {
+    sample_rate_hz: f64,
+    /// cos and sin of each term's phase at the current chip.
+    phasor: [(f64, f64); TERMS],
+    alpha: [f64; TERMS],
+    beta: [f64; TERMS],
+    mean: f64,
+    /// Running mean of the squared residual.
+    error_power: f64,
+    chips: u64,
+}
+
+impl FlickerCanceller {
+    pub fn new(sample_rate_hz: f64) -> Self {
+        Self {
+            sample_rate_hz,
+            phasor: [(1.0, 0.0); TERMS],
+            alpha: [0.0; TERMS],
+            beta: [0.0; TERMS],
+            mean: 0.0,
+            error_power: 0.0,
+            chips: 0,
+        }
+    }
+
+    /// Takes one chip of `value` lasting `period_samples`; returns the value with the fitted flicker removed.
+    pub fn process(&mut self, value: f64, period_samples: f64) -> f64 {
+        self.process_aided(value, period_samples, |cleaned| (cleaned, 0.0))
+    }
+
+    /// As [`Self::process`], decision-aided: `decide` gets the cleaned value and returns what it makes of it
+    /// and the beacon's part of the chip (its data, less the mean), which the fit then leaves out, so data
+    /// that repeats (and has spectral lines) is not fitted as flicker.
+    pub fn process_aided<R>(&mut self, value: f64, period_samples: f64, decide: impl FnOnce(f64) -> (R, f64)) -> R {
+        let mut fitted = 0.0;
+        let mut significant = 0.0;
+        // A larger step at first, so the fit converges within the first frames, then the steady one.
+        let mu = (0.02 * 200.0 / (200.0 + self.chips as f64)).max(MU);
+        let noise = SIGNIFICANCE * mu * self.error_power / 4.0;
+        for i in 0..TERMS {
+            let (c, s) = self.phasor[i];
+            let term = self.alpha[i] * c + self.beta[i] * s;
+            fitted += term;
+            if self.alpha[i] * self.alpha[i] + self.beta[i] * self.beta[i] > noise {
+                significant += term;
+            }
+        }
+        let (decision, data) = decide(value - significant);
+        let e = value - self.mean - fitted - data;
+        for i in 0..TERMS {
+            let (c, s) = self.phasor[i];
+            self.alpha[i] += mu * e * c;
+            self.beta[i] += mu * e * s;
+        }
+        self.mean += mu * e;
+        self.error_power += mu * (e * e - self.error_power);
+        self.advance(period_samples);
+        decision
+    }
+
+    /// Moves every phasor on by one chip.
+    fn advance(&mut self, period_samples: f64) {
+        let dt = period_samples / self.sample_rate_hz;
+        for (f, family_hz) in FAMILIES_HZ.iter().enumerate() {
+            let (step_s, step_c) = (2.0 * std::f64::consts::PI * family_hz * dt).sin_cos();
+            let (mut hc, mut hs) = (1.0, 0.0);
+            for h in 0..HARMONICS {
+                // (hc, hs) = the fundamental's step to the power h + 1
+                (hc, hs) = (hc * step_c - hs * step_s, hc * step_s + hs * step_c);
+                let (c, s) = self.phasor[f * HARMONICS + h];
+                self.phasor[f * HARMONICS + h] = (c * hc - s * hs, c * hs + s * hc);
+            }
+        }
+        self.chips += 1;
+        if self.chips % 1024 == 0 {
+            for p in &mut self.phasor {
+                let norm = (p.0 * p.0 + p.1 * p.1).sqrt();
+                *p = (p.0 / norm, p.1 / norm);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::Rng;
+
+    #[test]
+    fn removes_flicker_and_keeps_random_data() {
+        // Chips at 4000 a second, 12 samples each; flicker of 100 Hz and its 5th harmonic 10 times the
+        // data's swing; the data random +-0.5.
+        let mut c = FlickerCanceller::new(48_000.0);
+        let mut rng = Rng::new(3);
+        let mut worst: f64 = 0.0;
+        for k in 0..40_000 {
+            let t = (k as f64 + 0.5) / 4000.0;
+            let w = 2.0 * std::f64::consts::PI * 100.0 * t;
+            let flicker = 7.0 * (w + 0.3).cos() + 0.2 * (5.0 * w).sin() + 1.0;
+            let data = if rng.uniform() < 0.5 { 0.5 } else { -0.5 };
+            let out = c.process(data + flicker, 12.0);
+            if k > 20_000 {
+                // What is left is the data and the flicker's mean.
+                worst = worst.max((out - data - 1.0).abs());
+            }
+        }
+        assert!(worst < 0.2, "residual flicker {worst}");
+    }
+}
