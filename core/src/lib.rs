@@ -4,7 +4,9 @@
 //! - [`frame`]: the beacon frame format of `FRAME.md` (Manchester, sync, CRC-8, NRZ patterns, tones).
 //! - [`sim`]: the physical simulator, deterministic from a seed: beacons, optics, sound card, noise.
 //! - [`audio`]: WAV files, the paper's decoder and the production streaming decoder.
+//! - [`ber`]: frame error rates against signal strength, and the genie-aided bound.
 
 pub mod audio;
+pub mod ber;
 pub mod frame;
 pub mod sim;

@@ -18,19 +18,28 @@
 /// The largest sample magnitude the decoders take (full scale is 1).
 pub(crate) const MAX_SAMPLE: f32 = 1e6;
 
-/// The last samples of a stream, addressed by absolute sample index.
+/// The last samples of a stream, addressed by absolute sample index, with integrals over fractional
+/// intervals, `integral_a^b x = P(b) - P(a)` with `P(t) = sum_{n < floor t} x_n + (t - floor t) x_{floor t}`.
+///
+/// `P` is kept at a cursor that moves to each position asked for, summing the samples it passes (the chip
+/// clock asks in nearly increasing order, so each sample is added about once). The order of the additions
+/// depends only on the positions asked for, never on how the samples arrived, so any chunking gives the same
+/// numbers.
 #[derive(Debug, Clone)]
 pub(crate) struct SampleRing {
     buf: Vec<f32>,
     mask: usize,
     /// Samples ever written; the next sample's absolute index.
     written: u64,
+    /// The cursor: the sum of all samples before sample `cursor`.
+    cursor: u64,
+    cursor_sum: f64,
 }
 
 impl SampleRing {
     pub fn new(min_capacity: usize) -> Self {
         let capacity = min_capacity.next_power_of_two();
-        Self { buf: vec![0.0; capacity], mask: capacity - 1, written: 0 }
+        Self { buf: vec![0.0; capacity], mask: capacity - 1, written: 0, cursor: 0, cursor_sum: 0.0 }
     }
 
     pub fn capacity(&self) -> usize {
@@ -41,13 +50,24 @@ impl SampleRing {
         self.written
     }
 
-    /// Appends samples; at most `capacity` of them are kept. A sample that is not a number counts as 0, and
-    /// magnitudes are limited to [`MAX_SAMPLE`], so no sum can overflow.
+    /// Appends samples; at most `capacity` of them are kept, and the caller must not overrun the cursor's
+    /// look-back (the chip clock's reach). A sample that is not a number counts as 0, and magnitudes are
+    /// limited to [`MAX_SAMPLE`], so no sum can overflow.
     pub fn extend(&mut self, samples: &[f32]) {
-        for &x in samples {
-            let x = if x.is_nan() { 0.0 } else { x.clamp(-MAX_SAMPLE, MAX_SAMPLE) };
-            self.buf[self.written as usize & self.mask] = x;
-            self.written += 1;
+        let mut rest = samples;
+        while !rest.is_empty() {
+            let at = self.written as usize & self.mask;
+            let n = rest.len().min(self.buf.len() - at);
+            let target = &mut self.buf[at..at + n];
+            target.copy_from_slice(&rest[..n]);
+            // One vectorized look for the rare bad sample, then a fix-up only where one is.
+            if !target.iter().fold(true, |ok, x| ok & (x.abs() <= MAX_SAMPLE)) {
+                for x in target.iter_mut() {
+                    *x = if x.is_nan() { 0.0 } else { x.clamp(-MAX_SAMPLE, MAX_SAMPLE) };
+                }
+            }
+            self.written += n as u64;
+            rest = &rest[n..];
         }
     }
 
@@ -56,22 +76,44 @@ impl SampleRing {
         self.written.saturating_sub(self.buf.len() as u64) as f64
     }
 
-    /// `integral_a^b x`, for `oldest() <= a <= b <= written()`: whole samples plus the fractions at the ends.
-    pub fn integral(&self, a: f64, b: f64) -> f64 {
-        let (ia, ib) = (a.floor(), b.floor());
-        let (na, nb) = (ia as u64, ib as u64);
-        let at = |n: u64| f64::from(self.buf[n as usize & self.mask]);
-        if na == nb {
-            return (b - a) * at(na);
+    /// The sum of samples `from..to`, four accumulators wide.
+    fn sum(&self, from: u64, to: u64) -> f64 {
+        let mut acc = [0.0f32; 4];
+        let mut n = from;
+        while n + 4 <= to {
+            for (i, a) in acc.iter_mut().enumerate() {
+                *a += self.buf[(n + i as u64) as usize & self.mask];
+            }
+            n += 4;
         }
-        let mut sum = 0.0f32;
-        let mut n = na + 1;
-        while n < nb {
-            sum += self.buf[n as usize & self.mask];
+        while n < to {
+            acc[0] += self.buf[n as usize & self.mask];
             n += 1;
         }
-        let tail = if nb < self.written { (b - ib) * at(nb) } else { 0.0 };
-        f64::from(sum) + (ia + 1.0 - a) * at(na) + tail
+        f64::from((acc[0] + acc[1]) + (acc[2] + acc[3]))
+    }
+
+    /// `P(t)` for `oldest() <= t <= written()`.
+    pub fn running_sum(&mut self, t: f64) -> f64 {
+        // Positions are never negative, so truncation is the floor (and, unlike `floor`, one instruction on
+        // every x86-64).
+        let n = t as u64;
+        if n > self.cursor {
+            self.cursor_sum += self.sum(self.cursor, n);
+        } else if n < self.cursor {
+            self.cursor_sum -= self.sum(n, self.cursor);
+        }
+        self.cursor = n;
+        if n >= self.written {
+            return self.cursor_sum;
+        }
+        self.cursor_sum + (t - n as f64) * f64::from(self.buf[n as usize & self.mask])
+    }
+
+    /// `integral_a^b x`, for `oldest() <= a <= b <= written()`.
+    pub fn integral(&mut self, a: f64, b: f64) -> f64 {
+        let pa = self.running_sum(a);
+        self.running_sum(b) - pa
     }
 }
 
@@ -106,10 +148,16 @@ pub(crate) struct Chip {
 pub(crate) struct ChipClock {
     nominal: f64,
     period: f64,
+    /// Start of the next chip, and the running sum there.
     next_start: f64,
-    prev_value: Option<f64>,
+    start_sum: f64,
+    /// The previous chip's value, mid-point and running sum there.
+    prev: Option<(f64, f64, f64)>,
     /// Running mean of `(y_{k-1} - y_k)^2`.
     transition_power: f64,
+    /// The last two timing errors, newest first: the older places the next boundary, so that placing it
+    /// need not wait for the chip just read.
+    corrections: [f64; 2],
     gains: Gains,
 }
 
@@ -118,9 +166,11 @@ impl ChipClock {
         Self {
             nominal: samples_per_chip,
             period: samples_per_chip,
-            next_start: samples_per_chip,
-            prev_value: None,
+            next_start: 0.0,
+            start_sum: 0.0,
+            prev: None,
             transition_power: 0.0,
+            corrections: [0.0; 2],
             gains: ACQUIRE,
         }
     }
@@ -135,31 +185,43 @@ impl ChipClock {
     }
 
     /// The next chip, if the ring holds all the samples it needs.
-    pub fn next_chip(&mut self, ring: &SampleRing) -> Option<Chip> {
-        let (t, period) = (self.next_start, self.period);
-        let half = 0.5 * period;
-        if t + period > ring.written() as f64 || t - half < ring.oldest() {
+    ///
+    /// Chips tile the signal: chip `k` is `[b_k, b_{k+1})`, and the loop places each boundary from the
+    /// error measured two chips before, `b_{k+1} = b_k + T (1 + kp e_{k-2})`. The straddling interval of
+    /// boundary `b_k` runs between the two chips' mid-points (Gardner's mid-symbol sample), so the ring is
+    /// read at two increasing positions a chip.
+    pub fn next_chip(&mut self, ring: &mut SampleRing) -> Option<Chip> {
+        let t = self.next_start;
+        let length = self.period * (1.0 + self.gains.kp * self.corrections[1]);
+        let end = t + length;
+        if end > ring.written() as f64 {
             return None;
         }
-        let first_half = ring.integral(t, t + half);
-        let value = (first_half + ring.integral(t + half, t + period)) / period;
+        let mid = t + 0.5 * length;
+        let mid_sum = ring.running_sum(mid);
+        let end_sum = ring.running_sum(end);
+        let value = (end_sum - self.start_sum) / length;
         let mut correction = 0.0;
-        if let Some(prev) = self.prev_value {
-            let straddle = (ring.integral(t - half, t) + first_half) / period;
+        if let Some((prev, prev_mid, prev_mid_sum)) = self.prev {
+            let straddle = (mid_sum - prev_mid_sum) / (mid - prev_mid);
             let step = prev - value;
-            self.transition_power += 0.02 * (step * step - self.transition_power);
-            if self.transition_power > 1e-20 {
-                let e = (straddle - 0.5 * (prev + value)) * step / self.transition_power;
+            let power = self.transition_power + 0.02 * (step * step - self.transition_power);
+            if power > 1e-20 {
+                let e = (straddle - 0.5 * (prev + value)) * step / power;
                 if e.is_finite() {
                     correction = e.clamp(-1.0, 1.0);
                 }
             }
+            self.transition_power = power;
         }
-        self.prev_value = Some(value);
-        self.next_start = t + period * (1.0 + self.gains.kp * correction);
+        let period = self.period;
+        self.prev = Some((value, mid, mid_sum));
+        self.next_start = end;
+        self.start_sum = end_sum;
+        self.corrections = [correction, self.corrections[0]];
         let (lo, hi) = (self.nominal * (1.0 - MAX_CLOCK_ERROR), self.nominal * (1.0 + MAX_CLOCK_ERROR));
         self.period = (period * (1.0 + self.gains.ki * correction)).clamp(lo, hi);
-        Some(Chip { start: t, period, value })
+        Some(Chip { start: t, period: length, value })
     }
 }
 
@@ -220,13 +282,14 @@ mod tests {
 
     #[test]
     fn integrals_take_fractions_of_edge_samples() {
-        let mut ring = SampleRing::new(8);
+        let mut ring = SampleRing::new(16);
         ring.extend(&[1.0, 2.0, 3.0, 4.0]);
         assert!((ring.integral(0.0, 4.0) - 10.0).abs() < 1e-12);
         assert!((ring.integral(0.5, 2.25) - (0.5 + 2.0 + 0.75)).abs() < 1e-12);
         assert!((ring.integral(1.25, 1.75) - 1.0).abs() < 1e-12);
-        ring.extend(&[0.0; 10]);
-        assert_eq!(ring.oldest(), 6.0);
+        ring.extend(&[0.0; 20]);
+        assert_eq!(ring.oldest(), 8.0);
+        assert!((ring.integral(9.5, 23.0)).abs() < 1e-12);
     }
 
     #[test]

@@ -27,30 +27,38 @@ const MU: f64 = 0.0015;
 /// A term is subtracted only when its fitted power stands this many times above its estimation noise.
 const SIGNIFICANCE: f64 = 16.0;
 
+/// Chips between two updates of the fit while no term stands out: watching for flicker costs little.
+const IDLE_STRIDE: u64 = 8;
+
 /// The flicker canceller's state.
 #[derive(Debug, Clone)]
 pub(crate) struct FlickerCanceller {
     sample_rate_hz: f64,
-    /// cos and sin of each term's phase at the current chip.
-    phasor: [(f64, f64); TERMS],
     alpha: [f64; TERMS],
     beta: [f64; TERMS],
     mean: f64,
     /// Running mean of the squared residual.
     error_power: f64,
+    /// Samples since the start: the time base of the references.
+    elapsed_samples: f64,
+    /// Whether any term stood out at the last update.
+    active: bool,
     chips: u64,
+    updates: u64,
 }
 
 impl FlickerCanceller {
     pub fn new(sample_rate_hz: f64) -> Self {
         Self {
             sample_rate_hz,
-            phasor: [(1.0, 0.0); TERMS],
             alpha: [0.0; TERMS],
             beta: [0.0; TERMS],
             mean: 0.0,
             error_power: 0.0,
+            elapsed_samples: 0.0,
+            active: false,
             chips: 0,
+            updates: 0,
         }
     }
 
@@ -63,53 +71,56 @@ impl FlickerCanceller {
     /// and the beacon's part of the chip (its data, less the mean), which the fit then leaves out, so data
     /// that repeats (and has spectral lines) is not fitted as flicker.
     pub fn process_aided<R>(&mut self, value: f64, period_samples: f64, decide: impl FnOnce(f64) -> (R, f64)) -> R {
-        let mut fitted = 0.0;
-        let mut significant = 0.0;
-        // A larger step at first, so the fit converges within the first frames, then the steady one.
-        let mu = (0.02 * 200.0 / (200.0 + self.chips as f64)).max(MU);
+        let mid_samples = self.elapsed_samples + 0.5 * period_samples;
+        self.elapsed_samples += period_samples;
+        self.chips += 1;
+        if !self.active && self.chips % IDLE_STRIDE != 0 {
+            return decide(value).0;
+        }
+        let t_s = mid_samples / self.sample_rate_hz;
+        let references = references(t_s);
+        // A larger step at first, so the fit converges within the first frames, then the steady one. Idle,
+        // every update stands for IDLE_STRIDE chips.
+        let stride = if self.active { 1.0 } else { IDLE_STRIDE as f64 };
+        let mu = ((0.02 * 200.0 / (200.0 + self.updates as f64 * stride)).max(MU) * stride).min(0.05);
         let noise = SIGNIFICANCE * mu * self.error_power / 4.0;
-        for i in 0..TERMS {
-            let (c, s) = self.phasor[i];
+        let (mut fitted, mut significant, mut any) = (0.0, 0.0, false);
+        for (i, &(c, s)) in references.iter().enumerate() {
             let term = self.alpha[i] * c + self.beta[i] * s;
             fitted += term;
             if self.alpha[i] * self.alpha[i] + self.beta[i] * self.beta[i] > noise {
                 significant += term;
+                any = true;
             }
         }
         let (decision, data) = decide(value - significant);
         let e = value - self.mean - fitted - data;
-        for i in 0..TERMS {
-            let (c, s) = self.phasor[i];
+        for (i, &(c, s)) in references.iter().enumerate() {
             self.alpha[i] += mu * e * c;
             self.beta[i] += mu * e * s;
         }
         self.mean += mu * e;
-        self.error_power += mu * (e * e - self.error_power);
-        self.advance(period_samples);
+        self.error_power += mu.min(0.05) * (e * e - self.error_power);
+        self.updates += 1;
+        self.active = any;
         decision
     }
+}
 
-    /// Moves every phasor on by one chip.
-    fn advance(&mut self, period_samples: f64) {
-        let dt = period_samples / self.sample_rate_hz;
-        for (f, family_hz) in FAMILIES_HZ.iter().enumerate() {
-            let (step_s, step_c) = (2.0 * std::f64::consts::PI * family_hz * dt).sin_cos();
-            let (mut hc, mut hs) = (1.0, 0.0);
-            for h in 0..HARMONICS {
-                // (hc, hs) = the fundamental's step to the power h + 1
-                (hc, hs) = (hc * step_c - hs * step_s, hc * step_s + hs * step_c);
-                let (c, s) = self.phasor[f * HARMONICS + h];
-                self.phasor[f * HARMONICS + h] = (c * hc - s * hs, c * hs + s * hc);
-            }
-        }
-        self.chips += 1;
-        if self.chips % 1024 == 0 {
-            for p in &mut self.phasor {
-                let norm = (p.0 * p.0 + p.1 * p.1).sqrt();
-                *p = (p.0 / norm, p.1 / norm);
-            }
+/// `(cos, sin)` of every term's phase at `t_s`: one `sin_cos` a family, the harmonics by complex powers.
+fn references(t_s: f64) -> [(f64, f64); TERMS] {
+    let mut out = [(0.0, 0.0); TERMS];
+    for (f, family_hz) in FAMILIES_HZ.iter().enumerate() {
+        // The phase modulo one period keeps its precision however long the capture.
+        let cycles = (family_hz * t_s).fract();
+        let (s1, c1) = (2.0 * std::f64::consts::PI * cycles).sin_cos();
+        let (mut c, mut s) = (c1, s1);
+        for h in 0..HARMONICS {
+            out[f * HARMONICS + h] = (c, s);
+            (c, s) = (c * c1 - s * s1, c * s1 + s * c1);
         }
     }
+    out
 }
 
 #[cfg(test)]

@@ -34,6 +34,8 @@ const LEAD: u64 = 4;
 const TRAIL: u64 = 2;
 /// A frame needs this bit SNR (`mean |d| / sigma_d`) to be taken while searching.
 const ACQUIRE_MIN_SNR: f64 = 2.0;
+/// While searching, every bit's `|d_m|` must reach this share of the frame's mean.
+const ACQUIRE_MIN_BIT: f64 = 0.3;
 /// Misses in a row that end a lock.
 const MAX_MISSES: u32 = 3;
 
@@ -49,6 +51,9 @@ struct FrameRead {
     /// Noise on `d_m`.
     sigma: f64,
     confidence: f64,
+    /// The weakest bit, `min |d_m|` over the mean: near 1 for a frame read in the right place, near 0 for
+    /// one read a chip off (half its "bits" then straddle two real ones and hold equal chips).
+    weakest: f64,
 }
 
 impl FrameRead {
@@ -104,7 +109,8 @@ fn read_frame(chips: &ChipRing, j: u64) -> FrameRead {
         word = (word << 1) | u32::from(bit);
         confidence *= 1.0 - q_function(v.abs() / sigma.max(1e-30));
     }
-    FrameRead { id: check_frame_word(word), sync, amplitude, sigma, confidence }
+    let weakest = corrected.iter().map(|v| v.abs()).fold(f64::INFINITY, f64::min) / amplitude.max(1e-30);
+    FrameRead { id: check_frame_word(word), sync, amplitude, sigma, confidence, weakest }
 }
 
 /// Lagrange weights of the cubic through bit centres `-3, -1, 7, 9` (chips from the sync's start),
@@ -147,7 +153,10 @@ fn sync_chips(chips: &ChipRing, j: u64) -> [f64; 6] {
 
 /// The tail probability of the standard normal, `Q(x) = erfc(x / sqrt 2) / 2`, for `x >= 0`
 /// (Abramowitz and Stegun 7.1.26, absolute error below 1.5e-7).
-pub(crate) fn q_function(x: f64) -> f64 {
+pub fn q_function(x: f64) -> f64 {
+    if x > 8.5 {
+        return 0.0; // below 1e-17: nothing a probability of success can show
+    }
     let z = x / std::f64::consts::SQRT_2;
     let t = 1.0 / (1.0 + 0.327_591_1 * z);
     let poly = t * (0.254_829_592 + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
@@ -272,7 +281,9 @@ fn step(
             }
             let read = read_frame(chips, j);
             if let Some(id) = read.id {
-                if read.sync.abs() > 0.5 && read.snr() > ACQUIRE_MIN_SNR {
+                // A beacon repeats one frame: a reading a chip off repeats the same wrong word, which passes the
+                // CRC once in 256 beacons; every bit must be clearly Manchester to be taken.
+                if read.sync.abs() > 0.6 && read.snr() > ACQUIRE_MIN_SNR && read.weakest > ACQUIRE_MIN_BIT {
                     let first = detection(chips, j, id, &read, fs, true);
                     *state = State::Candidate { next: j + FRAME, id, first };
                 }

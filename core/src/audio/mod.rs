@@ -21,7 +21,7 @@ mod report;
 mod tone;
 pub mod wav;
 
-pub use manchester::ManchesterDecoder;
+pub use manchester::{ManchesterDecoder, q_function};
 pub use nrz::NrzDecoder;
 pub use paper::{PaperDecoder, PaperTrace};
 pub use report::{BeaconSummary, Detection, Report, amplitude_dbfs, summarize};

@@ -65,25 +65,28 @@ impl PaperDecoder {
         }
         let ones = |from: usize| ones_before[from + unit] - ones_before[from];
         let half = unit as f64 / 2.0;
-        let scores: Vec<f64> = (0..unit)
-            .map(|n| {
-                (n..)
-                    .step_by(unit)
-                    .take_while(|&i| i + unit <= samples.len())
-                    .map(|i| (f64::from(ones(i)) - half).abs())
-                    .sum()
-            })
-            .collect();
+        // Eq. 2 for every start point in one pass: interval i of start point n begins at n + i Lu, so each
+        // position belongs to the start point it is congruent to.
+        let mut scores = vec![0.0f64; unit];
+        let twice_half = unit as i64; // |S - Lu/2| = |2S - Lu| / 2, in integers
+        let mut sums = vec![0i64; unit];
+        if samples.len() >= unit {
+            let mut n = 0;
+            for from in 0..=samples.len() - unit {
+                sums[n] += (2 * i64::from(ones(from)) - twice_half).abs();
+                n = if n + 1 == unit { 0 } else { n + 1 };
+            }
+        }
+        for (score, sum) in scores.iter_mut().zip(&sums) {
+            *score = *sum as f64 / 2.0;
+        }
         let start = scores
             .iter()
             .enumerate()
             .max_by(|a, b| a.1.total_cmp(b.1).then(b.0.cmp(&a.0)))
             .map_or(0, |(n, _)| n);
-        let chips = (start..)
-            .step_by(unit)
-            .take_while(|&i| i + unit <= samples.len())
-            .map(|i| u8::from(f64::from(ones(i)) > half))
-            .collect();
+        let count = samples.len().saturating_sub(start) / unit;
+        let chips = (0..count).map(|k| u8::from(f64::from(ones(start + k * unit)) > half)).collect();
         PaperTrace { threshold, unit_samples: unit, scores, start, chips }
     }
 

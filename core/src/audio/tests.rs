@@ -215,6 +215,35 @@ fn noise_flicker_and_silence_alone_never_make_a_beacon() {
 }
 
 #[test]
+fn no_beacon_is_ever_misread_into_another() {
+    // A beacon repeats one frame, so a reading that is off repeats one wrong word; for one beacon in 256
+    // that word passes the CRC. Many IDs, clocks, flicker phases and noise: only the true ID may appear.
+    let mut rng = crate::sim::Rng::new(99);
+    for trial in 0..120 {
+        let id = 1 + (rng.next_u64() % 0xfffe) as u16;
+        let beacon = Beacon {
+            clock_ppm: rng.range(-20_000.0, 20_000.0),
+            start_chip: rng.range(0.0, 54.0),
+            ..Beacon::new(BeaconId::Manchester(id))
+        };
+        let s = AudioScenario {
+            seconds: 0.4,
+            snr_db: Some(rng.range(6.0, 25.0)),
+            flicker_db: (trial % 2 == 0).then(|| rng.range(0.0, 20.0)),
+            level_dbfs: -30.0,
+            inverting: trial % 3 == 0,
+            sample_rate_hz: if trial % 4 == 0 { 44_100.0 } else { 48_000.0 },
+            seed: trial,
+            ..AudioScenario::new(beacon)
+        };
+        let r = robust(&s);
+        for b in &r.beacons {
+            assert_eq!(b.id, s.beacon.id, "trial {trial}: {:?}", r.beacons);
+        }
+    }
+}
+
+#[test]
 fn any_chunking_gives_the_same_detections() {
     let s = AudioScenario {
         sample_rate_hz: 44_100.0,

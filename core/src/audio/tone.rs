@@ -1,6 +1,6 @@
 //! `tone` beacons: each LED a 50 % square wave at a frequency of its own, 1000 to 8000 Hz.
 //!
-//! The signal is cut into blocks of about 85 ms (a power of two of samples, half overlapping, at absolute
+//! The signal is cut into blocks of about 43 ms (a power of two of samples, back to back, at absolute
 //! positions so any chunking gives the same blocks), Hann-windowed and transformed. A peak is a beacon's
 //! tone when it stands 18 dB above the band's median (the noise floor), stands 10 dB above the spectrum at
 //! 100 and 120 Hz on either side (mains flicker is a comb of harmonics 100 or 120 Hz apart, a beacon a lone
@@ -9,7 +9,7 @@
 //! peak over the Hann window's gain at that offset, `W(delta) = sinc(delta) / (1 - delta^2)`. A square wave of
 //! on-minus-off swing `a` has a fundamental of amplitude `2a / pi`, so `a = (pi / 2) A`.
 //!
-//! A tone is reported once its frequency holds within 0.5 % over two blocks in a row (several hundred periods,
+//! A tone is reported once its frequency holds within 0.5 % over two blocks in a row (at least 85 periods,
 //! more than FRAME.md's 20), then once a block while it lasts. Several tones at once are all reported.
 
 use std::sync::Arc;
@@ -24,14 +24,14 @@ const PEAK_OVER_FLOOR_DB: f64 = 18.0;
 const PEAK_OVER_COMB_DB: f64 = 10.0;
 const MAX_TRACKS: usize = 32;
 
-/// Samples in an analysis block at `sample_rate_hz`: the power of two nearest above 80 ms.
+/// Samples in an analysis block at `sample_rate_hz`: the power of two nearest above 40 ms.
 pub(crate) fn block_samples(sample_rate_hz: f64) -> usize {
-    ((0.08 * sample_rate_hz).ceil() as usize).next_power_of_two().max(256)
+    ((0.04 * sample_rate_hz).ceil() as usize).next_power_of_two().max(256)
 }
 
-/// Samples between the starts of two blocks.
+/// Samples between the starts of two blocks: blocks follow one another without overlap.
 pub(crate) fn hop_samples(sample_rate_hz: f64) -> usize {
-    block_samples(sample_rate_hz) / 2
+    block_samples(sample_rate_hz)
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -134,7 +134,7 @@ impl ToneDecoder {
             self.written += 1;
             if self.written == self.next_block_end {
                 self.analyse_block(out);
-                self.next_block_end += (self.block / 2) as u64;
+                self.next_block_end += hop_samples(self.sample_rate_hz) as u64;
             }
         }
     }
@@ -151,7 +151,7 @@ impl ToneDecoder {
         }
         self.fft.process_with_scratch(&mut self.spectrum, &mut self.scratch);
         for (m, c) in self.magnitudes.iter_mut().zip(&self.spectrum) {
-            *m = c.norm();
+            *m = c.norm_sqr().sqrt();
         }
         self.find_peaks();
         let block_start_s = (self.written - n as u64) as f64 / self.sample_rate_hz;
@@ -176,9 +176,10 @@ impl ToneDecoder {
             let k = (hz / bin_hz).round() as usize;
             if k < 1 || k + 1 >= self.magnitudes.len() { 0.0 } else { m(k - 1).max(m(k)).max(m(k + 1)) }
         };
+        let min_peak = floor * 10f64.powf(PEAK_OVER_FLOOR_DB / 20.0);
         for k in lo..hi {
             let c = m(k);
-            if c <= m(k - 1) || c < m(k + 1) || 20.0 * (c / floor).log10() < PEAK_OVER_FLOOR_DB {
+            if c < min_peak || c <= m(k - 1) || c < m(k + 1) {
                 continue;
             }
             let (l, r) = (m(k - 1).max(1e-30).ln(), m(k + 1).max(1e-30).ln());

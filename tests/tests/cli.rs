@@ -1,0 +1,201 @@
+//! The command line end to end: `simulate audio` writes a WAV, `decode-audio` reads it back, through the
+//! built binary, and bad input is one line on stderr and a non-zero exit, never a panic.
+
+use lumisurvey_tests::{run, scratch_dir};
+use serde_json::Value;
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+fn decode_json(path: &str, extra: &[&str]) -> Value {
+    let mut args = vec!["decode-audio", path, "--json"];
+    args.extend_from_slice(extra);
+    let out = run(&args);
+    assert!(out.status.success(), "decode-audio failed: {}", text(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
+}
+
+#[test]
+fn simulate_then_decode_every_mode() {
+    let dir = scratch_dir("modes");
+    for (mode, id, extra) in [
+        ("manchester", "0xbeef", vec!["--sample-rate", "44100", "--clock-ppm", "-15000", "--hpf-hz", "30"]),
+        ("nrz-pattern", "p:0f3a9c55", vec!["--clock-ppm", "8000"]),
+        ("tone", "f:3000", vec!["--flicker-db", "10"]),
+    ] {
+        let wav = dir.join(format!("{mode}.wav"));
+        let wav = wav.to_str().unwrap();
+        let mut args = vec!["simulate", "audio", "-o", wav, "--mode", mode, "--id", id, "--seconds", "2", "--seed", "7"];
+        args.extend(extra.iter().copied());
+        let out = run(&args);
+        assert!(out.status.success(), "simulate: {}", text(&out.stderr));
+        let v = decode_json(wav, &["--mode", mode]);
+        assert_eq!(v["mode"], mode);
+        assert_eq!(v["decoder"], "robust");
+        let beacons = v["beacons"].as_array().unwrap();
+        assert_eq!(beacons.len(), 1, "{mode}: {beacons:?}");
+        assert_eq!(beacons[0]["id"], id);
+        // -20 dBFS swing by default: within 1 dB.
+        let dbfs = beacons[0]["amplitude_dbfs"].as_f64().unwrap();
+        assert!((dbfs + 20.0).abs() < 1.0, "{mode}: {dbfs} dBFS");
+        assert!(beacons[0]["frames_ok"].as_u64().unwrap() > 20);
+        for key in ["sample_rate_hz", "samples", "chip_rate_hz", "detections"] {
+            assert!(v.get(key).is_some(), "{key} missing");
+        }
+        let d = &v["detections"][0];
+        for key in ["t_s", "id", "crc_ok", "amplitude", "confidence"] {
+            assert!(d.get(key).is_some(), "detection {key} missing");
+        }
+    }
+    let manchester = decode_json(dir.join("manchester.wav").to_str().unwrap(), &[]);
+    assert_eq!(manchester["sample_rate_hz"], 44_100.0);
+    assert_eq!(manchester["samples"], 88_200);
+    let rate = manchester["chip_rate_hz"].as_f64().unwrap();
+    assert!((rate / 3940.0 - 1.0).abs() < 1e-3, "measured chip rate {rate}");
+}
+
+#[test]
+fn human_summary_names_the_beacon() {
+    let dir = scratch_dir("summary");
+    let wav = dir.join("a.wav");
+    let wav = wav.to_str().unwrap();
+    assert!(run(&["simulate", "audio", "-o", wav, "--seconds", "1"]).status.success());
+    let out = run(&["decode-audio", wav]);
+    assert!(out.status.success());
+    let s = text(&out.stdout);
+    assert!(s.contains("0x1234") && s.contains("frames ok") && s.contains("48000 Hz"), "{s}");
+    let paper = run(&["decode-audio", wav, "--decoder", "paper", "--json"]);
+    let v: Value = serde_json::from_slice(&paper.stdout).unwrap();
+    assert_eq!(v["decoder"], "paper");
+    assert_eq!(v["beacons"][0]["id"], "0x1234");
+}
+
+#[test]
+fn stereo_files_say_which_channel() {
+    let dir = scratch_dir("stereo");
+    let mono = dir.join("m.wav");
+    assert!(run(&["simulate", "audio", "-o", mono.to_str().unwrap(), "--seconds", "1"]).status.success());
+    // Make a stereo file: silence on the left, the beacon on the right.
+    let bytes = std::fs::read(&mono).unwrap();
+    let data = &bytes[44..];
+    let mut stereo = Vec::new();
+    stereo.extend_from_slice(b"RIFF");
+    stereo.extend_from_slice(&((36 + 2 * data.len()) as u32).to_le_bytes());
+    stereo.extend_from_slice(b"WAVEfmt ");
+    stereo.extend_from_slice(&16u32.to_le_bytes());
+    stereo.extend_from_slice(&1u16.to_le_bytes());
+    stereo.extend_from_slice(&2u16.to_le_bytes());
+    stereo.extend_from_slice(&48_000u32.to_le_bytes());
+    stereo.extend_from_slice(&(48_000u32 * 4).to_le_bytes());
+    stereo.extend_from_slice(&4u16.to_le_bytes());
+    stereo.extend_from_slice(&16u16.to_le_bytes());
+    stereo.extend_from_slice(b"data");
+    stereo.extend_from_slice(&((2 * data.len()) as u32).to_le_bytes());
+    for s in data.chunks_exact(2) {
+        stereo.extend_from_slice(&[0, 0]);
+        stereo.extend_from_slice(s);
+    }
+    let path = dir.join("s.wav");
+    std::fs::write(&path, stereo).unwrap();
+    let path = path.to_str().unwrap();
+    let left = run(&["decode-audio", path, "--json"]);
+    assert!(text(&left.stderr).contains("channel 0 of 2"), "{}", text(&left.stderr));
+    let v: Value = serde_json::from_slice(&left.stdout).unwrap();
+    assert!(v["beacons"].as_array().unwrap().is_empty());
+    let v = decode_json(path, &["--channel", "1"]);
+    assert_eq!(v["beacons"][0]["id"], "0x1234");
+    assert_eq!(v["channel"], 1);
+    let out = run(&["decode-audio", path, "--channel", "2"]);
+    assert!(!out.status.success());
+    assert!(text(&out.stderr).contains("channel 2"), "{}", text(&out.stderr));
+}
+
+#[test]
+fn bad_input_is_one_line_and_a_non_zero_exit() {
+    let dir = scratch_dir("bad");
+    let good = dir.join("good.wav");
+    assert!(run(&["simulate", "audio", "-o", good.to_str().unwrap(), "--seconds", "0.2"]).status.success());
+    let bytes = std::fs::read(&good).unwrap();
+    let mut cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        ("text", b"this is not audio".to_vec(), "not a WAV"),
+        ("empty", Vec::new(), "not a WAV"),
+        ("truncated", bytes[..bytes.len() / 2].to_vec(), "truncated"),
+        ("header only", bytes[..44].to_vec(), "truncated"),
+    ];
+    let mut zero = bytes[..44].to_vec();
+    zero[40..44].copy_from_slice(&0u32.to_le_bytes());
+    cases.push(("zero samples", zero, "no samples"));
+    let mut nan = bytes[..44].to_vec();
+    nan[20..22].copy_from_slice(&3u16.to_le_bytes()); // IEEE float
+    nan[34..36].copy_from_slice(&32u16.to_le_bytes());
+    nan[32..34].copy_from_slice(&4u16.to_le_bytes());
+    nan[40..44].copy_from_slice(&8u32.to_le_bytes());
+    nan.extend_from_slice(&0.5f32.to_le_bytes());
+    nan.extend_from_slice(&f32::NAN.to_le_bytes());
+    cases.push(("NaN", nan, "not a finite number"));
+    for (name, content, expect) in cases {
+        let path = dir.join(format!("{name}.wav"));
+        std::fs::write(&path, content).unwrap();
+        let out = run(&["decode-audio", path.to_str().unwrap()]);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{name}: {err}");
+        assert!(err.contains(expect), "{name}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{name}: {err}");
+        assert!(!err.contains("panicked"), "{name}: {err}");
+    }
+    let out = run(&["decode-audio", dir.join("missing.wav").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("missing.wav"));
+    let out = run(&["decode-audio", good.to_str().unwrap(), "--chip-rate", "30000"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("half the sample rate"), "{}", text(&out.stderr));
+    let out = run(&["simulate", "audio", "-o", dir.join("x.wav").to_str().unwrap(), "--chip-rate", "30000"]);
+    assert_eq!(out.status.code(), Some(1));
+    let out = run(&["simulate", "audio", "-o", dir.join("x.wav").to_str().unwrap(), "--mode", "tone", "--id", "0x1234"]);
+    assert_eq!(out.status.code(), Some(1));
+    let out = run(&["simulate", "audio", "-o", dir.join("no/such/folder/x.wav").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("cannot write"), "{}", text(&out.stderr));
+    let out = run(&["decode-audio", good.to_str().unwrap(), "--mode", "morse"]);
+    assert_eq!(out.status.code(), Some(2), "a usage error");
+}
+
+#[test]
+fn every_sample_format_decodes() {
+    let dir = scratch_dir("formats");
+    let wav = dir.join("f.wav");
+    assert!(run(&["simulate", "audio", "-o", wav.to_str().unwrap(), "--float", "--seconds", "1"]).status.success());
+    let v = decode_json(wav.to_str().unwrap(), &[]);
+    assert_eq!(v["beacons"][0]["id"], "0x1234");
+    // 8-bit and 24-bit versions of the same signal, written here from the float samples.
+    let bytes = std::fs::read(&wav).unwrap();
+    let floats: Vec<f32> = bytes[44..].chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+    for bits in [8u16, 24, 32] {
+        let width = usize::from(bits / 8);
+        let mut out = Vec::new();
+        out.extend_from_slice(b"RIFF");
+        out.extend_from_slice(&((36 + floats.len() * width) as u32).to_le_bytes());
+        out.extend_from_slice(b"WAVEfmt ");
+        out.extend_from_slice(&16u32.to_le_bytes());
+        out.extend_from_slice(&1u16.to_le_bytes());
+        out.extend_from_slice(&1u16.to_le_bytes());
+        out.extend_from_slice(&48_000u32.to_le_bytes());
+        out.extend_from_slice(&(48_000 * width as u32).to_le_bytes());
+        out.extend_from_slice(&(width as u16).to_le_bytes());
+        out.extend_from_slice(&bits.to_le_bytes());
+        out.extend_from_slice(b"data");
+        out.extend_from_slice(&((floats.len() * width) as u32).to_le_bytes());
+        for &x in &floats {
+            match bits {
+                8 => out.push(((f64::from(x) * 127.0).round() + 128.0) as u8),
+                24 => out.extend_from_slice(&(((f64::from(x) * 8_388_607.0).round() as i32).to_le_bytes()[..3])),
+                _ => out.extend_from_slice(&((f64::from(x) * 2_147_483_647.0).round() as i32).to_le_bytes()),
+            }
+        }
+        let path = dir.join(format!("i{bits}.wav"));
+        std::fs::write(&path, out).unwrap();
+        let v = decode_json(path.to_str().unwrap(), &[]);
+        assert_eq!(v["beacons"][0]["id"], "0x1234", "{bits}-bit");
+    }
+}
