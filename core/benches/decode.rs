@@ -31,7 +31,9 @@ fn decoders(c: &mut Criterion) {
         });
         if mode != Mode::Tone {
             let paper = PaperDecoder::new(&config).expect("a chip mode");
-            group.bench_function(format!("paper {mode}"), |b| b.iter(|| paper.decode(&x).detections.len()));
+            group.bench_function(format!("paper {mode}"), |b| {
+                b.iter(|| paper.decode(&x).detections.len());
+            });
         }
     }
     group.finish();

@@ -26,7 +26,9 @@ impl FrameCount {
 /// The genie's count over a capture of `beacon` (a Manchester beacon) sampled at `sample_rate_hz`.
 /// `inverted` is the amplifier's polarity, which the genie is told.
 pub fn genie_frames(samples: &[f32], sample_rate_hz: f64, beacon: &Beacon, inverted: bool) -> FrameCount {
-    let BeaconId::Manchester(id) = beacon.id else { return FrameCount::default() };
+    let BeaconId::Manchester(id) = beacon.id else {
+        return FrameCount::default();
+    };
     let word = frame_word(id);
     let duration_s = samples.len() as f64 / sample_rate_hz;
     // integral of the signal from sample 0 to position t (samples, fractional)
@@ -110,7 +112,12 @@ mod tests {
     fn genie_matches_theory_on_white_noise() {
         // Bit error probability of the chip-difference decision: Q(sqrt(2 snr)); at 6 dB chip SNR,
         // Q(sqrt(2 x 3.98)) = 2.4e-3 a bit, 1 - (1 - p)^24 = 5.6 % a frame. No filters, so the theory holds.
-        let s = AudioScenario { seconds: 30.0, snr_db: Some(6.0), high_pass_hz: None, ..AudioScenario::new(Beacon::new(BeaconId::Manchester(0x1234))) };
+        let s = AudioScenario {
+            seconds: 30.0,
+            snr_db: Some(6.0),
+            high_pass_hz: None,
+            ..AudioScenario::new(Beacon::new(BeaconId::Manchester(0x1234)))
+        };
         let mut capture = s.capture();
         capture.anti_alias_fraction = None;
         let count = genie_frames(&capture.render(), 48_000.0, &s.beacon, false);

@@ -79,10 +79,7 @@ impl fmt::Display for Mode {
 impl FromStr for Mode {
     type Err = FrameError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Self::ALL
-            .into_iter()
-            .find(|m| m.as_str() == s)
-            .ok_or_else(|| FrameError::UnknownMode(s.to_owned()))
+        Self::ALL.into_iter().find(|m| m.as_str() == s).ok_or_else(|| FrameError::UnknownMode(s.to_owned()))
     }
 }
 
@@ -156,10 +153,7 @@ impl Pattern {
 
     fn smallest_period(self) -> usize {
         let len = self.len();
-        (1..=len)
-            .filter(|p| len % p == 0)
-            .find(|&p| self.rotated(p) == self)
-            .unwrap_or(len)
+        (1..=len).filter(|p| len % p == 0).find(|&p| self.rotated(p) == self).unwrap_or(len)
     }
 }
 
@@ -259,9 +253,7 @@ impl<'de> Deserialize<'de> for BeaconId {
 
 /// CRC-8/SMBUS: polynomial 0x07, initial 0x00, no reflection, final XOR 0x00.
 pub fn crc8(bytes: &[u8]) -> u8 {
-    bytes.iter().fold(0u8, |crc, &b| {
-        (0..8).fold(crc ^ b, |c, _| if c & 0x80 != 0 { (c << 1) ^ 0x07 } else { c << 1 })
-    })
+    bytes.iter().fold(0u8, |crc, &b| (0..8).fold(crc ^ b, |c, _| if c & 0x80 != 0 { (c << 1) ^ 0x07 } else { c << 1 }))
 }
 
 /// The CRC of a Manchester frame: CRC-8 over the two ID bytes, big-endian.

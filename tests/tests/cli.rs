@@ -26,7 +26,8 @@ fn simulate_then_decode_every_mode() {
     ] {
         let wav = dir.join(format!("{mode}.wav"));
         let wav = wav.to_str().unwrap();
-        let mut args = vec!["simulate", "audio", "-o", wav, "--mode", mode, "--id", id, "--seconds", "2", "--seed", "7"];
+        let mut args =
+            vec!["simulate", "audio", "-o", wav, "--mode", mode, "--id", id, "--seconds", "2", "--seed", "7"];
         args.extend(extra.iter().copied());
         let out = run(&args);
         assert!(out.status.success(), "simulate: {}", text(&out.stderr));
@@ -152,7 +153,8 @@ fn bad_input_is_one_line_and_a_non_zero_exit() {
     assert!(text(&out.stderr).contains("half the sample rate"), "{}", text(&out.stderr));
     let out = run(&["simulate", "audio", "-o", dir.join("x.wav").to_str().unwrap(), "--chip-rate", "30000"]);
     assert_eq!(out.status.code(), Some(1));
-    let out = run(&["simulate", "audio", "-o", dir.join("x.wav").to_str().unwrap(), "--mode", "tone", "--id", "0x1234"]);
+    let out =
+        run(&["simulate", "audio", "-o", dir.join("x.wav").to_str().unwrap(), "--mode", "tone", "--id", "0x1234"]);
     assert_eq!(out.status.code(), Some(1));
     let out = run(&["simulate", "audio", "-o", dir.join("no/such/folder/x.wav").to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(1));

@@ -24,7 +24,12 @@ struct Condition {
 
 const CONDITIONS: [Condition; 2] = [
     Condition { name: "48 kHz", sample_rate_hz: 48_000.0, clock_ppm: 0.0, high_pass_hz: 10.0 },
-    Condition { name: "44.1 kHz, +1.5 % clock, 30 Hz high-pass", sample_rate_hz: 44_100.0, clock_ppm: 15_000.0, high_pass_hz: 30.0 },
+    Condition {
+        name: "44.1 kHz, +1.5 % clock, 30 Hz high-pass",
+        sample_rate_hz: 44_100.0,
+        clock_ppm: 15_000.0,
+        high_pass_hz: 30.0,
+    },
 ];
 
 fn scenario(c: &Condition, snr_db: f64, seed: u64) -> AudioScenario {
@@ -64,20 +69,22 @@ fn frame_error_rate_sweep() {
         for (si, &snr) in snrs.iter().enumerate() {
             let counts = measure(&scenario(c, snr, 1000 * ci as u64 + si as u64));
             for (d, count) in counts.iter().enumerate() {
-                writeln!(csv, "{},{snr},{},{},{},{:.6}", c.name, DECODERS[d], count.sent, count.errors, count.rate()).unwrap();
+                writeln!(csv, "{},{snr},{},{},{},{:.6}", c.name, DECODERS[d], count.sent, count.errors, count.rate())
+                    .unwrap();
                 per_decoder[d].push((snr, count.rate()));
             }
         }
         let at = |d: usize| snr_at_rate(&per_decoder[d], 1e-2);
         let (robust, genie) = (at(1), at(2));
+        let db = |v: Option<f64>| v.map_or_else(|| "not reached".to_owned(), |v| format!("{v:.2} dB"));
         writeln!(
             summary,
-            "{}: FER 1e-2 at paper {:?} dB, robust {:?} dB, genie {:?} dB; robust - genie = {:?} dB",
+            "{}: FER 1e-2 at paper {}, robust {}, genie {}; robust - genie = {}",
             c.name,
-            at(0).map(|v| (v * 100.0).round() / 100.0),
-            robust.map(|v| (v * 100.0).round() / 100.0),
-            genie.map(|v| (v * 100.0).round() / 100.0),
-            robust.zip(genie).map(|(r, g)| ((r - g) * 100.0).round() / 100.0),
+            db(at(0)),
+            db(robust),
+            db(genie),
+            db(robust.zip(genie).map(|(r, g)| r - g)),
         )
         .unwrap();
         let gap = robust.zip(genie).map(|(r, g)| r - g);
@@ -148,10 +155,24 @@ fn no_frame_errors_at_20_db_in_any_condition() {
         mk("96 kHz", AudioScenario { sample_rate_hz: 96_000.0, ..AudioScenario::new(base(0.0)) }),
         mk("clock +2 %", AudioScenario::new(base(20_000.0))),
         mk("clock -2 %", AudioScenario::new(base(-20_000.0))),
-        mk("clock +1.8 % drifting 0.2 %", AudioScenario::new(Beacon { drift_ppm: 2_000.0, drift_period_s: 5.0, ..base(18_000.0) })),
+        mk(
+            "clock +1.8 % drifting 0.2 %",
+            AudioScenario::new(Beacon { drift_ppm: 2_000.0, drift_period_s: 5.0, ..base(18_000.0) }),
+        ),
         mk("AC coupling 50 Hz", AudioScenario { high_pass_hz: Some(50.0), ..AudioScenario::new(base(0.0)) }),
-        mk("flicker 100 Hz +20 dB", AudioScenario { flicker_db: Some(20.0), level_dbfs: -30.0, ..AudioScenario::new(base(0.0)) }),
-        mk("flicker 120 Hz +20 dB", AudioScenario { flicker_db: Some(20.0), flicker_hz: 120.0, level_dbfs: -30.0, ..AudioScenario::new(base(0.0)) }),
+        mk(
+            "flicker 100 Hz +20 dB",
+            AudioScenario { flicker_db: Some(20.0), level_dbfs: -30.0, ..AudioScenario::new(base(0.0)) },
+        ),
+        mk(
+            "flicker 120 Hz +20 dB",
+            AudioScenario {
+                flicker_db: Some(20.0),
+                flicker_hz: 120.0,
+                level_dbfs: -30.0,
+                ..AudioScenario::new(base(0.0))
+            },
+        ),
         mk("-70 dBFS", AudioScenario { level_dbfs: -70.0, ..AudioScenario::new(base(0.0)) }),
         mk("full scale", AudioScenario { level_dbfs: 0.0, ..AudioScenario::new(base(0.0)) }),
         mk("inverting amplifier", AudioScenario { inverting: true, ..AudioScenario::new(base(0.0)) }),

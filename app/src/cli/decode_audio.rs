@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::{Args as ClapArgs, ValueEnum};
-use lumisurvey_core::audio::wav::read_wav;
+use lumisurvey_core::audio::wav::WavReader;
 use lumisurvey_core::audio::{DecoderConfig, PaperDecoder, Report, RobustDecoder};
 use lumisurvey_core::frame::{DEFAULT_CHIP_RATE_HZ, DEFAULT_PATTERN_BITS, Mode};
 use serde::Serialize;
@@ -52,7 +52,8 @@ struct JsonReport<'a> {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let wav = read_wav(&args.file, args.channel)?;
+    let mut reader = WavReader::open(&args.file, args.channel)?;
+    let wav = *reader.info();
     if wav.channels > 1 {
         eprintln!("note: decoding channel {} of {} (choose with --channel N)", wav.channel, wav.channels);
     }
@@ -65,8 +66,22 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     }
     .check()?;
     let report = match args.decoder {
-        DecoderKind::Robust => RobustDecoder::new(&config).decode(&wav.samples),
-        DecoderKind::Paper => PaperDecoder::new(&config)?.decode(&wav.samples),
+        DecoderKind::Robust => {
+            // Streamed a block at a time: memory stays small however long the file.
+            let mut decoder = RobustDecoder::new(&config);
+            let (mut detections, mut block, mut samples) = (Vec::new(), Vec::with_capacity(1 << 16), 0);
+            loop {
+                block.clear();
+                let n = reader.read_into(&mut block, 1 << 16)?;
+                if n == 0 {
+                    break;
+                }
+                samples += n;
+                decoder.push(&block, &mut detections);
+            }
+            decoder.report(samples, detections)
+        }
+        DecoderKind::Paper => PaperDecoder::new(&config)?.decode(&reader.read_all()?.samples),
     };
     if args.json {
         let json = JsonReport { report: &report, channel: wav.channel, channels: wav.channels };

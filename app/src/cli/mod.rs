@@ -10,7 +10,11 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 #[derive(Debug, Parser)]
-#[command(name = "lumisurvey", version, about = "Survey and debug visible-light (LED) beacons heard through a microphone input")]
+#[command(
+    name = "lumisurvey",
+    version,
+    about = "Survey and debug visible-light (LED) beacons heard through a microphone input"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,

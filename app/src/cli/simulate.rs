@@ -95,7 +95,9 @@ fn audio(args: &AudioArgs) -> anyhow::Result<()> {
         _ => args.chip_rate,
     };
     if !(rate.is_finite() && rate > 0.0 && rate <= fs / 2.0) {
-        bail!("a chip rate of {rate} chips/s is impossible at {fs} Hz: it must be positive and at most half the sample rate");
+        bail!(
+            "a chip rate of {rate} chips/s is impossible at {fs} Hz: it must be positive and at most half the sample rate"
+        );
     }
     if id.mode() != Mode::Tone && !(CHIP_RATE_RANGE_HZ.0..=CHIP_RATE_RANGE_HZ.1).contains(&args.chip_rate) {
         log::warn!("--chip-rate {} is outside FRAME.md's 1000 to 8000 chips/s", args.chip_rate);

@@ -71,11 +71,6 @@ impl SampleRing {
         }
     }
 
-    /// The oldest absolute position still held.
-    pub fn oldest(&self) -> f64 {
-        self.written.saturating_sub(self.buf.len() as u64) as f64
-    }
-
     /// The sum of samples `from..to`, four accumulators wide.
     fn sum(&self, from: u64, to: u64) -> f64 {
         let mut acc = [0.0f32; 4];
@@ -93,7 +88,8 @@ impl SampleRing {
         f64::from((acc[0] + acc[1]) + (acc[2] + acc[3]))
     }
 
-    /// `P(t)` for `oldest() <= t <= written()`.
+    /// `P(t)` for `t <= written()`, with every sample between the cursor and `t` still in the ring (the
+    /// chip clock reads at most its reach behind the newest sample, and [`feed`] never overruns that).
     pub fn running_sum(&mut self, t: f64) -> f64 {
         // Positions are never negative, so truncation is the floor (and, unlike `floor`, one instruction on
         // every x86-64).
@@ -110,7 +106,8 @@ impl SampleRing {
         self.cursor_sum + (t - n as f64) * f64::from(self.buf[n as usize & self.mask])
     }
 
-    /// `integral_a^b x`, for `oldest() <= a <= b <= written()`.
+    /// `integral_a^b x`, for `a <= b <= written()` with `a` still in the ring.
+    #[cfg(test)]
     pub fn integral(&mut self, a: f64, b: f64) -> f64 {
         let pa = self.running_sum(a);
         self.running_sum(b) - pa
@@ -287,9 +284,8 @@ mod tests {
         assert!((ring.integral(0.0, 4.0) - 10.0).abs() < 1e-12);
         assert!((ring.integral(0.5, 2.25) - (0.5 + 2.0 + 0.75)).abs() < 1e-12);
         assert!((ring.integral(1.25, 1.75) - 1.0).abs() < 1e-12);
-        ring.extend(&[0.0; 20]);
-        assert_eq!(ring.oldest(), 8.0);
-        assert!((ring.integral(9.5, 23.0)).abs() < 1e-12);
+        ring.extend(&[0.0; 10]);
+        assert!((ring.integral(9.5, 14.0)).abs() < 1e-12);
     }
 
     #[test]
@@ -298,12 +294,14 @@ mod tests {
         // the true period, 11.025 / 1.015 samples.
         let true_period = 11.025 / 1.015;
         let x: Vec<f32> = (0..40_000)
-            .map(|n| if ((n as f64 + 0.5) / true_period).floor() as i64 % 3 == 0 { 1.0 } else { -0.2 })
+            .map(|n| if ((f64::from(n) + 0.5) / true_period).floor() as i64 % 3 == 0 { 1.0 } else { -0.2 })
             .collect();
         let mut ring = SampleRing::new(1024);
         let mut clock = ChipClock::new(11.025);
         let mut periods = Vec::new();
-        feed(&mut ring, &mut clock, &x, |chip, _| periods.push(chip.period));
+        feed(&mut ring, &mut clock, &x, |chip, _| {
+            periods.push(chip.period);
+        });
         let settled = &periods[periods.len() - 500..];
         let mean = settled.iter().sum::<f64>() / settled.len() as f64;
         assert!((mean - true_period).abs() / true_period < 5e-4, "{mean} vs {true_period}");

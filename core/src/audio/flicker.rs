@@ -136,7 +136,7 @@ mod tests {
         let mut rng = Rng::new(3);
         let mut worst: f64 = 0.0;
         for k in 0..40_000 {
-            let t = (k as f64 + 0.5) / 4000.0;
+            let t = (f64::from(k) + 0.5) / 4000.0;
             let w = 2.0 * std::f64::consts::PI * 100.0 * t;
             let flicker = 7.0 * (w + 0.3).cos() + 0.2 * (5.0 * w).sin() + 1.0;
             let data = if rng.uniform() < 0.5 { 0.5 } else { -0.5 };

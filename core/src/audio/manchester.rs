@@ -93,10 +93,9 @@ fn read_frame(chips: &ChipRing, j: u64) -> FrameRead {
     let sync_after = y(j + FRAME) + y(j + FRAME + 1) - polarity * interior_amplitude;
     corrected[0] = d[0] + (s[1] - sync_before) / 8.0;
     corrected[last] = d[last] + (sync_after - s[last - 1]) / 8.0;
-    let residual_power = (1..last - 1)
-        .map(|m| (s[m - 1] - 3.0 * s[m] + 3.0 * s[m + 1] - s[m + 2]).powi(2))
-        .sum::<f64>()
-        / (last - 2) as f64;
+    let residual_power =
+        (1..last - 1).map(|m| (s[m - 1] - 3.0 * s[m] + 3.0 * s[m + 1] - s[m + 2]).powi(2)).sum::<f64>()
+            / (last - 2) as f64;
     let sigma = (residual_power / 20.0).sqrt();
     let amplitude = corrected.iter().map(|v| v.abs()).sum::<f64>() / MANCHESTER_FRAME_BITS as f64;
     let sync = sync_sum / (3.0 * amplitude).max(1e-30);
@@ -159,7 +158,8 @@ pub fn q_function(x: f64) -> f64 {
     }
     let z = x / std::f64::consts::SQRT_2;
     let t = 1.0 / (1.0 + 0.327_591_1 * z);
-    let poly = t * (0.254_829_592 + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
+    let poly =
+        t * (0.254_829_592 + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
     0.5 * poly * (-z * z).exp()
 }
 
@@ -339,4 +339,3 @@ mod tests {
         }
     }
 }
-

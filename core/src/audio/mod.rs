@@ -34,7 +34,9 @@ use crate::frame::{CHIP_RATE_RANGE_HZ, DEFAULT_CHIP_RATE_HZ, DEFAULT_PATTERN_BIT
 pub enum DecodeError {
     #[error("sample rate {0} Hz is not a positive number")]
     SampleRate(f64),
-    #[error("chip rate {chip_rate_hz} chips/s is impossible at {sample_rate_hz} Hz: it must be positive and at most half the sample rate")]
+    #[error(
+        "chip rate {chip_rate_hz} chips/s is impossible at {sample_rate_hz} Hz: it must be positive and at most half the sample rate"
+    )]
     ChipRate { chip_rate_hz: f64, sample_rate_hz: f64 },
     #[error("pattern length {0} is not a multiple of 4 from 8 to 64")]
     PatternBits(usize),
@@ -120,7 +122,9 @@ impl RobustDecoder {
         let c = config.get();
         match c.mode {
             Mode::Manchester => Self::Manchester(ManchesterDecoder::new(c.sample_rate_hz, c.chip_rate_hz)),
-            Mode::NrzPattern => Self::NrzPattern(NrzDecoder::new(c.sample_rate_hz, c.chip_rate_hz, c.pattern_bits, c.inverted)),
+            Mode::NrzPattern => {
+                Self::NrzPattern(NrzDecoder::new(c.sample_rate_hz, c.chip_rate_hz, c.pattern_bits, c.inverted))
+            }
             Mode::Tone => Self::Tone(ToneDecoder::new(c.sample_rate_hz, c.inverted)),
         }
     }
@@ -155,8 +159,12 @@ impl RobustDecoder {
     pub fn decode(mut self, samples: &[f32]) -> Report {
         let mut detections = Vec::new();
         self.push(samples, &mut detections);
-        let config = self.config();
-        build_report(&config, samples.len(), "robust", self.chip_rate_hz(), detections)
+        self.report(samples.len(), detections)
+    }
+
+    /// The report of a stream of `samples` samples that gave `detections`.
+    pub fn report(&self, samples: usize, detections: Vec<Detection>) -> Report {
+        build_report(&self.config(), samples, "robust", self.chip_rate_hz(), detections)
     }
 
     fn config(&self) -> ValidConfig {

@@ -147,7 +147,9 @@ impl PatternTracker {
             return;
         }
         self.last_period(scratch);
-        let Ok(pattern) = Pattern::from_chips(scratch) else { return };
+        let Ok(pattern) = Pattern::from_chips(scratch) else {
+            return;
+        };
         let id = BeaconId::Pattern(pattern);
         // The three agreeing periods are three good frames.
         let mut detections = [self.detection(id, true), self.detection(id, true), self.detection(id, true)];
@@ -267,7 +269,18 @@ impl NrzDecoder {
 
     pub fn push(&mut self, samples: &[f32], out: &mut Vec<Detection>) {
         let Self {
-            ring, clock, chips, baseline, flicker, tracker, scratch, sample_rate_hz, inverted, period_sum, period_count, ..
+            ring,
+            clock,
+            chips,
+            baseline,
+            flicker,
+            tracker,
+            scratch,
+            sample_rate_hz,
+            inverted,
+            period_sum,
+            period_count,
+            ..
         } = self;
         let fs = *sample_rate_hz;
         let sign = if *inverted { -1.0 } else { 1.0 };

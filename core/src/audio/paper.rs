@@ -80,11 +80,8 @@ impl PaperDecoder {
         for (score, sum) in scores.iter_mut().zip(&sums) {
             *score = *sum as f64 / 2.0;
         }
-        let start = scores
-            .iter()
-            .enumerate()
-            .max_by(|a, b| a.1.total_cmp(b.1).then(b.0.cmp(&a.0)))
-            .map_or(0, |(n, _)| n);
+        let start =
+            scores.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1).then(b.0.cmp(&a.0))).map_or(0, |(n, _)| n);
         let count = samples.len().saturating_sub(start) / unit;
         let chips = (0..count).map(|k| u8::from(f64::from(ones(start + k * unit)) > half)).collect();
         PaperTrace { threshold, unit_samples: unit, scores, start, chips }
@@ -115,7 +112,13 @@ impl PaperDecoder {
                 let (mut out, mut scratch) = (Vec::new(), Vec::new());
                 for (k, &chip) in trace.chips.iter().enumerate() {
                     let chip = chip ^ u8::from(c.inverted);
-                    let info = ChipInfo { start_s: chip_time(k), chip_rate_hz: rate, amplitude: 0.0, reliability: 1.0, margin: 0.5 };
+                    let info = ChipInfo {
+                        start_s: chip_time(k),
+                        chip_rate_hz: rate,
+                        amplitude: 0.0,
+                        reliability: 1.0,
+                        margin: 0.5,
+                    };
                     tracker.push(chip, info, true, &mut scratch, &mut out);
                 }
                 for d in &mut out {
@@ -128,7 +131,8 @@ impl PaperDecoder {
             _ => {
                 let normal = manchester_frames(&trace.chips, false);
                 let inverted = manchester_frames(&trace.chips, true);
-                let (frames, inv) = if count_good(&inverted) > count_good(&normal) { (inverted, true) } else { (normal, false) };
+                let (frames, inv) =
+                    if count_good(&inverted) > count_good(&normal) { (inverted, true) } else { (normal, false) };
                 frames
                     .into_iter()
                     .map(|(k, id, ok)| Detection {

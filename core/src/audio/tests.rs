@@ -53,7 +53,11 @@ fn assert_decoded(name: &str, s: &AudioScenario, r: &Report, min_share: f64, max
     }
     if s.beacon.id.mode() != Mode::Tone {
         let true_rate = s.beacon.true_chip_rate_hz();
-        assert!((r.chip_rate_hz / true_rate - 1.0).abs() < 1e-3, "{name}: chip rate {} for {true_rate}", r.chip_rate_hz);
+        assert!(
+            (r.chip_rate_hz / true_rate - 1.0).abs() < 1e-3,
+            "{name}: chip rate {} for {true_rate}",
+            r.chip_rate_hz
+        );
     }
 }
 
@@ -73,7 +77,10 @@ fn frame_md_conditions(id: &str) -> Vec<(&'static str, AudioScenario)> {
         ("AC coupling 50 Hz", AudioScenario { high_pass_hz: Some(50.0), ..base() }),
         ("AC coupling 5 Hz", AudioScenario { high_pass_hz: Some(5.0), ..base() }),
         ("flicker 100 Hz +20 dB", AudioScenario { flicker_db: Some(20.0), level_dbfs: -30.0, ..base() }),
-        ("flicker 120 Hz +20 dB", AudioScenario { flicker_db: Some(20.0), flicker_hz: 120.0, level_dbfs: -30.0, ..base() }),
+        (
+            "flicker 120 Hz +20 dB",
+            AudioScenario { flicker_db: Some(20.0), flicker_hz: 120.0, level_dbfs: -30.0, ..base() },
+        ),
         ("-70 dBFS", AudioScenario { level_dbfs: -70.0, ..base() }),
         ("full scale", AudioScenario { level_dbfs: 0.0, ..base() }),
         ("clipped 6 dB over", AudioScenario { level_dbfs: 6.0, ..base() }),
@@ -145,7 +152,11 @@ fn several_beacons_heard_one_after_another_are_all_reported() {
     // A surveyor walks 12 m at 1.5 m/s under three lamps 4 m apart, 2 m above the receiver.
     let ids = ["0x0a01", "0x0b02", "0x0c03"];
     let walk = Walk {
-        lamps: ids.iter().enumerate().map(|(i, id)| (Led::ceiling([2.0 + 4.0 * i as f64, 0.0, 3.0]), beacon(id))).collect(),
+        lamps: ids
+            .iter()
+            .enumerate()
+            .map(|(i, id)| (Led::ceiling([2.0 + 4.0 * i as f64, 0.0, 3.0]), beacon(id)))
+            .collect(),
         photodiode: Photodiode { field_of_view_deg: 30.0, ..Photodiode::default() },
         path: vec![(0.0, Pose::facing_up([0.0, 0.0, 1.0])), (8.0, Pose::facing_up([12.0, 0.0, 1.0]))],
         full_scale_v: 1.0,

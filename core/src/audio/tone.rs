@@ -226,10 +226,8 @@ impl ToneDecoder {
             t.matched = false;
         }
         for peak in &self.peaks {
-            let close = self
-                .tracks
-                .iter()
-                .position(|t| (t.frequency_hz - peak.frequency_hz).abs() < 0.015 * peak.frequency_hz);
+            let close =
+                self.tracks.iter().position(|t| (t.frequency_hz - peak.frequency_hz).abs() < 0.015 * peak.frequency_hz);
             let index = match close {
                 Some(i) => {
                     let t = &mut self.tracks[i];

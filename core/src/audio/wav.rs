@@ -43,6 +43,18 @@ impl std::fmt::Display for SampleFormat {
     }
 }
 
+/// What a WAV file's header says.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct WavInfo {
+    pub sample_rate_hz: u32,
+    pub channels: usize,
+    /// The channel being read.
+    pub channel: usize,
+    pub format: SampleFormat,
+    /// Sample frames (one sample of every channel) in the file.
+    pub frames: u64,
+}
+
 /// One channel of a WAV file, and what the file held.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WavAudio {
@@ -54,10 +66,14 @@ pub struct WavAudio {
     pub samples: Vec<f32>,
 }
 
-/// Reads one channel of the WAV file at `path`.
+/// Reads one channel of the WAV file at `path`, whole.
 pub fn read_wav(path: &Path, channel: usize) -> Result<WavAudio, WavError> {
-    let bytes = std::fs::read(path).map_err(|cause| WavError::Read { path: path.display().to_string(), cause })?;
-    parse_wav(&bytes, channel)
+    WavReader::open(path, channel)?.read_all()
+}
+
+/// Parses a WAV file held in memory and returns channel `channel`.
+pub fn parse_wav(bytes: &[u8], channel: usize) -> Result<WavAudio, WavError> {
+    WavReader::new(std::io::Cursor::new(bytes), channel, "<memory>")?.read_all()
 }
 
 fn u16_at(b: &[u8], at: usize) -> u16 {
@@ -68,6 +84,7 @@ fn u32_at(b: &[u8], at: usize) -> u32 {
     u32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]])
 }
 
+#[derive(Debug, Clone, Copy)]
 struct Fmt {
     format: SampleFormat,
     channels: usize,
@@ -111,96 +128,161 @@ fn parse_fmt(body: &[u8]) -> Result<Fmt, WavError> {
     Ok(Fmt { format, channels, sample_rate_hz, block_align })
 }
 
-/// Parses a WAV file held in memory and returns channel `channel`.
-pub fn parse_wav(bytes: &[u8], channel: usize) -> Result<WavAudio, WavError> {
-    if bytes.len() < 12 || &bytes[0..4] != b"RIFF" {
-        return Err(WavError::NotWav("it does not start with RIFF"));
-    }
-    if &bytes[8..12] != b"WAVE" {
-        return Err(WavError::NotWav("its RIFF type is not WAVE"));
-    }
-    let mut at = 12;
-    let mut fmt = None;
-    let mut data = None;
-    while at + 8 <= bytes.len() {
-        let id = &bytes[at..at + 4];
-        let declared = u32_at(bytes, at + 4);
-        let body_start = at + 8;
-        let remaining = bytes.len() - body_start;
-        if id == b"data" {
-            // 0xffffffff is what a recorder writes while it streams: the data runs to the end of the file.
-            let len = if declared == u32::MAX { remaining } else { declared as usize };
-            if len > remaining {
-                return Err(WavError::Truncated(format!(
-                    "the data chunk declares {len} bytes but the file holds {remaining}"
-                )));
-            }
-            data = Some(&bytes[body_start..body_start + len]);
-            if fmt.is_some() {
-                break;
-            }
-        } else {
-            let len = declared as usize;
-            if len > remaining {
-                return Err(WavError::Truncated(format!(
-                    "the {} chunk declares {len} bytes but the file holds {remaining}",
-                    String::from_utf8_lossy(id)
-                )));
-            }
-            if id == b"fmt " {
-                fmt = Some(parse_fmt(&bytes[body_start..body_start + len])?);
-                if data.is_some() {
-                    break;
-                }
-            }
-        }
-        at = body_start + declared as usize + (declared as usize & 1);
-    }
-    let fmt = fmt.ok_or(WavError::NotWav("it has no fmt chunk"))?;
-    let data = data.ok_or(WavError::Truncated("it has no data chunk".into()))?;
-    if channel >= fmt.channels {
-        return Err(WavError::NoSuchChannel { channel, channels: fmt.channels });
-    }
-    if data.len() % fmt.block_align != 0 {
-        return Err(WavError::Truncated(format!(
-            "the data chunk ends inside a sample frame ({} bytes, frames of {})",
-            data.len(),
-            fmt.block_align
-        )));
-    }
-    let frames = data.len() / fmt.block_align;
-    if frames == 0 {
-        return Err(WavError::Empty);
-    }
-    let samples = convert_channel(data, &fmt, channel)?;
-    Ok(WavAudio {
-        sample_rate_hz: fmt.sample_rate_hz,
-        channels: fmt.channels,
-        channel,
-        format: fmt.format,
-        samples,
-    })
+/// Sample frames read at a time by [`WavReader::read_all`].
+const READ_FRAMES: usize = 1 << 16;
+
+/// A WAV file read a block at a time: the header is checked against the file's length when it opens, so a
+/// truncated file fails before any sample is decoded, and memory stays small however long the file.
+#[derive(Debug)]
+pub struct WavReader<R> {
+    source: R,
+    name: String,
+    fmt: Fmt,
+    info: WavInfo,
+    /// Sample frames not yet read.
+    remaining: u64,
+    bytes: Vec<u8>,
 }
 
-fn convert_channel(data: &[u8], fmt: &Fmt, channel: usize) -> Result<Vec<f32>, WavError> {
-    let width = fmt.block_align / fmt.channels;
-    let offset = channel * width;
-    let frames = data.chunks_exact(fmt.block_align).map(|frame| &frame[offset..offset + width]);
-    let samples: Vec<f32> = match fmt.format {
-        SampleFormat::Int(8) => frames.map(|s| (f32::from(s[0]) - 128.0) / 128.0).collect(),
-        SampleFormat::Int(16) => frames.map(|s| f32::from(i16::from_le_bytes([s[0], s[1]])) / 32_768.0).collect(),
-        SampleFormat::Int(24) => frames
-            .map(|s| (i32::from_le_bytes([0, s[0], s[1], s[2]]) >> 8) as f32 / 8_388_608.0)
-            .collect(),
-        SampleFormat::Int(_) => frames
-            .map(|s| (f64::from(i32::from_le_bytes([s[0], s[1], s[2], s[3]])) / 2_147_483_648.0) as f32)
-            .collect(),
-        SampleFormat::Float32 => frames.map(|s| f32::from_le_bytes([s[0], s[1], s[2], s[3]])).collect(),
-    };
-    if let Some(index) = samples.iter().position(|s| !s.is_finite()) {
-        return Err(WavError::NonFinite { index, channel, value: samples[index] });
+impl WavReader<std::io::BufReader<std::fs::File>> {
+    /// Opens the WAV file at `path` to read channel `channel`.
+    pub fn open(path: &Path, channel: usize) -> Result<Self, WavError> {
+        let read_err = |cause| WavError::Read { path: path.display().to_string(), cause };
+        let file = std::fs::File::open(path).map_err(read_err)?;
+        Self::new(std::io::BufReader::with_capacity(1 << 16, file), channel, &path.display().to_string())
     }
-    Ok(samples)
+}
+
+impl<R: std::io::Read + std::io::Seek> WavReader<R> {
+    /// Reads the header of the WAV file in `source` (named `name` in errors) to read channel `channel`.
+    pub fn new(mut source: R, channel: usize, name: &str) -> Result<Self, WavError> {
+        let io = |cause| WavError::Read { path: name.to_owned(), cause };
+        let file_len = source.seek(std::io::SeekFrom::End(0)).map_err(io)?;
+        source.seek(std::io::SeekFrom::Start(0)).map_err(io)?;
+        let mut riff = [0u8; 12];
+        if file_len < 12 || source.read_exact(&mut riff).is_err() || &riff[0..4] != b"RIFF" {
+            return Err(WavError::NotWav("it does not start with RIFF"));
+        }
+        if &riff[8..12] != b"WAVE" {
+            return Err(WavError::NotWav("its RIFF type is not WAVE"));
+        }
+        let (mut fmt, mut data) = (None, None);
+        let mut at = 12u64;
+        while at + 8 <= file_len && (fmt.is_none() || data.is_none()) {
+            let mut header = [0u8; 8];
+            source.seek(std::io::SeekFrom::Start(at)).map_err(io)?;
+            source.read_exact(&mut header).map_err(io)?;
+            let declared = u64::from(u32_at(&header, 4));
+            let body_start = at + 8;
+            let remaining = file_len - body_start;
+            let id = &header[0..4];
+            if id == b"data" {
+                // 0xffffffff is what a recorder writes while it streams: the data runs to the end of the file.
+                let len = if declared == u64::from(u32::MAX) { remaining } else { declared };
+                if len > remaining {
+                    return Err(WavError::Truncated(format!(
+                        "the data chunk declares {len} bytes but the file holds {remaining}"
+                    )));
+                }
+                data = Some((body_start, len));
+            } else {
+                if declared > remaining {
+                    return Err(WavError::Truncated(format!(
+                        "the {} chunk declares {declared} bytes but the file holds {remaining}",
+                        String::from_utf8_lossy(id)
+                    )));
+                }
+                if id == b"fmt " {
+                    if declared > 1 << 16 {
+                        return Err(WavError::NotWav("its fmt chunk is implausibly long"));
+                    }
+                    let mut body = vec![0u8; declared as usize];
+                    source.read_exact(&mut body).map_err(io)?;
+                    fmt = Some(parse_fmt(&body)?);
+                }
+            }
+            at = body_start + declared + (declared & 1);
+        }
+        let fmt = fmt.ok_or(WavError::NotWav("it has no fmt chunk"))?;
+        let (data_start, data_len) = data.ok_or_else(|| WavError::Truncated("it has no data chunk".into()))?;
+        if channel >= fmt.channels {
+            return Err(WavError::NoSuchChannel { channel, channels: fmt.channels });
+        }
+        if data_len % fmt.block_align as u64 != 0 {
+            return Err(WavError::Truncated(format!(
+                "the data chunk ends inside a sample frame ({data_len} bytes, frames of {})",
+                fmt.block_align
+            )));
+        }
+        let frames = data_len / fmt.block_align as u64;
+        if frames == 0 {
+            return Err(WavError::Empty);
+        }
+        source.seek(std::io::SeekFrom::Start(data_start)).map_err(io)?;
+        let info =
+            WavInfo { sample_rate_hz: fmt.sample_rate_hz, channels: fmt.channels, channel, format: fmt.format, frames };
+        Ok(Self { source, name: name.to_owned(), fmt, info, remaining: frames, bytes: Vec::new() })
+    }
+
+    pub fn info(&self) -> &WavInfo {
+        &self.info
+    }
+
+    /// Appends up to `max_frames` samples of the channel to `out`; returns how many (0 at the end).
+    pub fn read_into(&mut self, out: &mut Vec<f32>, max_frames: usize) -> Result<usize, WavError> {
+        let frames = (max_frames as u64).min(self.remaining) as usize;
+        if frames == 0 {
+            return Ok(0);
+        }
+        self.bytes.resize(frames * self.fmt.block_align, 0);
+        self.source.read_exact(&mut self.bytes).map_err(|cause| WavError::Read { path: self.name.clone(), cause })?;
+        let first = out.len();
+        convert_channel(&self.bytes, &self.fmt, self.info.channel, out);
+        if let Some(i) = out[first..].iter().position(|s| !s.is_finite()) {
+            let index = (self.info.frames - self.remaining) as usize + i;
+            return Err(WavError::NonFinite { index, channel: self.info.channel, value: out[first + i] });
+        }
+        self.remaining -= frames as u64;
+        Ok(frames)
+    }
+
+    /// Reads every remaining sample of the channel.
+    pub fn read_all(mut self) -> Result<WavAudio, WavError> {
+        let mut samples = Vec::with_capacity(usize::try_from(self.remaining).unwrap_or(0).min(1 << 28));
+        while self.read_into(&mut samples, READ_FRAMES)? > 0 {}
+        let WavInfo { sample_rate_hz, channels, channel, format, .. } = self.info;
+        Ok(WavAudio { sample_rate_hz, channels, channel, format, samples })
+    }
+}
+
+/// Appends one channel's samples from whole sample frames in `data`.
+fn convert_channel(data: &[u8], fmt: &Fmt, channel: usize, out: &mut Vec<f32>) {
+    match fmt.format {
+        SampleFormat::Int(8) => gather::<1>(data, fmt, channel, out, |s| (f32::from(s[0]) - 128.0) / 128.0),
+        SampleFormat::Int(16) => gather::<2>(data, fmt, channel, out, |s| f32::from(i16::from_le_bytes(s)) / 32_768.0),
+        SampleFormat::Int(24) => gather::<3>(data, fmt, channel, out, |s| {
+            (i32::from_le_bytes([0, s[0], s[1], s[2]]) >> 8) as f32 / 8_388_608.0
+        }),
+        SampleFormat::Int(_) => {
+            gather::<4>(data, fmt, channel, out, |s| (f64::from(i32::from_le_bytes(s)) / 2_147_483_648.0) as f32);
+        }
+        SampleFormat::Float32 => gather::<4>(data, fmt, channel, out, f32::from_le_bytes),
+    }
+}
+
+/// One channel's samples of `W` bytes each, converted by `to_f32`; mono data is read straight through.
+fn gather<const W: usize>(data: &[u8], fmt: &Fmt, channel: usize, out: &mut Vec<f32>, to_f32: impl Fn([u8; W]) -> f32) {
+    let word = |s: &[u8]| {
+        let mut b = [0u8; W];
+        b.copy_from_slice(&s[..W]);
+        b
+    };
+    if fmt.channels == 1 {
+        out.extend(data.chunks_exact(W).map(|s| to_f32(word(s))));
+    } else {
+        let offset = channel * W;
+        out.extend(data.chunks_exact(fmt.block_align).map(|frame| to_f32(word(&frame[offset..]))));
+    }
 }
 
 /// Writes mono samples as a WAV file: 16-bit PCM (clipped to full scale), or 32-bit float. The file is
@@ -226,7 +308,9 @@ pub fn encode_wav(samples: &[f32], sample_rate_hz: u32, format: SampleFormat) ->
     let (tag, bits): (u16, u16) = match format {
         SampleFormat::Int(16) => (1, 16),
         SampleFormat::Float32 => (3, 32),
-        SampleFormat::Int(bits) => return Err(WavError::Unsupported(format!("writing {bits}-bit integer"))),
+        SampleFormat::Int(bits) => {
+            return Err(WavError::Unsupported(format!("writing {bits}-bit integer")));
+        }
     };
     let bytes_per_sample = usize::from(bits / 8);
     let data_len = samples.len() * bytes_per_sample;

@@ -154,7 +154,9 @@ impl Envelope {
 
     pub fn at(&self, t_s: f64) -> f64 {
         let keys = &self.0;
-        let Some(&(t0, a0)) = keys.first() else { return 0.0 };
+        let Some(&(t0, a0)) = keys.first() else {
+            return 0.0;
+        };
         if t_s <= t0 {
             return a0;
         }
@@ -349,10 +351,9 @@ impl AudioScenario {
         let mut capture = Capture::new(self.sample_rate_hz, self.seconds, self.seed);
         capture.sources.push(Source { beacon: self.beacon.clone(), amplitude: Envelope::constant(a) });
         capture.noise_rms = self.noise_rms();
-        capture.flicker = self.flicker_db.map(|db| Flicker {
-            frequency_hz: self.flicker_hz,
-            ac_rms: 0.5 * a * 10f64.powf(db / 20.0),
-        });
+        capture.flicker = self
+            .flicker_db
+            .map(|db| Flicker { frequency_hz: self.flicker_hz, ac_rms: 0.5 * a * 10f64.powf(db / 20.0) });
         capture.high_pass_hz = self.high_pass_hz;
         capture.inverting = self.inverting;
         capture
@@ -398,7 +399,9 @@ impl Walk {
     /// The receiver's pose at `t_s`, interpolated along the path.
     pub fn pose_at(&self, t_s: f64) -> Pose {
         let keys = &self.path;
-        let Some(&(t0, p0)) = keys.first() else { return Pose::facing_up([0.0; 3]) };
+        let Some(&(t0, p0)) = keys.first() else {
+            return Pose::facing_up([0.0; 3]);
+        };
         if t_s <= t0 {
             return p0;
         }

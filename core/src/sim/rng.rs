@@ -1,4 +1,4 @@
-//! A small deterministic random generator (xoshiro256++ seeded by SplitMix64), so that a seed gives the same
+//! A small deterministic random generator (xoshiro256++ seeded by `SplitMix64`), so that a seed gives the same
 //! signal on every machine and with every version of every dependency.
 
 /// xoshiro256++: fast, 256 bits of state, good statistical quality; not cryptographic.
@@ -73,10 +73,12 @@ mod tests {
 
     #[test]
     fn same_seed_same_stream() {
-        let a: Vec<u64> = (0..8).map({
-            let mut r = Rng::new(7);
-            move |_| r.next_u64()
-        }).collect();
+        let a: Vec<u64> = (0..8)
+            .map({
+                let mut r = Rng::new(7);
+                move |_| r.next_u64()
+            })
+            .collect();
         let mut r = Rng::new(7);
         assert!(a.iter().all(|&x| x == r.next_u64()));
         assert_ne!(Rng::new(8).next_u64(), a[0]);
@@ -87,8 +89,8 @@ mod tests {
         let mut r = Rng::new(1);
         let n = 200_000;
         let xs: Vec<f64> = (0..n).map(|_| r.gaussian()).collect();
-        let mean = xs.iter().sum::<f64>() / n as f64;
-        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64;
+        let mean = xs.iter().sum::<f64>() / f64::from(n);
+        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / f64::from(n);
         // Standard errors: 1/sqrt(n) = 0.0022 for the mean, sqrt(2/n) = 0.0032 for the variance.
         assert!(mean.abs() < 0.01, "mean {mean}");
         assert!((var - 1.0).abs() < 0.015, "variance {var}");

@@ -1,0 +1,34 @@
+# lumisurvey: `make run` opens the app, `make test` runs every check. Each installs what it needs first.
+
+CARGO ?= cargo
+# Debian packages the build and the tests need (ALSA headers for the audio capture to come, fonts for plots).
+DEB_PACKAGES := pkg-config libasound2-dev fonts-dejavu-core
+
+.PHONY: run test deps lint fmt sweep bench
+
+deps:
+	@missing=""; for p in $(DEB_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -n "$$missing" ]; then \
+		echo "installing:$$missing"; \
+		SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+		$$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq $$missing; \
+	fi
+	@command -v $(CARGO) >/dev/null || { echo "cargo is missing: install Rust from https://rustup.rs"; exit 1; }
+
+run: deps
+	$(CARGO) run --release -p lumisurvey
+
+lint: deps
+	$(CARGO) fmt --all -- --check
+	$(CARGO) clippy --workspace --all-targets -- -D warnings
+
+test: lint
+	$(CARGO) build --workspace
+	$(CARGO) test --workspace
+
+# The frame error rate sweep: writes docs/fer_sweep.{csv,png,txt} and docs/fer_at_20db.csv.
+sweep: deps
+	$(CARGO) test --release -p lumisurvey-tests --test sweep -- --ignored --nocapture --test-threads 1
+
+bench: deps
+	$(CARGO) bench --workspace
