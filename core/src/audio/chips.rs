@@ -211,13 +211,14 @@ impl ChipClock {
             }
             self.transition_power = power;
         }
-        let period = self.period;
+        // The period too takes the error of two chips back, so no chip waits on the one before it.
+        let older = self.corrections[1];
         self.prev = Some((value, mid, mid_sum));
         self.next_start = end;
         self.start_sum = end_sum;
         self.corrections = [correction, self.corrections[0]];
         let (lo, hi) = (self.nominal * (1.0 - MAX_CLOCK_ERROR), self.nominal * (1.0 + MAX_CLOCK_ERROR));
-        self.period = (period * (1.0 + self.gains.ki * correction)).clamp(lo, hi);
+        self.period = (self.period * (1.0 + self.gains.ki * older)).clamp(lo, hi);
         Some(Chip { start: t, period: length, value })
     }
 }

@@ -28,7 +28,10 @@ const MU: f64 = 0.0015;
 const SIGNIFICANCE: f64 = 16.0;
 
 /// Chips between two updates of the fit while no term stands out: watching for flicker costs little.
-const IDLE_STRIDE: u64 = 8;
+const IDLE_STRIDE: u64 = 16;
+/// Chips at the start fitted one by one whatever the flicker, so strong flicker is found within the first
+/// frames.
+const WARM_UP_CHIPS: u64 = 2000;
 
 /// The flicker canceller's state.
 #[derive(Debug, Clone)]
@@ -74,14 +77,15 @@ impl FlickerCanceller {
         let mid_samples = self.elapsed_samples + 0.5 * period_samples;
         self.elapsed_samples += period_samples;
         self.chips += 1;
-        if !self.active && self.chips % IDLE_STRIDE != 0 {
+        let idle = !self.active && self.chips > WARM_UP_CHIPS;
+        if idle && self.chips % IDLE_STRIDE != 0 {
             return decide(value).0;
         }
         let t_s = mid_samples / self.sample_rate_hz;
         let references = references(t_s);
         // A larger step at first, so the fit converges within the first frames, then the steady one. Idle,
         // every update stands for IDLE_STRIDE chips.
-        let stride = if self.active { 1.0 } else { IDLE_STRIDE as f64 };
+        let stride = if idle { IDLE_STRIDE as f64 } else { 1.0 };
         let mu = ((0.02 * 200.0 / (200.0 + self.updates as f64 * stride)).max(MU) * stride).min(0.05);
         let noise = SIGNIFICANCE * mu * self.error_power / 4.0;
         let (mut fitted, mut significant, mut any) = (0.0, 0.0, false);
@@ -113,7 +117,7 @@ fn references(t_s: f64) -> [(f64, f64); TERMS] {
     for (f, family_hz) in FAMILIES_HZ.iter().enumerate() {
         // The phase modulo one period keeps its precision however long the capture.
         let cycles = (family_hz * t_s).fract();
-        let (s1, c1) = (2.0 * std::f64::consts::PI * cycles).sin_cos();
+        let (s1, c1) = sin_cos_turns(cycles);
         let (mut c, mut s) = (c1, s1);
         for h in 0..HARMONICS {
             out[f * HARMONICS + h] = (c, s);
@@ -123,8 +127,34 @@ fn references(t_s: f64) -> [(f64, f64); TERMS] {
     out
 }
 
+/// `(sin, cos)` of `turns` whole turns (`2 pi turns` radians), to 2e-9: the angle is reduced to the nearest
+/// quarter turn and the Taylor series taken over what is left, at most an eighth of a turn.
+fn sin_cos_turns(turns: f64) -> (f64, f64) {
+    let quarters = (turns * 4.0).round();
+    let r = (turns - 0.25 * quarters) * std::f64::consts::TAU;
+    let r2 = r * r;
+    let s = r * (1.0 - r2 / 6.0 * (1.0 - r2 / 20.0 * (1.0 - r2 / 42.0 * (1.0 - r2 / 72.0 * (1.0 - r2 / 110.0)))));
+    let c = 1.0 - r2 / 2.0 * (1.0 - r2 / 12.0 * (1.0 - r2 / 30.0 * (1.0 - r2 / 56.0 * (1.0 - r2 / 90.0))));
+    match (quarters as i64).rem_euclid(4) {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn sin_cos_turns_matches_the_library() {
+        for i in -2000..2000 {
+            let turns = f64::from(i) * 0.001_37;
+            let (s, c) = super::sin_cos_turns(turns);
+            let (s0, c0) = (turns * std::f64::consts::TAU).sin_cos();
+            assert!((s - s0).abs() < 2e-9 && (c - c0).abs() < 2e-9, "{turns}: {s} {c} vs {s0} {c0}");
+        }
+    }
+
     use super::*;
     use crate::sim::Rng;
 
