@@ -1,6 +1,7 @@
 //! The command line end to end: `simulate audio` writes a WAV, `decode-audio` reads it back, through the
 //! built binary, and bad input is one line on stderr and a non-zero exit, never a panic.
 
+use lumisurvey_core::audio::wav::wav_header;
 use lumisurvey_tests::{run, scratch_dir};
 use serde_json::Value;
 
@@ -80,19 +81,7 @@ fn stereo_files_say_which_channel() {
     // Make a stereo file: silence on the left, the beacon on the right.
     let bytes = std::fs::read(&mono).unwrap();
     let data = &bytes[44..];
-    let mut stereo = Vec::new();
-    stereo.extend_from_slice(b"RIFF");
-    stereo.extend_from_slice(&((36 + 2 * data.len()) as u32).to_le_bytes());
-    stereo.extend_from_slice(b"WAVEfmt ");
-    stereo.extend_from_slice(&16u32.to_le_bytes());
-    stereo.extend_from_slice(&1u16.to_le_bytes());
-    stereo.extend_from_slice(&2u16.to_le_bytes());
-    stereo.extend_from_slice(&48_000u32.to_le_bytes());
-    stereo.extend_from_slice(&(48_000u32 * 4).to_le_bytes());
-    stereo.extend_from_slice(&4u16.to_le_bytes());
-    stereo.extend_from_slice(&16u16.to_le_bytes());
-    stereo.extend_from_slice(b"data");
-    stereo.extend_from_slice(&((2 * data.len()) as u32).to_le_bytes());
+    let mut stereo = wav_header(1, 2, 16, 48_000, 2 * data.len());
     for s in data.chunks_exact(2) {
         stereo.extend_from_slice(&[0, 0]);
         stereo.extend_from_slice(s);
@@ -175,19 +164,7 @@ fn every_sample_format_decodes() {
     let floats: Vec<f32> = bytes[44..].chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
     for bits in [8u16, 24, 32] {
         let width = usize::from(bits / 8);
-        let mut out = Vec::new();
-        out.extend_from_slice(b"RIFF");
-        out.extend_from_slice(&((36 + floats.len() * width) as u32).to_le_bytes());
-        out.extend_from_slice(b"WAVEfmt ");
-        out.extend_from_slice(&16u32.to_le_bytes());
-        out.extend_from_slice(&1u16.to_le_bytes());
-        out.extend_from_slice(&1u16.to_le_bytes());
-        out.extend_from_slice(&48_000u32.to_le_bytes());
-        out.extend_from_slice(&(48_000 * width as u32).to_le_bytes());
-        out.extend_from_slice(&(width as u16).to_le_bytes());
-        out.extend_from_slice(&bits.to_le_bytes());
-        out.extend_from_slice(b"data");
-        out.extend_from_slice(&((floats.len() * width) as u32).to_le_bytes());
+        let mut out = wav_header(1, 1, bits, 48_000, floats.len() * width);
         for &x in &floats {
             match bits {
                 8 => out.push(((f64::from(x) * 127.0).round() + 128.0) as u8),

@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 use lumisurvey_core::audio::{DecoderConfig, PaperDecoder, RobustDecoder};
 use lumisurvey_core::ber::{FrameCount, decoder_frames, genie_frames, snr_at_rate};
 use lumisurvey_core::frame::BeaconId;
-use lumisurvey_core::sim::{AudioScenario, Beacon};
+use lumisurvey_core::sim::{AudioScenario, Beacon, frame_md_conditions};
 use lumisurvey_tests::workspace_root;
 use plotters::prelude::*;
 
@@ -147,47 +147,8 @@ fn plot(curves: &[Vec<Vec<(f64, f64)>>], path: &std::path::Path) {
 #[test]
 #[ignore = "heavy: run by `make sweep`"]
 fn no_frame_errors_at_20_db_in_any_condition() {
-    let base = |ppm: f64| Beacon { clock_ppm: ppm, ..Beacon::new(BeaconId::Manchester(0xbeef)) };
-    let mk = |name: &'static str, s: AudioScenario| (name, AudioScenario { seconds: 20.0, snr_db: Some(20.0), ..s });
-    let cases = [
-        mk("48 kHz", AudioScenario::new(base(0.0))),
-        mk("44.1 kHz", AudioScenario { sample_rate_hz: 44_100.0, ..AudioScenario::new(base(0.0)) }),
-        mk("96 kHz", AudioScenario { sample_rate_hz: 96_000.0, ..AudioScenario::new(base(0.0)) }),
-        mk("clock +2 %", AudioScenario::new(base(20_000.0))),
-        mk("clock -2 %", AudioScenario::new(base(-20_000.0))),
-        mk(
-            "clock +1.8 % drifting 0.2 %",
-            AudioScenario::new(Beacon { drift_ppm: 2_000.0, drift_period_s: 5.0, ..base(18_000.0) }),
-        ),
-        mk("AC coupling 50 Hz", AudioScenario { high_pass_hz: Some(50.0), ..AudioScenario::new(base(0.0)) }),
-        mk(
-            "flicker 100 Hz +20 dB",
-            AudioScenario { flicker_db: Some(20.0), level_dbfs: -30.0, ..AudioScenario::new(base(0.0)) },
-        ),
-        mk(
-            "flicker 120 Hz +20 dB",
-            AudioScenario {
-                flicker_db: Some(20.0),
-                flicker_hz: 120.0,
-                level_dbfs: -30.0,
-                ..AudioScenario::new(base(0.0))
-            },
-        ),
-        mk("-70 dBFS", AudioScenario { level_dbfs: -70.0, ..AudioScenario::new(base(0.0)) }),
-        mk("full scale", AudioScenario { level_dbfs: 0.0, ..AudioScenario::new(base(0.0)) }),
-        mk("inverting amplifier", AudioScenario { inverting: true, ..AudioScenario::new(base(0.0)) }),
-        mk(
-            "all at once, 44.1 kHz",
-            AudioScenario {
-                sample_rate_hz: 44_100.0,
-                high_pass_hz: Some(50.0),
-                flicker_db: Some(20.0),
-                level_dbfs: -30.0,
-                inverting: true,
-                ..AudioScenario::new(Beacon { drift_ppm: 1_000.0, ..base(-19_000.0) })
-            },
-        ),
-    ];
+    let beacon = Beacon::new(BeaconId::Manchester(0xbeef));
+    let cases = frame_md_conditions(&beacon).into_iter().map(|(name, s)| (name, AudioScenario { seconds: 20.0, ..s }));
     let mut csv = String::from("condition,frames,errors_after_lock,first_frame_s\n");
     let mut failures = Vec::new();
     for (name, s) in cases {

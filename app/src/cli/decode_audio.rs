@@ -65,6 +65,9 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         ..DecoderConfig::new(f64::from(wav.sample_rate_hz))
     }
     .check()?;
+    if args.mode != Mode::Tone && !config.chip_rate_in_range() {
+        eprintln!("note: --chip-rate {} is outside FRAME.md's 1000 to 8000 chips/s; decoding anyway", args.chip_rate);
+    }
     let report = match args.decoder {
         DecoderKind::Robust => {
             // Streamed a block at a time: memory stays small however long the file.

@@ -62,43 +62,10 @@ fn assert_decoded(name: &str, s: &AudioScenario, r: &Report, min_share: f64, max
 }
 
 fn frame_md_conditions(id: &str) -> Vec<(&'static str, AudioScenario)> {
-    let base = || AudioScenario { seconds: 1.5, ..AudioScenario::new(beacon(id)) };
-    let with_clock = |ppm: f64, drift: f64| AudioScenario {
-        beacon: Beacon { clock_ppm: ppm, drift_ppm: drift, drift_period_s: 1.0, ..beacon(id) },
-        ..base()
-    };
-    vec![
-        ("48 kHz", base()),
-        ("44.1 kHz", AudioScenario { sample_rate_hz: 44_100.0, ..base() }),
-        ("96 kHz", AudioScenario { sample_rate_hz: 96_000.0, ..base() }),
-        ("clock +2 %", with_clock(20_000.0, 0.0)),
-        ("clock -2 %", with_clock(-20_000.0, 0.0)),
-        ("clock +1.8 % drifting 0.2 %", with_clock(18_000.0, 2_000.0)),
-        ("AC coupling 50 Hz", AudioScenario { high_pass_hz: Some(50.0), ..base() }),
-        ("AC coupling 5 Hz", AudioScenario { high_pass_hz: Some(5.0), ..base() }),
-        ("flicker 100 Hz +20 dB", AudioScenario { flicker_db: Some(20.0), level_dbfs: -30.0, ..base() }),
-        (
-            "flicker 120 Hz +20 dB",
-            AudioScenario { flicker_db: Some(20.0), flicker_hz: 120.0, level_dbfs: -30.0, ..base() },
-        ),
-        ("-70 dBFS", AudioScenario { level_dbfs: -70.0, ..base() }),
-        ("full scale", AudioScenario { level_dbfs: 0.0, ..base() }),
-        ("clipped 6 dB over", AudioScenario { level_dbfs: 6.0, ..base() }),
-        ("inverting amplifier", AudioScenario { inverting: true, ..base() }),
-        (
-            "all at once, 44.1 kHz",
-            AudioScenario {
-                sample_rate_hz: 44_100.0,
-                high_pass_hz: Some(50.0),
-                flicker_db: Some(20.0),
-                level_dbfs: -30.0,
-                inverting: true,
-                snr_db: Some(20.0),
-                beacon: Beacon { clock_ppm: -19_000.0, drift_ppm: 1_000.0, ..beacon(id) },
-                ..base()
-            },
-        ),
-    ]
+    crate::sim::frame_md_conditions(&beacon(id))
+        .into_iter()
+        .map(|(name, s)| (name, AudioScenario { seconds: 1.5, ..s }))
+        .collect()
 }
 
 #[test]
@@ -160,10 +127,12 @@ fn several_beacons_heard_one_after_another_are_all_reported() {
         photodiode: Photodiode { field_of_view_deg: 30.0, ..Photodiode::default() },
         path: vec![(0.0, Pose::facing_up([0.0, 0.0, 1.0])), (8.0, Pose::facing_up([12.0, 0.0, 1.0]))],
         full_scale_v: 1.0,
+        ambient_photocurrent_a: 5e-6,
     };
     let mut capture = Capture::new(48_000.0, 8.0, 11);
     capture.sources = walk.sources(8.0, 0.005);
-    capture.noise_rms = 1e-3;
+    // Ambient shot noise and 0.3 mV of amplifier and ADC noise, added in power.
+    capture.noise_rms = walk.shot_noise_rms(48_000.0).hypot(3e-4);
     let config = DecoderConfig::new(48_000.0).check().unwrap();
     let r = RobustDecoder::new(&config).decode(&capture.render());
     let heard: Vec<String> = r.beacons.iter().map(|b| b.id.to_string()).collect();

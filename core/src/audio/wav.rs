@@ -303,6 +303,26 @@ pub fn write_wav(path: &Path, samples: &[f32], sample_rate_hz: u32, format: Samp
     result.map_err(write_err)
 }
 
+/// The 44-byte header of a canonical WAV file: `tag` 1 for PCM integers, 3 for IEEE float; `data_len` bytes
+/// of interleaved samples follow it.
+pub fn wav_header(tag: u16, channels: u16, bits: u16, sample_rate_hz: u32, data_len: usize) -> Vec<u8> {
+    let align = channels * bits / 8;
+    let mut out = Vec::with_capacity(44 + data_len);
+    out.extend_from_slice(b"RIFF");
+    out.extend_from_slice(&((36 + data_len) as u32).to_le_bytes());
+    out.extend_from_slice(b"WAVEfmt ");
+    out.extend_from_slice(&16u32.to_le_bytes());
+    out.extend_from_slice(&tag.to_le_bytes());
+    out.extend_from_slice(&channels.to_le_bytes());
+    out.extend_from_slice(&sample_rate_hz.to_le_bytes());
+    out.extend_from_slice(&(sample_rate_hz * u32::from(align)).to_le_bytes());
+    out.extend_from_slice(&align.to_le_bytes());
+    out.extend_from_slice(&bits.to_le_bytes());
+    out.extend_from_slice(b"data");
+    out.extend_from_slice(&(data_len as u32).to_le_bytes());
+    out
+}
+
 /// The bytes of a mono WAV file.
 pub fn encode_wav(samples: &[f32], sample_rate_hz: u32, format: SampleFormat) -> Result<Vec<u8>, WavError> {
     let (tag, bits): (u16, u16) = match format {
@@ -317,19 +337,7 @@ pub fn encode_wav(samples: &[f32], sample_rate_hz: u32, format: SampleFormat) ->
     if data_len > (u32::MAX - 36) as usize {
         return Err(WavError::Unsupported("more than 4 GiB of samples".into()));
     }
-    let mut out = Vec::with_capacity(44 + data_len);
-    out.extend_from_slice(b"RIFF");
-    out.extend_from_slice(&((36 + data_len) as u32).to_le_bytes());
-    out.extend_from_slice(b"WAVEfmt ");
-    out.extend_from_slice(&16u32.to_le_bytes());
-    out.extend_from_slice(&tag.to_le_bytes());
-    out.extend_from_slice(&1u16.to_le_bytes());
-    out.extend_from_slice(&sample_rate_hz.to_le_bytes());
-    out.extend_from_slice(&(sample_rate_hz * u32::from(bits / 8)).to_le_bytes());
-    out.extend_from_slice(&(bits / 8).to_le_bytes());
-    out.extend_from_slice(&bits.to_le_bytes());
-    out.extend_from_slice(b"data");
-    out.extend_from_slice(&(data_len as u32).to_le_bytes());
+    let mut out = wav_header(tag, 1, bits, sample_rate_hz, data_len);
     match format {
         SampleFormat::Float32 => samples.iter().for_each(|s| out.extend_from_slice(&s.to_le_bytes())),
         _ => samples.iter().for_each(|s| {
@@ -346,20 +354,7 @@ mod tests {
 
     /// A WAV header and data for `channels` interleaved channels of raw little-endian samples.
     fn raw_wav(tag: u16, bits: u16, channels: u16, data: &[u8]) -> Vec<u8> {
-        let mut out = Vec::new();
-        out.extend_from_slice(b"RIFF");
-        out.extend_from_slice(&((36 + data.len()) as u32).to_le_bytes());
-        out.extend_from_slice(b"WAVEfmt ");
-        out.extend_from_slice(&16u32.to_le_bytes());
-        out.extend_from_slice(&tag.to_le_bytes());
-        out.extend_from_slice(&channels.to_le_bytes());
-        out.extend_from_slice(&48_000u32.to_le_bytes());
-        let align = channels * bits / 8;
-        out.extend_from_slice(&(48_000 * u32::from(align)).to_le_bytes());
-        out.extend_from_slice(&align.to_le_bytes());
-        out.extend_from_slice(&bits.to_le_bytes());
-        out.extend_from_slice(b"data");
-        out.extend_from_slice(&(data.len() as u32).to_le_bytes());
+        let mut out = wav_header(tag, channels, bits, 48_000, data.len());
         out.extend_from_slice(data);
         out
     }

@@ -364,6 +364,48 @@ impl AudioScenario {
     }
 }
 
+/// The conditions of FRAME.md's table that every receiver must survive, alone and combined, for `beacon`:
+/// 2 s captures at 20 dB chip SNR, named. (Flicker cases put the beacon at -30 dBFS, so that flicker 20 dB
+/// stronger stays inside full scale.)
+pub fn frame_md_conditions(beacon: &Beacon) -> Vec<(&'static str, AudioScenario)> {
+    let base = || AudioScenario::new(beacon.clone());
+    let with_clock = |ppm: f64, drift_ppm: f64| AudioScenario {
+        beacon: Beacon { clock_ppm: ppm, drift_ppm, drift_period_s: 1.0, ..beacon.clone() },
+        ..base()
+    };
+    vec![
+        ("48 kHz", base()),
+        ("44.1 kHz", AudioScenario { sample_rate_hz: 44_100.0, ..base() }),
+        ("96 kHz", AudioScenario { sample_rate_hz: 96_000.0, ..base() }),
+        ("clock +2 %", with_clock(20_000.0, 0.0)),
+        ("clock -2 %", with_clock(-20_000.0, 0.0)),
+        ("clock +1.8 % drifting 0.2 %", with_clock(18_000.0, 2_000.0)),
+        ("AC coupling 50 Hz", AudioScenario { high_pass_hz: Some(50.0), ..base() }),
+        ("AC coupling 5 Hz", AudioScenario { high_pass_hz: Some(5.0), ..base() }),
+        ("flicker 100 Hz +20 dB", AudioScenario { flicker_db: Some(20.0), level_dbfs: -30.0, ..base() }),
+        (
+            "flicker 120 Hz +20 dB",
+            AudioScenario { flicker_db: Some(20.0), flicker_hz: 120.0, level_dbfs: -30.0, ..base() },
+        ),
+        ("-70 dBFS", AudioScenario { level_dbfs: -70.0, ..base() }),
+        ("full scale", AudioScenario { level_dbfs: 0.0, ..base() }),
+        ("clipped 6 dB over", AudioScenario { level_dbfs: 6.0, ..base() }),
+        ("inverting amplifier", AudioScenario { inverting: true, ..base() }),
+        (
+            "all at once, 44.1 kHz",
+            AudioScenario {
+                sample_rate_hz: 44_100.0,
+                high_pass_hz: Some(50.0),
+                flicker_db: Some(20.0),
+                level_dbfs: -30.0,
+                inverting: true,
+                beacon: Beacon { clock_ppm: -19_000.0, drift_ppm: 1_000.0, ..beacon.clone() },
+                ..base()
+            },
+        ),
+    ]
+}
+
 /// A surveyor walking under ceiling beacons: the receiver's pose along a path, sampled in time, and each
 /// beacon's received swing from the Lambertian channel.
 #[derive(Debug, Clone, PartialEq)]
@@ -373,8 +415,10 @@ pub struct Walk {
     pub photodiode: Photodiode,
     /// `(t_s, pose)` keys; the receiver moves in straight lines between them.
     pub path: Vec<(f64, Pose)>,
-    /// The sound card's full scale, volts at its input.
+    /// The sound card's full scale, volts at its input (its gain, in effect).
     pub full_scale_v: f64,
+    /// Photocurrent of daylight and other lamps on the photodiode, amperes: its shot noise is white.
+    pub ambient_photocurrent_a: f64,
 }
 
 impl Walk {
@@ -394,6 +438,11 @@ impl Walk {
                 Source { beacon: beacon.clone(), amplitude: Envelope(keys) }
             })
             .collect()
+    }
+
+    /// RMS of the ambient light's shot noise a sample, full-scale units, over the sound card's band.
+    pub fn shot_noise_rms(&self, sample_rate_hz: f64) -> f64 {
+        shot_noise_rms_v(self.ambient_photocurrent_a, sample_rate_hz / 2.0, &self.photodiode) / self.full_scale_v
     }
 
     /// The receiver's pose at `t_s`, interpolated along the path.
@@ -500,7 +549,10 @@ mod tests {
             photodiode: Photodiode::default(),
             path: vec![(0.0, Pose::facing_up([0.0, 0.0, 1.0])), (4.0, Pose::facing_up([4.0, 0.0, 1.0]))],
             full_scale_v: 1.0,
+            ambient_photocurrent_a: 10e-6,
         };
+        // 10 uA of daylight: sqrt(2 q I B) = 0.277 nA over 24 kHz, 0.277 mV after 1e6 V/A.
+        assert!((walk.shot_noise_rms(48_000.0) - 2.773e-4).abs() < 1e-6);
         let sources = walk.sources(4.0, 0.01);
         let (a, b) = (&sources[0].amplitude, &sources[1].amplitude);
         assert!(a.at(0.0) > 10.0 * b.at(0.0));
