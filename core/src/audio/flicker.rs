@@ -116,7 +116,8 @@ fn references(t_s: f64) -> [(f64, f64); TERMS] {
     let mut out = [(0.0, 0.0); TERMS];
     for (f, family_hz) in FAMILIES_HZ.iter().enumerate() {
         // The phase modulo one period keeps its precision however long the capture.
-        let cycles = (family_hz * t_s).fract();
+        let turns = family_hz * t_s; // never negative: truncation is the floor, without a call to libm
+        let cycles = turns - (turns as u64) as f64;
         let (s1, c1) = sin_cos_turns(cycles);
         let (mut c, mut s) = (c1, s1);
         for h in 0..HARMONICS {
@@ -130,7 +131,10 @@ fn references(t_s: f64) -> [(f64, f64); TERMS] {
 /// `(sin, cos)` of `turns` whole turns (`2 pi turns` radians), to 2e-9: the angle is reduced to the nearest
 /// quarter turn and the Taylor series taken over what is left, at most an eighth of a turn.
 fn sin_cos_turns(turns: f64) -> (f64, f64) {
-    let quarters = (turns * 4.0).round();
+    // The nearest quarter turn, by truncation (one instruction, where `round` calls libm on plain x86-64).
+    let shifted = turns * 4.0 + 0.5;
+    let truncated = (shifted as i64) as f64;
+    let quarters = if truncated > shifted { truncated - 1.0 } else { truncated };
     let r = (turns - 0.25 * quarters) * std::f64::consts::TAU;
     let r2 = r * r;
     let s = r * (1.0 - r2 / 6.0 * (1.0 - r2 / 20.0 * (1.0 - r2 / 42.0 * (1.0 - r2 / 72.0 * (1.0 - r2 / 110.0)))));
