@@ -1,8 +1,9 @@
 # lumisurvey: `make run` opens the app, `make test` runs every check. Each installs what it needs first.
 
 CARGO ?= cargo
-# Debian packages the build and the tests need (ALSA headers for the audio capture to come, fonts for plots).
-DEB_PACKAGES := pkg-config libasound2-dev fonts-dejavu-core
+# Debian packages the build and the tests need: ALSA headers for the capture, fonts for plots, and a sound
+# server with ALSA's pulse plugin for the end-to-end capture test.
+DEB_PACKAGES := pkg-config libasound2-dev fonts-dejavu-core pulseaudio pulseaudio-utils libasound2-plugins
 
 .PHONY: run test deps lint fmt sweep bench
 

@@ -1,4 +1,5 @@
-//! lumisurvey, the application: the command-line subcommands (and, to come, the eframe window and the cpal
-//! capture), all built on `lumisurvey-core`.
+//! lumisurvey, the application: the command-line subcommands and the live capture (and, to come, the eframe
+//! window), all built on `lumisurvey-core`.
 
+pub mod capture;
 pub mod cli;

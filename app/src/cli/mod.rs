@@ -2,6 +2,9 @@
 //! error once, on one line, and turns it into a non-zero exit.
 
 mod decode_audio;
+mod devices;
+mod listen;
+mod report;
 mod simulate;
 
 use std::ffi::OsString;
@@ -27,6 +30,10 @@ enum Command {
     Simulate(simulate::Simulate),
     /// Decode the beacons in a WAV recording of the photodiode.
     DecodeAudio(decode_audio::Args),
+    /// Capture from a sound card input and decode, as decode-audio does for a file.
+    Listen(listen::Args),
+    /// List the input devices.
+    Devices,
 }
 
 /// Runs the command line given by `args` (the program name first).
@@ -41,6 +48,8 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> ExitC
     let result = match cli.command {
         Some(Command::Simulate(cmd)) => simulate::run(cmd),
         Some(Command::DecodeAudio(args)) => decode_audio::run(&args),
+        Some(Command::Listen(args)) => listen::run(&args),
+        Some(Command::Devices) => devices::run(),
         None => {
             println!("lumisurvey: the window is not built yet; the command line is. Try `lumisurvey --help`.");
             Ok(())

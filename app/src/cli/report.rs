@@ -1,0 +1,86 @@
+//! What `decode-audio` and `listen` share: the decoder options and the way a report is printed.
+
+use anyhow::Context;
+use clap::Args;
+use lumisurvey_core::audio::{DecoderConfig, Report};
+use lumisurvey_core::frame::{DEFAULT_CHIP_RATE_HZ, DEFAULT_PATTERN_BITS, Mode};
+use serde::Serialize;
+
+/// How to decode, as both subcommands take it.
+#[derive(Debug, Clone, Args)]
+pub struct DecodeOptions {
+    /// Nominal chip rate, chips a second.
+    #[arg(long, value_name = "HZ", default_value_t = DEFAULT_CHIP_RATE_HZ)]
+    pub chip_rate: f64,
+    #[arg(long, value_name = "M", default_value_t = Mode::Manchester)]
+    pub mode: Mode,
+    /// Pattern length of nrz-pattern beacons, bits.
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_PATTERN_BITS)]
+    pub pattern_bits: usize,
+    /// The channel to decode, counting from 0.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub channel: usize,
+    /// The amplifier inverts (more light, lower sample); manchester finds out by itself.
+    #[arg(long)]
+    pub invert: bool,
+    /// Print the report as JSON on standard output.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl DecodeOptions {
+    /// The decoder's settings for a stream at `sample_rate_hz` (not yet checked).
+    pub fn decoder_config(&self, sample_rate_hz: f64) -> DecoderConfig {
+        DecoderConfig {
+            mode: self.mode,
+            chip_rate_hz: self.chip_rate,
+            pattern_bits: self.pattern_bits,
+            inverted: self.invert,
+            ..DecoderConfig::new(sample_rate_hz)
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct JsonReport<'a> {
+    #[serde(flatten)]
+    report: &'a Report,
+    channel: usize,
+    channels: usize,
+}
+
+/// Prints `report` as JSON, or as a short summary under the line `source`.
+pub fn print_report(report: &Report, options: &DecodeOptions, channels: usize, source: &str) -> anyhow::Result<()> {
+    if options.json {
+        let json = JsonReport { report, channel: options.channel, channels };
+        println!("{}", serde_json::to_string(&json).context("writing JSON")?);
+        return Ok(());
+    }
+    let seconds = report.samples as f64 / report.sample_rate_hz;
+    println!(
+        "{source}: {} samples at {} Hz ({seconds:.2} s), channel {} of {channels}",
+        report.samples, report.sample_rate_hz, options.channel
+    );
+    match report.mode {
+        Mode::Tone => println!("{} decoder, tone", report.decoder),
+        mode => println!(
+            "{} decoder, {mode}, chip rate {:.1} chips/s (nominal {})",
+            report.decoder, report.chip_rate_hz, options.chip_rate
+        ),
+    }
+    if report.beacons.is_empty() {
+        println!("no beacon decoded");
+    }
+    for b in &report.beacons {
+        println!(
+            "{:<12} {:>6} frames ok {:>5} bad  {:>6.1} dBFS  {:.3} s to {:.3} s",
+            b.id.to_string(),
+            b.frames_ok,
+            b.frames_bad,
+            b.amplitude_dbfs,
+            b.first_s,
+            b.last_s
+        );
+    }
+    Ok(())
+}
