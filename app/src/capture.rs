@@ -64,13 +64,19 @@ pub fn input_devices() -> anyhow::Result<Vec<DeviceInfo>> {
         .collect())
 }
 
+/// Where the samples come from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Source {
+    /// A sound card input: by name or ID (`None` for the default input), at a rate (`None` for its default).
+    Device { name: Option<String>, sample_rate_hz: Option<u32> },
+    /// core's simulator, played in real time (its duration is ignored: it plays until stopped).
+    Simulated(lumisurvey_core::sim::Capture),
+}
+
 /// What to capture and how to decode it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CaptureConfig {
-    /// Device name or ID; `None` for the default input.
-    pub device: Option<String>,
-    /// `None` for the device's default rate.
-    pub sample_rate_hz: Option<u32>,
+    pub source: Source,
     /// The channel decoded, from 0.
     pub channel: usize,
     /// The decoder's settings; its sample rate is replaced by the device's.
@@ -92,9 +98,15 @@ pub enum CaptureEvent {
     Finished(Report),
 }
 
+/// What produces the samples: a device's stream, or the simulator's thread.
+enum Producer {
+    Device(cpal::Stream),
+    Simulator(Option<JoinHandle<()>>),
+}
+
 /// A running capture. Dropping it stops the stream and the decode thread.
 pub struct Capture {
-    stream: cpal::Stream,
+    producer: Producer,
     stop: Arc<AtomicBool>,
     dropped: Arc<AtomicU64>,
     decode: Option<JoinHandle<()>>,
@@ -113,58 +125,51 @@ const RING_SAMPLES: usize = 1 << 19;
 const EVENT_QUEUE: usize = 256;
 
 impl Capture {
-    /// Opens the device and starts capturing and decoding.
+    /// Opens the source and starts capturing and decoding.
     pub fn start(config: &CaptureConfig) -> anyhow::Result<Self> {
-        let host = cpal::default_host();
-        let device = find_device(&host, config.device.as_deref())?;
-        let name = device.to_string();
-        let default = device.default_input_config().with_context(|| format!("asking {name} for its input format"))?;
-        let sample_rate_hz = config.sample_rate_hz.unwrap_or(default.sample_rate());
-        let channels = default.channels();
-        if config.channel >= usize::from(channels) {
-            bail!("channel {} asked for, but {name} has {channels} channel(s) (channels count from 0)", config.channel);
-        }
-        let decoder_config = DecoderConfig { sample_rate_hz: f64::from(sample_rate_hz), ..config.decoder }
-            .check()
-            .map_err(|e| anyhow!(e))?;
-        let stream_config =
-            cpal::StreamConfig { channels, sample_rate: sample_rate_hz, buffer_size: cpal::BufferSize::Default };
-
-        let (producer, consumer) = rtrb::RingBuffer::<f32>::new(RING_SAMPLES);
+        let (ring_in, ring_out) = rtrb::RingBuffer::<f32>::new(RING_SAMPLES);
         let dropped = Arc::new(AtomicU64::new(0));
         let stop = Arc::new(AtomicBool::new(false));
         let (events_tx, events) = sync_channel(EVENT_QUEUE);
-        let failed_tx = events_tx.clone();
-        let started_tx = events_tx.clone();
-        let on_error = move |e: cpal::Error| {
-            // Not the data callback: this one may allocate.
-            let _ = failed_tx.try_send(CaptureEvent::Failed(format!("the input device failed: {e}")));
+        let (producer, name, sample_rate_hz, channels) = match &config.source {
+            Source::Device { name, sample_rate_hz } => {
+                let input =
+                    Input { producer: ring_in, dropped: Arc::clone(&dropped), channel: config.channel, channels: 1 };
+                let (stream, name, rate, channels) =
+                    open_device(name.as_deref(), *sample_rate_hz, config.channel, input, events_tx.clone())?;
+                (Producer::Device(stream), name, rate, channels)
+            }
+            Source::Simulated(capture) => {
+                if config.channel != 0 {
+                    bail!("the simulated beacon has one channel, 0; channel {} asked for", config.channel);
+                }
+                let rate = capture.sample_rate_hz.round() as u32;
+                let renderer = capture.renderer();
+                let (stop, dropped) = (Arc::clone(&stop), Arc::clone(&dropped));
+                let thread = std::thread::Builder::new()
+                    .name("simulator".into())
+                    .spawn(move || simulate(renderer, f64::from(rate), ring_in, &stop, &dropped))
+                    .context("starting the simulator thread")?;
+                (Producer::Simulator(Some(thread)), "the simulated beacon".to_owned(), rate, 1)
+            }
         };
-        let input =
-            Input { producer, dropped: Arc::clone(&dropped), channel: config.channel, channels: usize::from(channels) };
-        let stream = match default.sample_format() {
-            SampleFormat::I8 => build::<i8>(&device, stream_config, input, on_error),
-            SampleFormat::I16 => build::<i16>(&device, stream_config, input, on_error),
-            SampleFormat::I32 => build::<i32>(&device, stream_config, input, on_error),
-            SampleFormat::U8 => build::<u8>(&device, stream_config, input, on_error),
-            SampleFormat::U16 => build::<u16>(&device, stream_config, input, on_error),
-            SampleFormat::F32 => build::<f32>(&device, stream_config, input, on_error),
-            SampleFormat::F64 => build::<f64>(&device, stream_config, input, on_error),
-            other => bail!("{name} delivers {other} samples, which lumisurvey does not read yet"),
-        }
-        .with_context(|| format!("opening {name} at {sample_rate_hz} Hz"))?;
-
+        let decoder_config = DecoderConfig { sample_rate_hz: f64::from(sample_rate_hz), ..config.decoder }
+            .check()
+            .map_err(|e| anyhow!(e))?;
         let limit = config.sample_limit_s.map(|s| (s * f64::from(sample_rate_hz)).round() as u64);
         let decoder = RobustDecoder::new(&decoder_config);
         let thread_stop = Arc::clone(&stop);
+        let started_tx = events_tx.clone();
         let decode = std::thread::Builder::new()
             .name("decode".into())
-            .spawn(move || decode_loop(consumer, decoder, &events_tx, &thread_stop, limit))
+            .spawn(move || decode_loop(ring_out, decoder, &events_tx, &thread_stop, limit))
             .context("starting the decode thread")?;
         // The queue is empty this early, and nothing is decoded before the stream plays.
         let _ = started_tx.try_send(CaptureEvent::Started { device: name.clone(), sample_rate_hz, channels });
-        stream.play().with_context(|| format!("starting the capture from {name}"))?;
-        Ok(Self { stream, stop, dropped, decode: Some(decode), events })
+        if let Producer::Device(stream) = &producer {
+            stream.play().with_context(|| format!("starting the capture from {name}"))?;
+        }
+        Ok(Self { producer, stop, dropped, decode: Some(decode), events })
     }
 
     /// The events that came since the last call, without waiting.
@@ -186,10 +191,88 @@ impl Capture {
 impl Drop for Capture {
     fn drop(&mut self) {
         self.stop.store(true, Ordering::Relaxed);
-        let _ = self.stream.pause();
+        match &mut self.producer {
+            Producer::Device(stream) => {
+                let _ = stream.pause();
+            }
+            Producer::Simulator(thread) => {
+                if let Some(handle) = thread.take() {
+                    let _ = handle.join();
+                }
+            }
+        }
         if let Some(handle) = self.decode.take() {
             let _ = handle.join();
         }
+    }
+}
+
+/// Opens a device's input stream (not yet playing) that feeds `input`: the stream, the device's name, the
+/// sample rate and the channel count.
+fn open_device(
+    wanted: Option<&str>,
+    sample_rate_hz: Option<u32>,
+    channel: usize,
+    mut input: Input,
+    events: SyncSender<CaptureEvent>,
+) -> anyhow::Result<(cpal::Stream, String, u32, u16)> {
+    let host = cpal::default_host();
+    let device = find_device(&host, wanted)?;
+    let name = device.to_string();
+    let default = device.default_input_config().with_context(|| format!("asking {name} for its input format"))?;
+    let rate = sample_rate_hz.unwrap_or(default.sample_rate());
+    let channels = default.channels();
+    if channel >= usize::from(channels) {
+        bail!("channel {channel} asked for, but {name} has {channels} channel(s) (channels count from 0)");
+    }
+    input.channels = usize::from(channels);
+    let config = cpal::StreamConfig { channels, sample_rate: rate, buffer_size: cpal::BufferSize::Default };
+    let on_error = move |e: cpal::Error| {
+        // Not the data callback: this one may allocate.
+        let _ = events.try_send(CaptureEvent::Failed(format!("the input device failed: {e}")));
+    };
+    let stream = match default.sample_format() {
+        SampleFormat::I8 => build::<i8>(&device, config, input, on_error),
+        SampleFormat::I16 => build::<i16>(&device, config, input, on_error),
+        SampleFormat::I32 => build::<i32>(&device, config, input, on_error),
+        SampleFormat::U8 => build::<u8>(&device, config, input, on_error),
+        SampleFormat::U16 => build::<u16>(&device, config, input, on_error),
+        SampleFormat::F32 => build::<f32>(&device, config, input, on_error),
+        SampleFormat::F64 => build::<f64>(&device, config, input, on_error),
+        other => bail!("{name} delivers {other} samples, which lumisurvey does not read yet"),
+    }
+    .with_context(|| format!("opening {name} at {rate} Hz"))?;
+    Ok((stream, name, rate, channels))
+}
+
+/// Plays the simulator in real time: every few milliseconds, renders the samples the clock says are due.
+fn simulate(
+    mut renderer: lumisurvey_core::sim::Renderer,
+    sample_rate_hz: f64,
+    mut ring: rtrb::Producer<f32>,
+    stop: &AtomicBool,
+    dropped: &AtomicU64,
+) {
+    let started = std::time::Instant::now();
+    let mut produced = 0u64;
+    let mut block = vec![0.0f32; (sample_rate_hz * 0.05) as usize + 1];
+    while !stop.load(Ordering::Relaxed) {
+        let due = (started.elapsed().as_secs_f64() * sample_rate_hz) as u64;
+        let n = ((due - produced.min(due)) as usize).min(block.len());
+        if n > 0 {
+            renderer.fill(&mut block[..n]);
+            let take = n.min(ring.slots());
+            if let Ok(mut chunk) = ring.write_chunk(take) {
+                let (first, second) = chunk.as_mut_slices();
+                let split = first.len();
+                first.copy_from_slice(&block[..split]);
+                second.copy_from_slice(&block[split..take]);
+                chunk.commit_all();
+            }
+            dropped.fetch_add((n - take) as u64, Ordering::Relaxed);
+            produced += n as u64;
+        }
+        std::thread::sleep(Duration::from_millis(5));
     }
 }
 

@@ -87,3 +87,19 @@ fn listen_names_a_missing_device() {
     assert!(out.status.success());
     assert!(String::from_utf8_lossy(&out.stdout).contains("(default)"));
 }
+
+#[test]
+fn listen_to_the_simulated_beacon_in_real_time() {
+    let started = Instant::now();
+    let out = run(&["listen", "--simulate", "0xbeef", "--seconds", "2", "--json"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    // Real time: two seconds of samples take about two seconds.
+    let took = started.elapsed().as_secs_f64();
+    assert!((1.9..6.0).contains(&took), "took {took} s");
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["samples"], 96_000);
+    assert_eq!(v["beacons"][0]["id"], "0xbeef");
+    assert!(v["beacons"][0]["frames_ok"].as_u64().unwrap() > 140);
+    assert!(stderr.contains("delay from a frame's last sample to its detection"), "{stderr}");
+}

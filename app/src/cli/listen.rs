@@ -6,8 +6,11 @@ use std::time::{Duration, Instant};
 use anyhow::{anyhow, bail};
 use clap::Args as ClapArgs;
 
+use lumisurvey_core::frame::BeaconId;
+use lumisurvey_core::sim::{AudioScenario, Beacon};
+
 use super::report::{DecodeOptions, print_report};
-use crate::capture::{Capture, CaptureConfig, CaptureEvent};
+use crate::capture::{Capture, CaptureConfig, CaptureEvent, Source};
 
 #[derive(Debug, ClapArgs)]
 pub struct Args {
@@ -20,6 +23,10 @@ pub struct Args {
     /// Sample rate to ask of the device; its default if absent.
     #[arg(long, value_name = "HZ")]
     sample_rate: Option<u32>,
+    /// Listen to a simulated beacon of this ID, played in real time, instead of a device (and report on
+    /// stderr the delay from each frame's last sample to its detection).
+    #[arg(long, value_name = "ID", conflicts_with = "device")]
+    simulate: Option<BeaconId>,
     #[command(flatten)]
     options: DecodeOptions,
 }
@@ -31,14 +38,24 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     if !(args.seconds.is_finite() && args.seconds > 0.0 && args.seconds <= 86_400.0) {
         bail!("--seconds {} is outside (0, 86400]", args.seconds);
     }
+    let source = match args.simulate {
+        Some(id) => {
+            let beacon = Beacon { chip_rate_hz: args.options.chip_rate, ..Beacon::new(id) };
+            let rate = f64::from(args.sample_rate.unwrap_or(48_000));
+            Source::Simulated(AudioScenario { sample_rate_hz: rate, ..AudioScenario::new(beacon) }.capture())
+        }
+        None => Source::Device { name: args.device.clone(), sample_rate_hz: args.sample_rate },
+    };
     let config = CaptureConfig {
-        device: args.device.clone(),
-        sample_rate_hz: args.sample_rate,
+        source,
         channel: args.options.channel,
         decoder: args.options.decoder_config(48_000.0),
         sample_limit_s: Some(args.seconds),
     };
+    let started = Instant::now();
     let capture = Capture::start(&config)?;
+    let frame_s = args.options.decoder_config(48_000.0).check().map_or(0.0, |c| c.frame_duration_s());
+    let mut delays_ms = Vec::new();
     let deadline = Instant::now() + FIRST_SAMPLE_TIMEOUT + Duration::from_secs_f64(args.seconds * 1.5);
     let (mut device, mut channels) = (String::from("the input"), 1usize);
     loop {
@@ -52,9 +69,22 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
                 device = name;
                 channels = usize::from(n);
             }
-            Some(CaptureEvent::Detections(_)) | None => {}
+            Some(CaptureEvent::Detections(found)) => {
+                // The simulator's clock starts with the capture: a frame's last sample is due at its end.
+                let now_s = started.elapsed().as_secs_f64();
+                delays_ms.extend(found.iter().map(|d| 1e3 * (now_s - (d.t_s + frame_s))));
+            }
+            None => {}
             Some(CaptureEvent::Failed(message)) => return Err(anyhow!(message)),
             Some(CaptureEvent::Finished(report)) => {
+                if args.simulate.is_some() && !delays_ms.is_empty() {
+                    delays_ms.sort_by(f64::total_cmp);
+                    let median = delays_ms[delays_ms.len() / 2];
+                    let max = delays_ms[delays_ms.len() - 1];
+                    eprintln!(
+                        "delay from a frame's last sample to its detection: median {median:.1} ms, max {max:.1} ms"
+                    );
+                }
                 let dropped = capture.dropped_samples();
                 if dropped > 0 {
                     eprintln!("note: {dropped} samples were dropped: the decoder fell behind the device");

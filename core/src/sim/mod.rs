@@ -250,52 +250,100 @@ impl Capture {
 
     /// Renders the capture, as the ADC delivers it.
     pub fn render(&self) -> Vec<f32> {
-        let n = self.samples();
-        let fs = self.sample_rate_hz;
-        let waves: Vec<ChipWave> = self.sources.iter().map(|s| ChipWave::new(&s.beacon.period_chips())).collect();
-        let mut optical = vec![0.0f64; n];
-        for (source, wave) in self.sources.iter().zip(&waves) {
-            let beacon = &source.beacon;
-            // The "off" level sits below "on" by the swing; the mean level is lost in the AC coupling but
-            // matters for clipping of a DC-coupled input, so it is kept.
-            let off_fraction = (1.0 - beacon.depth) / beacon.depth.max(1e-9);
-            let mut phase0 = beacon.chip_phase(0.0);
-            let mut int0 = wave.on_integral(phase0);
-            for (i, x) in optical.iter_mut().enumerate() {
-                let t1 = (i + 1) as f64 / fs;
+        let mut out = vec![0.0; self.samples()];
+        Renderer::new(self).fill(&mut out);
+        out
+    }
+
+    /// An endless stream of this capture's samples (its duration is ignored), for a simulated source that
+    /// plays in real time. Its first `samples()` samples are exactly what [`Capture::render`] returns.
+    pub fn renderer(&self) -> Renderer {
+        Renderer::new(self)
+    }
+}
+
+/// The state of a capture being rendered sample by sample: each beacon's chip phase, the filters, the noise.
+#[derive(Debug, Clone)]
+pub struct Renderer {
+    capture: Capture,
+    waves: Vec<ChipWave>,
+    /// Each source's chip phase and "on" integral at the start of the next sample.
+    phases: Vec<(f64, f64)>,
+    next: u64,
+    flicker_phase: f64,
+    high_pass: Option<HighPass>,
+    low_pass: Option<LowPass>,
+    noise: Rng,
+    full_scale: Option<f64>,
+}
+
+impl Renderer {
+    fn new(capture: &Capture) -> Self {
+        let fs = capture.sample_rate_hz;
+        let waves: Vec<ChipWave> = capture.sources.iter().map(|s| ChipWave::new(&s.beacon.period_chips())).collect();
+        let phases = capture
+            .sources
+            .iter()
+            .zip(&waves)
+            .map(|(s, w)| {
+                let p = s.beacon.chip_phase(0.0);
+                (p, w.on_integral(p))
+            })
+            .collect();
+        let mut rng = Rng::new(capture.seed);
+        let flicker_phase =
+            if capture.flicker.is_some() { 2.0 * std::f64::consts::PI * rng.fork(1).uniform() } else { 0.0 };
+        Self {
+            waves,
+            phases,
+            next: 0,
+            flicker_phase,
+            high_pass: capture.high_pass_hz.map(|hz| HighPass::new(hz, fs)),
+            low_pass: capture.anti_alias_fraction.map(|f| LowPass::new(f * fs, fs)),
+            noise: rng.fork(2),
+            full_scale: capture.adc_bits.map(|bits| f64::from((1u32 << (bits.clamp(2, 24) - 1)) - 1)),
+            capture: capture.clone(),
+        }
+    }
+
+    /// The capture being rendered (its sources may be changed between calls, as a slider moves).
+    pub fn capture_mut(&mut self) -> &mut Capture {
+        &mut self.capture
+    }
+
+    /// Renders the next `out.len()` samples.
+    pub fn fill(&mut self, out: &mut [f32]) {
+        let c = &self.capture;
+        let fs = c.sample_rate_hz;
+        let polarity = if c.inverting { -1.0 } else { 1.0 };
+        for y in out.iter_mut() {
+            let i = self.next;
+            let t1 = (i + 1) as f64 / fs;
+            let t_mid = (i as f64 + 0.5) / fs;
+            let mut x = 0.0;
+            for ((source, wave), (phase0, int0)) in c.sources.iter().zip(&self.waves).zip(&mut self.phases) {
+                let beacon = &source.beacon;
+                // The "off" level sits below "on" by the swing; the mean level is lost in the AC coupling but
+                // matters for clipping of a DC-coupled input, so it is kept.
+                let off_fraction = (1.0 - beacon.depth) / beacon.depth.max(1e-9);
                 let phase1 = beacon.chip_phase(t1);
                 let int1 = wave.on_integral(phase1);
-                let level = (int1 - int0) / (phase1 - phase0);
-                *x += source.amplitude.at((i as f64 + 0.5) / fs) * (level + off_fraction);
-                phase0 = phase1;
-                int0 = int1;
+                let level = (int1 - *int0) / (phase1 - *phase0);
+                x += source.amplitude.at(t_mid) * (level + off_fraction);
+                (*phase0, *int0) = (phase1, int1);
             }
-        }
-        let mut rng = Rng::new(self.seed);
-        if let Some(flicker) = self.flicker {
-            let phase = 2.0 * std::f64::consts::PI * rng.fork(1).uniform();
-            for (i, x) in optical.iter_mut().enumerate() {
-                let t = (i as f64 + 0.5) / fs;
-                *x += flicker.ac_rms * (1.0 + flicker_wave(t, flicker.frequency_hz, phase));
+            if let Some(flicker) = c.flicker {
+                x += flicker.ac_rms * (1.0 + flicker_wave(t_mid, flicker.frequency_hz, self.flicker_phase));
             }
+            let x = self.high_pass.as_mut().map_or(x, |f| f.process(x));
+            let x = self.low_pass.as_mut().map_or(x, |f| f.process(x));
+            let x = (polarity * x + c.noise_rms * self.noise.gaussian()).clamp(-1.0, 1.0);
+            *y = match self.full_scale {
+                Some(q) => ((x * q).round() / q) as f32,
+                None => x as f32,
+            };
+            self.next += 1;
         }
-        let mut high_pass = self.high_pass_hz.map(|hz| HighPass::new(hz, fs));
-        let mut low_pass = self.anti_alias_fraction.map(|f| LowPass::new(f * fs, fs));
-        let mut noise = rng.fork(2);
-        let full_scale = self.adc_bits.map(|bits| f64::from((1u32 << (bits.clamp(2, 24) - 1)) - 1));
-        let polarity = if self.inverting { -1.0 } else { 1.0 };
-        optical
-            .into_iter()
-            .map(|x| {
-                let x = high_pass.as_mut().map_or(x, |f| f.process(x));
-                let x = low_pass.as_mut().map_or(x, |f| f.process(x));
-                let x = (polarity * x + self.noise_rms * noise.gaussian()).clamp(-1.0, 1.0);
-                match full_scale {
-                    Some(q) => ((x * q).round() / q) as f32,
-                    None => x as f32,
-                }
-            })
-            .collect()
     }
 }
 
@@ -527,6 +575,21 @@ mod tests {
         for t in [0.1, 0.37, 0.9] {
             assert!((b.chip_phase(b.time_of_phase(1000.0 * t)) - 1000.0 * t).abs() < 1e-9);
         }
+    }
+
+    #[test]
+    fn a_renderer_streams_what_render_returns() {
+        let mut s = AudioScenario::new(manchester(0x1234));
+        s.seconds = 0.1;
+        s.flicker_db = Some(10.0);
+        s.beacon.drift_ppm = 3000.0;
+        let whole = s.render();
+        let mut renderer = s.capture().renderer();
+        let mut streamed = vec![0.0f32; whole.len()];
+        for chunk in streamed.chunks_mut(333) {
+            renderer.fill(chunk);
+        }
+        assert_eq!(streamed, whole);
     }
 
     #[test]
