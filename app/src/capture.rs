@@ -363,8 +363,15 @@ fn decode_loop(
             }
         }
         if limit.is_some_and(|l| samples >= l) {
-            let report = decoder.report(samples as usize, std::mem::take(&mut all));
-            let _ = events.send(CaptureEvent::Finished(report));
+            let mut event = CaptureEvent::Finished(decoder.report(samples as usize, std::mem::take(&mut all)));
+            // Never block: an owner that stops listening and drops the capture must not wait on this thread.
+            while !stop.load(Ordering::Relaxed) {
+                match events.try_send(event) {
+                    Ok(()) | Err(TrySendError::Disconnected(_)) => return,
+                    Err(TrySendError::Full(back)) => event = back,
+                }
+                std::thread::sleep(Duration::from_millis(2));
+            }
             return;
         }
     }
