@@ -60,8 +60,10 @@ impl SampleRing {
             let n = rest.len().min(self.buf.len() - at);
             let target = &mut self.buf[at..at + n];
             target.copy_from_slice(&rest[..n]);
-            // One vectorized look for the rare bad sample, then a fix-up only where one is.
-            if !target.iter().fold(true, |ok, x| ok & (x.abs() <= MAX_SAMPLE)) {
+            // One vectorized look for the rare bad sample, then a fix-up only where one is. On the bits: NaN and
+            // infinity sort above every finite magnitude, so one integer compare a sample finds all three.
+            let limit = MAX_SAMPLE.to_bits();
+            if target.iter().fold(0u32, |bad, x| bad | u32::from((x.to_bits() & 0x7fff_ffff) > limit)) != 0 {
                 for x in target.iter_mut() {
                     *x = if x.is_nan() { 0.0 } else { x.clamp(-MAX_SAMPLE, MAX_SAMPLE) };
                 }
