@@ -18,13 +18,14 @@
 /// The largest sample magnitude the decoders take (full scale is 1).
 pub(crate) const MAX_SAMPLE: f32 = 1e6;
 
-/// The last samples of a stream, addressed by absolute sample index, with integrals over fractional
-/// intervals, `integral_a^b x = P(b) - P(a)` with `P(t) = sum_{n < floor t} x_n + (t - floor t) x_{floor t}`.
+/// The samples of a stream, addressed by absolute sample index, with integrals over fractional intervals,
+/// `integral_a^b x = P(b) - P(a)` with `P(t) = sum_{n < floor t} x_n + (t - floor t) x_{floor t}`.
 ///
-/// `P` is kept at a cursor that moves to each position asked for, summing the samples it passes (the chip
-/// clock asks in nearly increasing order, so each sample is added about once). The order of the additions
-/// depends only on the positions asked for, never on how the samples arrived, so any chunking gives the same
-/// numbers.
+/// The newest chunk is read where it lies (see [`Window`]): only its last samples, which the next chunk's
+/// chips may still reach back to, are copied into the ring. `P` is kept at a cursor that moves to each
+/// position asked for, summing the samples it passes (the chip clock asks in increasing order, so each sample
+/// is added once). The additions and their order depend only on the positions asked for, never on how the
+/// samples arrived or where they are read from, so any chunking gives the same numbers.
 #[derive(Debug, Clone)]
 pub(crate) struct SampleRing {
     buf: Vec<f32>,
@@ -34,85 +35,123 @@ pub(crate) struct SampleRing {
     /// The cursor: the sum of all samples before sample `cursor`.
     cursor: u64,
     cursor_sum: f64,
+    /// Where a chunk with bad samples is cleaned before it is read.
+    scratch: Vec<f32>,
+}
+
+/// A [`SampleRing`] with the chunk being read: samples from `start` on are in `chunk`, older ones in the ring.
+pub(crate) struct Window<'a> {
+    ring: &'a mut SampleRing,
+    chunk: &'a [f32],
+    start: u64,
+}
+
+/// The sum of `x(0) .. x(len - 1)`: four lanes over whole blocks of four, the rest into the first lane.
+#[inline(always)]
+fn lane_sum(len: usize, x: impl Fn(usize) -> f32) -> [f32; 4] {
+    let mut acc = [0.0f32; 4];
+    let whole = len / 4 * 4;
+    let mut i = 0;
+    while i < whole {
+        acc[0] += x(i);
+        acc[1] += x(i + 1);
+        acc[2] += x(i + 2);
+        acc[3] += x(i + 3);
+        i += 4;
+    }
+    while i < len {
+        acc[0] += x(i);
+        i += 1;
+    }
+    acc
 }
 
 impl SampleRing {
     pub fn new(min_capacity: usize) -> Self {
         let capacity = min_capacity.next_power_of_two();
-        Self { buf: vec![0.0; capacity], mask: capacity - 1, written: 0, cursor: 0, cursor_sum: 0.0 }
+        Self {
+            buf: vec![0.0; capacity],
+            mask: capacity - 1,
+            written: 0,
+            cursor: 0,
+            cursor_sum: 0.0,
+            scratch: Vec::with_capacity(capacity),
+        }
     }
 
+    /// The longest chunk [`SampleRing::append`] takes at once: the ring's size.
     pub fn capacity(&self) -> usize {
         self.buf.len()
     }
 
+    /// Appends `samples` (at most `capacity()`) and reads them through `read`; the last `keep` samples stay
+    /// readable by the next call. A sample that is not a number counts as 0, and magnitudes are limited to
+    /// [`MAX_SAMPLE`], so no sum can overflow.
+    pub fn append(&mut self, samples: &[f32], keep: usize, read: impl FnOnce(&mut Window<'_>)) {
+        // One vectorized look for the rare bad sample; a chunk with one is cleaned into the scratch buffer. On
+        // the bits: NaN and infinity sort above every finite magnitude, so one integer compare finds all three.
+        let limit = MAX_SAMPLE.to_bits();
+        let bad = samples.iter().fold(0u32, |bad, x| bad | u32::from((x.to_bits() & 0x7fff_ffff) > limit)) != 0;
+        let mut scratch = std::mem::take(&mut self.scratch);
+        let chunk: &[f32] = if bad {
+            scratch.clear();
+            scratch.extend(samples.iter().map(|&x| if x.is_nan() { 0.0 } else { x.clamp(-MAX_SAMPLE, MAX_SAMPLE) }));
+            &scratch
+        } else {
+            samples
+        };
+        let start = self.written;
+        self.written += chunk.len() as u64;
+        read(&mut Window { ring: self, chunk, start });
+        let tail = &chunk[chunk.len().saturating_sub(keep.min(self.buf.len()))..];
+        let first = self.written - tail.len() as u64;
+        for (i, &x) in tail.iter().enumerate() {
+            self.buf[(first + i as u64) as usize & self.mask] = x;
+        }
+        self.scratch = scratch;
+    }
+}
+
+impl Window<'_> {
     pub fn written(&self) -> u64 {
-        self.written
+        self.ring.written
     }
 
-    /// Appends samples; at most `capacity` of them are kept, and the caller must not overrun the cursor's
-    /// look-back (the chip clock's reach). A sample that is not a number counts as 0, and magnitudes are
-    /// limited to [`MAX_SAMPLE`], so no sum can overflow.
-    pub fn extend(&mut self, samples: &[f32]) {
-        let mut rest = samples;
-        while !rest.is_empty() {
-            let at = self.written as usize & self.mask;
-            let n = rest.len().min(self.buf.len() - at);
-            let target = &mut self.buf[at..at + n];
-            target.copy_from_slice(&rest[..n]);
-            // One vectorized look for the rare bad sample, then a fix-up only where one is. On the bits: NaN and
-            // infinity sort above every finite magnitude, so one integer compare a sample finds all three.
-            let limit = MAX_SAMPLE.to_bits();
-            if target.iter().fold(0u32, |bad, x| bad | u32::from((x.to_bits() & 0x7fff_ffff) > limit)) != 0 {
-                for x in target.iter_mut() {
-                    *x = if x.is_nan() { 0.0 } else { x.clamp(-MAX_SAMPLE, MAX_SAMPLE) };
-                }
-            }
-            self.written += n as u64;
-            rest = &rest[n..];
-        }
+    fn sample(&self, n: u64) -> f32 {
+        if n >= self.start { self.chunk[(n - self.start) as usize] } else { self.ring.buf[n as usize & self.ring.mask] }
     }
 
-    /// The sum of samples `from..to`, four accumulators wide.
+    /// The sum of samples `from..to`.
     fn sum(&self, from: u64, to: u64) -> f64 {
-        let mut acc = [0.0f32; 4];
-        let mut n = from;
-        while n + 4 <= to {
-            for (i, a) in acc.iter_mut().enumerate() {
-                *a += self.buf[(n + i as u64) as usize & self.mask];
-            }
-            n += 4;
-        }
-        while n < to {
-            acc[0] += self.buf[n as usize & self.mask];
-            n += 1;
-        }
+        let len = (to - from) as usize;
+        let acc = if from >= self.start {
+            let xs = &self.chunk[(from - self.start) as usize..(to - self.start) as usize];
+            lane_sum(len, |i| xs[i])
+        } else {
+            lane_sum(len, |i| self.sample(from + i as u64))
+        };
         f64::from((acc[0] + acc[1]) + (acc[2] + acc[3]))
     }
 
-    /// `P(t)` for `t <= written()`, with every sample between the cursor and `t` still in the ring (the
-    /// chip clock reads at most its reach behind the newest sample, and [`feed`] never overruns that).
+    /// `P(t)` for `t <= written()`, with every sample between the cursor and `t` in this chunk or kept from
+    /// the last (the chip clock reads at most its reach behind the newest sample).
     pub fn running_sum(&mut self, t: f64) -> f64 {
         // Positions are never negative, so truncation is the floor (and, unlike `floor`, one instruction on
         // every x86-64).
-        let n = t as u64;
-        if n > self.cursor {
-            self.cursor_sum += self.sum(self.cursor, n);
-        } else if n < self.cursor {
-            self.cursor_sum -= self.sum(n, self.cursor);
+        let n = (t as u64).min(self.ring.written);
+        let cursor = self.ring.cursor;
+        if n > cursor {
+            let s = self.sum(cursor, n);
+            self.ring.cursor_sum += s;
+        } else if n < cursor {
+            let s = self.sum(n, cursor);
+            self.ring.cursor_sum -= s;
         }
-        self.cursor = n;
-        if n >= self.written {
-            return self.cursor_sum;
+        self.ring.cursor = n;
+        if n >= self.ring.written {
+            return self.ring.cursor_sum;
         }
-        self.cursor_sum + (t - n as f64) * f64::from(self.buf[n as usize & self.mask])
-    }
-
-    /// `integral_a^b x`, for `a <= b <= written()` with `a` still in the ring.
-    #[cfg(test)]
-    pub fn integral(&mut self, a: f64, b: f64) -> f64 {
-        let pa = self.running_sum(a);
-        self.running_sum(b) - pa
+        self.ring.cursor_sum + (t - n as f64) * f64::from(self.sample(n))
     }
 }
 
@@ -189,7 +228,7 @@ impl ChipClock {
     /// error measured two chips before, `b_{k+1} = b_k + T (1 + kp e_{k-2})`. The straddling interval of
     /// boundary `b_k` runs between the two chips' mid-points (Gardner's mid-symbol sample), so the ring is
     /// read at two increasing positions a chip.
-    pub fn next_chip(&mut self, ring: &mut SampleRing) -> Option<Chip> {
+    pub fn next_chip(&mut self, ring: &mut Window<'_>) -> Option<Chip> {
         let t = self.next_start;
         let length = self.period * (1.0 + self.gains.kp * self.corrections[1]);
         let end = t + length;
@@ -267,12 +306,13 @@ pub(crate) fn feed(
     samples: &[f32],
     mut on_chip: impl FnMut(Chip, &mut ChipClock),
 ) {
-    let piece = (ring.capacity() - clock.reach().ceil() as usize - 8).max(1);
-    for part in samples.chunks(piece) {
-        ring.extend(part);
-        while let Some(chip) = clock.next_chip(ring) {
-            on_chip(chip, clock);
-        }
+    let keep = 2 * clock.reach().ceil() as usize + 8;
+    for part in samples.chunks(ring.capacity()) {
+        ring.append(part, keep, |window| {
+            while let Some(chip) = clock.next_chip(window) {
+                on_chip(chip, clock);
+            }
+        });
     }
 }
 
@@ -283,12 +323,50 @@ mod tests {
     #[test]
     fn integrals_take_fractions_of_edge_samples() {
         let mut ring = SampleRing::new(16);
-        ring.extend(&[1.0, 2.0, 3.0, 4.0]);
-        assert!((ring.integral(0.0, 4.0) - 10.0).abs() < 1e-12);
-        assert!((ring.integral(0.5, 2.25) - (0.5 + 2.0 + 0.75)).abs() < 1e-12);
-        assert!((ring.integral(1.25, 1.75) - 1.0).abs() < 1e-12);
-        ring.extend(&[0.0; 10]);
-        assert!((ring.integral(9.5, 14.0)).abs() < 1e-12);
+        ring.append(&[1.0, 2.0, 3.0, 4.0], 16, |w| {
+            assert!((w.running_sum(4.0) - 10.0).abs() < 1e-12);
+            assert!((w.running_sum(2.25) - w.running_sum(0.5) - (0.5 + 2.0 + 0.75)).abs() < 1e-12);
+            assert!((w.running_sum(1.75) - w.running_sum(1.25) - 1.0).abs() < 1e-12);
+        });
+        // Reaching back across the chunk boundary into the kept samples.
+        ring.append(&[0.0; 10], 16, |w| {
+            assert!((w.running_sum(14.0) - w.running_sum(2.5) - 5.5).abs() < 1e-12);
+            assert!(w.running_sum(f64::from(u16::MAX)).is_finite());
+        });
+        // Not a number counts as 0, magnitudes stop at MAX_SAMPLE.
+        ring.append(&[f32::NAN, f32::INFINITY, -1e30], 16, |w| {
+            let before = w.running_sum(14.0);
+            assert!((w.running_sum(16.0) - before - 1e6).abs() < 1e-3);
+            assert!((w.running_sum(17.0) - before).abs() < 1e-3);
+        });
+    }
+
+    #[test]
+    fn sums_do_not_depend_on_the_chunking() {
+        let x: Vec<f32> = (0..5000).map(|i| ((i * 7919) % 1000) as f32 * 1e-3 - 0.5).collect();
+        let positions: Vec<f64> = (1..700).map(|k| f64::from(k) * 7.137).collect();
+        let read = |chunk: usize| {
+            let mut ring = SampleRing::new(64);
+            let mut out = Vec::new();
+            let mut next = 0;
+            for part in x.chunks(chunk) {
+                ring.append(part, 32, |w| {
+                    while next < positions.len() && positions[next] <= w.written() as f64 {
+                        out.push(w.running_sum(positions[next]));
+                        next += 1;
+                    }
+                });
+            }
+            out
+        };
+        let whole = read(64);
+        for chunk in [1, 3, 17, 63] {
+            assert_eq!(read(chunk), whole, "chunks of {chunk}");
+        }
+        let last = positions[positions.len() - 1];
+        let n = last as usize;
+        let exact = x[..n].iter().map(|&v| f64::from(v)).sum::<f64>() + (last - n as f64) * f64::from(x[n]);
+        assert!((whole[whole.len() - 1] - exact).abs() < 1e-3, "{} vs {exact}", whole[whole.len() - 1]);
     }
 
     #[test]
