@@ -13,7 +13,7 @@
 use super::chips::{ACQUIRE, ChipClock, ChipRing, SampleRing, TRACK, feed};
 use super::flicker::FlickerCanceller;
 use super::manchester::q_function;
-use super::report::Detection;
+use super::report::{Detection, RateMeter};
 use crate::frame::{BeaconId, Pattern};
 
 /// Misses in a row that end a lock.
@@ -179,8 +179,7 @@ pub struct NrzDecoder {
     flicker: FlickerCanceller,
     tracker: PatternTracker,
     scratch: Vec<u8>,
-    period_sum: f64,
-    period_count: u64,
+    rate: RateMeter,
 }
 
 /// The decision threshold: an alpha-beta tracker of the baseline's level and slope, fed each chip's
@@ -244,8 +243,7 @@ impl NrzDecoder {
             flicker: FlickerCanceller::new(sample_rate_hz),
             tracker: PatternTracker::new(pattern_bits),
             scratch: Vec::with_capacity(pattern_bits),
-            period_sum: 0.0,
-            period_count: 0,
+            rate: RateMeter::default(),
         }
     }
 
@@ -264,24 +262,11 @@ impl NrzDecoder {
     }
 
     pub fn chip_rate_hz(&self) -> Option<f64> {
-        (self.period_count > 0).then(|| self.sample_rate_hz * self.period_count as f64 / self.period_sum)
+        self.rate.rate_hz()
     }
 
     pub fn push(&mut self, samples: &[f32], out: &mut Vec<Detection>) {
-        let Self {
-            ring,
-            clock,
-            chips,
-            baseline,
-            flicker,
-            tracker,
-            scratch,
-            sample_rate_hz,
-            inverted,
-            period_sum,
-            period_count,
-            ..
-        } = self;
+        let Self { ring, clock, chips, baseline, flicker, tracker, scratch, sample_rate_hz, inverted, rate, .. } = self;
         let fs = *sample_rate_hz;
         let sign = if *inverted { -1.0 } else { 1.0 };
         feed(ring, clock, samples, |chip, clock| {
@@ -304,10 +289,7 @@ impl NrzDecoder {
             let before = out.len();
             tracker.push(hard, info, snr > 1.5, scratch, out);
             for d in &out[before..] {
-                if d.crc_ok {
-                    *period_sum += fs / d.chip_rate_hz;
-                    *period_count += 1;
-                }
+                rate.add(d);
             }
             clock.set_gains(if tracker.is_locked() { TRACK } else { ACQUIRE });
         });

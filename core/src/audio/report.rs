@@ -50,6 +50,28 @@ pub struct Report {
     pub detections: Vec<Detection>,
 }
 
+/// The mean chip rate over the good detections: frames' mean period, so the harmonic mean of their rates.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct RateMeter {
+    period_s_sum: f64,
+    frames: u64,
+}
+
+impl RateMeter {
+    /// Counts `d` if it is good.
+    pub fn add(&mut self, d: &Detection) {
+        if d.crc_ok && d.chip_rate_hz > 0.0 {
+            self.period_s_sum += 1.0 / d.chip_rate_hz;
+            self.frames += 1;
+        }
+    }
+
+    /// The mean rate, once a good frame was counted.
+    pub fn rate_hz(&self) -> Option<f64> {
+        (self.frames > 0).then(|| self.frames as f64 / self.period_s_sum)
+    }
+}
+
 /// `20 log10(amplitude)`, floored at -200 dBFS for a zero amplitude.
 pub fn amplitude_dbfs(amplitude: f64) -> f64 {
     if amplitude > 0.0 { 20.0 * amplitude.log10() } else { -200.0 }
