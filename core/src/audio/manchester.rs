@@ -17,14 +17,14 @@
 //!   and the first two bits, against `+1 +1 +1 -1 -1 -1`; its sign gives the polarity.
 //!
 //! A frame counts only by its CRC. Searching, the decoder tries every chip position; a frame that passes is
-//! held until the next frame, 54 chips on, passes with the same ID, and only then are both reported (noise
-//! passes one CRC in 256, two in a row at the right spacing with the same ID practically never). Locked, it
-//! reads every 54 chips; a frame that fails while the beacon is still there is reported as bad, and three
+//! held until the next frame, 54 chips on, passes with the same ID, and only then are both reported, as is a
+//! frame of another ID while locked (noise passes one CRC in 256, two in a row at the right spacing with the
+//! same ID practically never). Locked, it reads every 54 chips; a frame that fails while the beacon is still there is reported as bad, and three
 //! misses in a row return it to searching.
 
 use super::chips::{ACQUIRE, Chip, ChipClock, ChipRing, SampleRing, TRACK, feed};
 use super::flicker::FlickerCanceller;
-use super::report::Detection;
+use super::report::{Detection, RateMeter};
 use crate::frame::{BeaconId, MANCHESTER_FRAME_BITS, MANCHESTER_FRAME_CHIPS, check_frame_word};
 
 const FRAME: u64 = MANCHESTER_FRAME_CHIPS as u64;
@@ -183,9 +183,7 @@ pub struct ManchesterDecoder {
     chips: ChipRing,
     flicker: FlickerCanceller,
     state: State,
-    /// Sum of chip periods and their count over good frames, for the measured chip rate.
-    period_sum: f64,
-    period_frames: u64,
+    rate: RateMeter,
 }
 
 impl ManchesterDecoder {
@@ -201,8 +199,7 @@ impl ManchesterDecoder {
             chips: ChipRing::new(2 * MANCHESTER_FRAME_CHIPS + 16),
             flicker: FlickerCanceller::new(sample_rate_hz),
             state: State::Search,
-            period_sum: 0.0,
-            period_frames: 0,
+            rate: RateMeter::default(),
         }
     }
 
@@ -220,12 +217,12 @@ impl ManchesterDecoder {
 
     /// The chip rate measured over the good frames so far.
     pub fn chip_rate_hz(&self) -> Option<f64> {
-        (self.period_frames > 0).then(|| self.sample_rate_hz * self.period_frames as f64 / self.period_sum)
+        self.rate.rate_hz()
     }
 
     /// Decodes more samples; detections are appended to `out` in time order.
     pub fn push(&mut self, samples: &[f32], out: &mut Vec<Detection>) {
-        let Self { ring, clock, chips, flicker, state, sample_rate_hz, period_sum, period_frames, .. } = self;
+        let Self { ring, clock, chips, flicker, state, sample_rate_hz, rate, .. } = self;
         let fs = *sample_rate_hz;
         feed(ring, clock, samples, |chip, clock| {
             chips.push(Chip { value: flicker.process(chip.value, chip.period), ..chip });
@@ -234,7 +231,7 @@ impl ManchesterDecoder {
                 return;
             }
             let j = count - FRAME - TRAIL; // the frame whose reading this chip completes
-            step(state, chips, j, fs, clock, out, period_sum, period_frames);
+            step(state, chips, j, fs, clock, out, rate);
         });
     }
 }
@@ -253,7 +250,6 @@ fn detection(chips: &ChipRing, j: u64, id: u16, read: &FrameRead, fs: f64, crc_o
     }
 }
 
-#[allow(clippy::too_many_arguments)]
 fn step(
     state: &mut State,
     chips: &ChipRing,
@@ -261,12 +257,10 @@ fn step(
     fs: f64,
     clock: &mut ChipClock,
     out: &mut Vec<Detection>,
-    period_sum: &mut f64,
-    period_frames: &mut u64,
+    rate: &mut RateMeter,
 ) {
     let mut good = |d: Detection, out: &mut Vec<Detection>| {
-        *period_sum += fs / d.chip_rate_hz;
-        *period_frames += 1;
+        rate.add(&d);
         out.push(d);
     };
     match *state {
@@ -301,7 +295,7 @@ fn step(
                 *state = State::Locked { next: j + FRAME, id, amplitude: read.amplitude, misses: 0 };
             } else {
                 *state = State::Search;
-                step(state, chips, j, fs, clock, out, period_sum, period_frames);
+                step(state, chips, j, fs, clock, out, rate);
             }
         }
         State::Locked { next, id, amplitude, misses } => {
@@ -309,10 +303,18 @@ fn step(
                 return;
             }
             let read = read_frame(chips, j);
-            if let Some(new_id) = read.id {
-                good(detection(chips, j, new_id, &read, fs, true), out);
+            if read.id == Some(id) {
+                good(detection(chips, j, id, &read, fs, true), out);
                 let amplitude = amplitude + 0.1 * (read.amplitude - amplitude);
-                *state = State::Locked { next: j + FRAME, id: new_id, amplitude, misses: 0 };
+                *state = State::Locked { next: j + FRAME, id, amplitude, misses: 0 };
+                return;
+            }
+            if let Some(new_id) = read.id {
+                // Another beacon, or a misread that passed the CRC: like any first frame, it counts only once
+                // the next frame confirms it.
+                let first = detection(chips, j, new_id, &read, fs, true);
+                clock.set_gains(ACQUIRE);
+                *state = State::Candidate { next: j + FRAME, id: new_id, first };
                 return;
             }
             if read.is_present(amplitude) {
