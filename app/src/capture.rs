@@ -133,10 +133,13 @@ impl Capture {
         let (events_tx, events) = sync_channel(EVENT_QUEUE);
         let (producer, name, sample_rate_hz, channels) = match &config.source {
             Source::Device { name, sample_rate_hz } => {
-                let input =
-                    Input { producer: ring_in, dropped: Arc::clone(&dropped), channel: config.channel, channels: 1 };
-                let (stream, name, rate, channels) =
-                    open_device(name.as_deref(), *sample_rate_hz, config.channel, input, events_tx.clone())?;
+                let (stream, name, rate, channels) = open_device(
+                    name.as_deref(),
+                    *sample_rate_hz,
+                    config.channel,
+                    (ring_in, Arc::clone(&dropped)),
+                    events_tx.clone(),
+                )?;
                 (Producer::Device(stream), name, rate, channels)
             }
             Source::Simulated(capture) => {
@@ -207,13 +210,13 @@ impl Drop for Capture {
     }
 }
 
-/// Opens a device's input stream (not yet playing) that feeds `input`: the stream, the device's name, the
-/// sample rate and the channel count.
+/// Opens a device's input stream (not yet playing) that feeds `ring`, counting in `dropped` what does not
+/// fit: the stream, the device's name, the sample rate and the channel count.
 fn open_device(
     wanted: Option<&str>,
     sample_rate_hz: Option<u32>,
     channel: usize,
-    mut input: Input,
+    (producer, dropped): (rtrb::Producer<f32>, Arc<AtomicU64>),
     events: SyncSender<CaptureEvent>,
 ) -> anyhow::Result<(cpal::Stream, String, u32, u16)> {
     let host = cpal::default_host();
@@ -225,7 +228,7 @@ fn open_device(
     if channel >= usize::from(channels) {
         bail!("channel {channel} asked for, but {name} has {channels} channel(s) (channels count from 0)");
     }
-    input.channels = usize::from(channels);
+    let input = Input { producer, dropped, channel, channels: usize::from(channels) };
     let config = cpal::StreamConfig { channels, sample_rate: rate, buffer_size: cpal::BufferSize::Default };
     let on_error = move |e: cpal::Error| {
         // Not the data callback: this one may allocate.
