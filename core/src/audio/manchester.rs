@@ -25,6 +25,7 @@
 use super::chips::{ACQUIRE, Chip, ChipClock, ChipRing, SampleRing, TRACK, feed};
 use super::flicker::FlickerCanceller;
 use super::report::{Detection, RateMeter};
+use super::trace::{ChipMark, ChipSlicer};
 use crate::frame::{BeaconId, MANCHESTER_FRAME_BITS, MANCHESTER_FRAME_CHIPS, check_frame_word};
 
 const FRAME: u64 = MANCHESTER_FRAME_CHIPS as u64;
@@ -184,6 +185,7 @@ pub struct ManchesterDecoder {
     flicker: FlickerCanceller,
     state: State,
     rate: RateMeter,
+    slicer: ChipSlicer,
 }
 
 impl ManchesterDecoder {
@@ -200,6 +202,7 @@ impl ManchesterDecoder {
             flicker: FlickerCanceller::new(sample_rate_hz),
             state: State::Search,
             rate: RateMeter::default(),
+            slicer: ChipSlicer::default(),
         }
     }
 
@@ -222,10 +225,31 @@ impl ManchesterDecoder {
 
     /// Decodes more samples; detections are appended to `out` in time order.
     pub fn push(&mut self, samples: &[f32], out: &mut Vec<Detection>) {
+        self.push_observed(samples, out, |_| {});
+    }
+
+    /// As [`Self::push`], also appending every chip read to `chips`.
+    pub fn push_traced(&mut self, samples: &[f32], out: &mut Vec<Detection>, chips: &mut Vec<ChipMark>) {
+        let mut slicer = self.slicer;
+        self.push_observed(samples, out, |chip| {
+            let high = slicer.slice(chip.value);
+            chips.push(ChipMark {
+                start_sample: chip.start,
+                period_samples: chip.period,
+                level: chip.value as f32,
+                high,
+            });
+        });
+        self.slicer = slicer;
+    }
+
+    fn push_observed(&mut self, samples: &[f32], out: &mut Vec<Detection>, mut observe: impl FnMut(&Chip)) {
         let Self { ring, clock, chips, flicker, state, sample_rate_hz, rate, .. } = self;
         let fs = *sample_rate_hz;
         feed(ring, clock, samples, |chip, clock| {
-            chips.push(Chip { value: flicker.process(chip.value, chip.period), ..chip });
+            let chip = Chip { value: flicker.process(chip.value, chip.period), ..chip };
+            observe(&chip);
+            chips.push(chip);
             let count = chips.count();
             if count < LEAD + FRAME + TRAIL {
                 return;

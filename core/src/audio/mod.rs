@@ -18,14 +18,18 @@ mod manchester;
 mod nrz;
 mod paper;
 mod report;
+mod spectrum;
 mod tone;
+mod trace;
 pub mod wav;
 
 pub use manchester::{ManchesterDecoder, q_function};
 pub use nrz::NrzDecoder;
 pub use paper::{PaperDecoder, PaperTrace};
 pub use report::{BeaconSummary, Detection, Report, amplitude_dbfs, summarize};
+pub use spectrum::{Spectrum, guess_chip_rate_hz, spectrum};
 pub use tone::ToneDecoder;
+pub use trace::{BitMark, ChipMark, FrameMark, frame_marks};
 
 use crate::frame::{CHIP_RATE_RANGE_HZ, DEFAULT_CHIP_RATE_HZ, DEFAULT_PATTERN_BITS, MANCHESTER_FRAME_CHIPS, Mode};
 
@@ -134,6 +138,15 @@ impl RobustDecoder {
         match self {
             Self::Manchester(d) => d.push(samples, out),
             Self::NrzPattern(d) => d.push(samples, out),
+            Self::Tone(d) => d.push(samples, out),
+        }
+    }
+
+    /// As [`Self::push`], also appending every chip the chip clock read to `chips` (`tone` has none).
+    pub fn push_traced(&mut self, samples: &[f32], out: &mut Vec<Detection>, chips: &mut Vec<ChipMark>) {
+        match self {
+            Self::Manchester(d) => d.push_traced(samples, out, chips),
+            Self::NrzPattern(d) => d.push_traced(samples, out, chips),
             Self::Tone(d) => d.push(samples, out),
         }
     }

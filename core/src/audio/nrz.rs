@@ -10,10 +10,11 @@
 //! pattern is reported once `3 P` chips hold three agreeing periods (FRAME.md, after the paper's Section VI),
 //! then once a period while the periods keep agreeing.
 
-use super::chips::{ACQUIRE, ChipClock, ChipRing, SampleRing, TRACK, feed};
+use super::chips::{ACQUIRE, Chip, ChipClock, ChipRing, SampleRing, TRACK, feed};
 use super::flicker::FlickerCanceller;
 use super::manchester::q_function;
 use super::report::{Detection, RateMeter};
+use super::trace::ChipMark;
 use crate::frame::{BeaconId, Pattern};
 
 /// Misses in a row that end a lock.
@@ -266,6 +267,23 @@ impl NrzDecoder {
     }
 
     pub fn push(&mut self, samples: &[f32], out: &mut Vec<Detection>) {
+        self.push_observed(samples, out, |_, _| {});
+    }
+
+    /// As [`Self::push`], also appending every chip read to `chips` (with the decoder's own decision).
+    pub fn push_traced(&mut self, samples: &[f32], out: &mut Vec<Detection>, chips: &mut Vec<ChipMark>) {
+        let inverted = self.inverted;
+        self.push_observed(samples, out, |chip, light| {
+            chips.push(ChipMark {
+                start_sample: chip.start,
+                period_samples: chip.period,
+                level: chip.value as f32,
+                high: (light == 1) != inverted,
+            });
+        });
+    }
+
+    fn push_observed(&mut self, samples: &[f32], out: &mut Vec<Detection>, mut observe: impl FnMut(&Chip, u8)) {
         let Self { ring, clock, chips, baseline, flicker, tracker, scratch, sample_rate_hz, inverted, rate, .. } = self;
         let fs = *sample_rate_hz;
         let sign = if *inverted { -1.0 } else { 1.0 };
@@ -278,6 +296,7 @@ impl NrzDecoder {
                 let data = if aided { baseline.swing * (f64::from(hard) - 0.5) } else { 0.0 };
                 ((hard, margin), data)
             });
+            observe(&chip, hard);
             let snr = baseline.snr();
             let info = ChipInfo {
                 start_s: chip.start / fs,

@@ -303,6 +303,86 @@ pub fn write_wav(path: &Path, samples: &[f32], sample_rate_hz: u32, format: Samp
     result.map_err(write_err)
 }
 
+/// A mono 16-bit WAV file written as the samples come (a recording): the samples go to `NAME.wav.partial`
+/// beside the final name, and [`WavRecorder::finish`] writes the lengths into the header, syncs and renames it
+/// into place. A recording dropped unfinished removes its partial file, so no half WAV is ever left under
+/// the final name.
+#[derive(Debug)]
+pub struct WavRecorder {
+    path: std::path::PathBuf,
+    partial: std::path::PathBuf,
+    file: Option<std::io::BufWriter<std::fs::File>>,
+    sample_rate_hz: u32,
+    samples: u64,
+}
+
+/// The most 16-bit samples one WAV file can hold.
+const MAX_WAV_SAMPLES_16: u64 = (u32::MAX as u64 - 36) / 2;
+
+impl WavRecorder {
+    pub fn create(path: &Path, sample_rate_hz: u32) -> Result<Self, WavError> {
+        let partial = path.with_extension("wav.partial");
+        let write_err = |cause| WavError::Write { path: partial.display().to_string(), cause };
+        let file = std::fs::File::create(&partial).map_err(write_err)?;
+        let mut file = std::io::BufWriter::new(file);
+        file.write_all(&wav_header(1, 1, 16, sample_rate_hz, 0)).map_err(write_err)?;
+        Ok(Self { path: path.to_owned(), partial, file: Some(file), sample_rate_hz, samples: 0 })
+    }
+
+    /// Appends samples, clipped to full scale. A file that would pass 4 GiB is an error, and what was
+    /// recorded before stays whole for [`Self::finish`].
+    pub fn write(&mut self, samples: &[f32]) -> Result<(), WavError> {
+        if self.samples + samples.len() as u64 > MAX_WAV_SAMPLES_16 {
+            return Err(WavError::Unsupported("a recording of more than 4 GiB".into()));
+        }
+        let Some(file) = self.file.as_mut() else { return Ok(()) };
+        for s in samples {
+            let q = (f64::from(*s) * 32_768.0).round().clamp(-32_768.0, 32_767.0) as i16;
+            file.write_all(&q.to_le_bytes())
+                .map_err(|cause| WavError::Write { path: self.partial.display().to_string(), cause })?;
+        }
+        self.samples += samples.len() as u64;
+        Ok(())
+    }
+
+    /// Samples recorded so far.
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+
+    pub fn duration_s(&self) -> f64 {
+        self.samples as f64 / f64::from(self.sample_rate_hz)
+    }
+
+    /// Completes the file under its final name.
+    pub fn finish(mut self) -> Result<std::path::PathBuf, WavError> {
+        use std::io::{Seek, SeekFrom};
+        let write_err = |cause| WavError::Write { path: self.path.display().to_string(), cause };
+        let Some(file) = self.file.take() else { return Ok(self.path.clone()) };
+        let header = wav_header(1, 1, 16, self.sample_rate_hz, (self.samples * 2) as usize);
+        let result = (|| {
+            let mut file = file.into_inner().map_err(std::io::IntoInnerError::into_error)?;
+            file.seek(SeekFrom::Start(0))?;
+            file.write_all(&header)?;
+            file.sync_all()?;
+            std::fs::rename(&self.partial, &self.path)
+        })();
+        if result.is_err() {
+            let _ = std::fs::remove_file(&self.partial);
+        }
+        result.map_err(write_err)?;
+        Ok(self.path.clone())
+    }
+}
+
+impl Drop for WavRecorder {
+    fn drop(&mut self) {
+        if self.file.take().is_some() {
+            let _ = std::fs::remove_file(&self.partial);
+        }
+    }
+}
+
 /// The 44-byte header of a canonical WAV file: `tag` 1 for PCM integers, 3 for IEEE float; `data_len` bytes
 /// of interleaved samples follow it.
 pub fn wav_header(tag: u16, channels: u16, bits: u16, sample_rate_hz: u32, data_len: usize) -> Vec<u8> {
@@ -418,5 +498,31 @@ mod tests {
         for len in 0..file.len() {
             assert!(parse_wav(&file[..len], 0).is_err(), "prefix of {len} bytes parsed");
         }
+    }
+
+    #[test]
+    fn a_recording_reads_back_and_an_abandoned_one_leaves_nothing() {
+        let dir = std::env::temp_dir().join(format!("lumisurvey-wav-recorder-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("rec.wav");
+        let samples: Vec<f32> = (0..5000).map(|i| ((i as f32) * 0.01).sin() * 0.5).collect();
+        let mut rec = WavRecorder::create(&path, 44_100).unwrap();
+        for part in samples.chunks(777) {
+            rec.write(part).unwrap();
+        }
+        assert!(!path.exists(), "nothing under the final name before finish");
+        assert_eq!(rec.samples(), 5000);
+        rec.finish().unwrap();
+        let back = read_wav(&path, 0).unwrap();
+        assert_eq!(back.sample_rate_hz, 44_100);
+        assert_eq!(back.samples.len(), 5000);
+        assert!(back.samples.iter().zip(&samples).all(|(a, b)| (a - b).abs() <= 1.0 / 32_768.0));
+
+        let abandoned = dir.join("gone.wav");
+        let mut rec = WavRecorder::create(&abandoned, 48_000).unwrap();
+        rec.write(&samples).unwrap();
+        drop(rec);
+        assert!(!abandoned.exists() && !abandoned.with_extension("wav.partial").exists());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -17,10 +17,12 @@
 //! The chip SNR that [`AudioScenario::snr_db`] sets is the matched filter's: `(a/2)^2 Ns / sigma^2`, with
 //! `Ns = Fs / Fc` samples a chip and `sigma^2` the white noise's variance a sample.
 
+mod live;
 mod optics;
 mod rng;
 mod soundcard;
 
+pub use live::{LiveScene, SWING_AT_1M_DBFS};
 pub use optics::{Led, Photodiode, Pose, Vec3, channel_gain, received_swing_v, shot_noise_rms_v};
 pub use rng::Rng;
 pub use soundcard::{HighPass, LowPass};
