@@ -5,16 +5,20 @@
 //! core's streaming decoder and sends what it finds over a bounded channel. The callback never locks,
 //! allocates, logs or decodes.
 
-use std::sync::Arc;
+use std::collections::VecDeque;
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use anyhow::{Context, anyhow, bail};
 use cpal::traits::{DeviceTrait, HostTrait, StreamTrait};
 use cpal::{FromSample, SampleFormat, SizedSample};
-use lumisurvey_core::audio::{DecoderConfig, Detection, Report, RobustDecoder};
+use lumisurvey_core::audio::wav::WavRecorder;
+use lumisurvey_core::audio::{ChipMark, DecoderConfig, Detection, Report, RobustDecoder};
+use lumisurvey_core::sim;
 
 /// An input device and what it can do.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -65,16 +69,82 @@ pub fn input_devices() -> anyhow::Result<Vec<DeviceInfo>> {
 }
 
 /// Where the samples come from.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub enum Source {
     /// A sound card input: by name or ID (`None` for the default input), at a rate (`None` for its default).
     Device { name: Option<String>, sample_rate_hz: Option<u32> },
     /// core's simulator, played in real time (its duration is ignored: it plays until stopped).
-    Simulated(lumisurvey_core::sim::Capture),
+    Simulated(sim::Capture),
+    /// A WAV file's samples, played in real time.
+    Wav(WavSource),
+}
+
+/// A WAV file loaded for replay, and the controls of its player.
+#[derive(Debug, Clone)]
+pub struct WavSource {
+    pub path: PathBuf,
+    pub samples: Arc<[f32]>,
+    pub sample_rate_hz: u32,
+    pub player: Arc<Player>,
+}
+
+impl WavSource {
+    pub fn new(path: PathBuf, audio: lumisurvey_core::audio::wav::WavAudio) -> Self {
+        Self { path, samples: audio.samples.into(), sample_rate_hz: audio.sample_rate_hz, player: Arc::default() }
+    }
+
+    pub fn duration_s(&self) -> f64 {
+        self.samples.len() as f64 / f64::from(self.sample_rate_hz)
+    }
+}
+
+/// What a running WAV replay is told, and where it is. Shared between the window and the player thread.
+#[derive(Debug, Default)]
+pub struct Player {
+    paused: AtomicBool,
+    looping: AtomicBool,
+    /// A position asked for, in samples; `u64::MAX` for none.
+    seek: AtomicU64,
+    /// The next sample the player will play.
+    position: AtomicU64,
+    /// The end was reached without looping.
+    ended: AtomicBool,
+}
+
+impl Player {
+    pub fn set_paused(&self, paused: bool) {
+        self.paused.store(paused, Ordering::Relaxed);
+    }
+
+    pub fn is_paused(&self) -> bool {
+        self.paused.load(Ordering::Relaxed)
+    }
+
+    pub fn set_looping(&self, looping: bool) {
+        self.looping.store(looping, Ordering::Relaxed);
+    }
+
+    pub fn is_looping(&self) -> bool {
+        self.looping.load(Ordering::Relaxed)
+    }
+
+    /// Plays on from `sample` (and from the start again after the end).
+    pub fn seek(&self, sample: u64) {
+        self.ended.store(false, Ordering::Relaxed);
+        self.seek.store(sample, Ordering::Relaxed);
+    }
+
+    pub fn position(&self) -> u64 {
+        self.position.load(Ordering::Relaxed)
+    }
+
+    pub fn has_ended(&self) -> bool {
+        self.ended.load(Ordering::Relaxed)
+    }
 }
 
 /// What to capture and how to decode it.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct CaptureConfig {
     pub source: Source,
     /// The channel decoded, from 0.
@@ -83,6 +153,94 @@ pub struct CaptureConfig {
     pub decoder: DecoderConfig,
     /// Stop after this many samples, counted from the first that arrives; `None` to run until stopped.
     pub sample_limit_s: Option<f64>,
+    /// Keep the last seconds of samples, chips and detections in a [`Scope`] for a window to draw.
+    pub scope_s: Option<f64>,
+}
+
+/// Called by the decode thread when it has sent an event (the window's `request_repaint`).
+pub type Waker = Arc<dyn Fn() + Send + Sync>;
+
+/// The last seconds of what the decode thread saw, for the window: samples, chips and detections, by
+/// absolute sample index from the capture's first sample. The decode thread holds the lock only to append;
+/// a reader should `try_lock` and draw its last copy when that fails, so the window never waits on it.
+#[derive(Debug)]
+pub struct Scope {
+    pub sample_rate_hz: f64,
+    samples: Vec<f32>,
+    /// Samples ever appended.
+    written: u64,
+    chips: VecDeque<ChipMark>,
+    detections: VecDeque<Detection>,
+}
+
+impl Scope {
+    fn new(sample_rate_hz: f64, seconds: f64) -> Self {
+        let capacity = ((seconds * sample_rate_hz).ceil() as usize).max(1024);
+        Self {
+            sample_rate_hz,
+            samples: vec![0.0; capacity],
+            written: 0,
+            chips: VecDeque::new(),
+            detections: VecDeque::new(),
+        }
+    }
+
+    fn append(&mut self, samples: &[f32], chips: &[ChipMark], detections: &[Detection]) {
+        let capacity = self.samples.len();
+        for part in samples.chunks(capacity) {
+            let at = (self.written % capacity as u64) as usize;
+            let first = part.len().min(capacity - at);
+            self.samples[at..at + first].copy_from_slice(&part[..first]);
+            self.samples[..part.len() - first].copy_from_slice(&part[first..]);
+            self.written += part.len() as u64;
+        }
+        let oldest = self.oldest() as f64;
+        self.chips.extend(chips);
+        while self.chips.front().is_some_and(|c| c.start_sample < oldest) {
+            self.chips.pop_front();
+        }
+        self.detections.extend(detections);
+        let oldest_s = oldest / self.sample_rate_hz;
+        while self.detections.front().is_some_and(|d| d.t_s < oldest_s) {
+            self.detections.pop_front();
+        }
+    }
+
+    /// Samples ever captured: the index of the next one.
+    pub fn written(&self) -> u64 {
+        self.written
+    }
+
+    /// The oldest sample still held.
+    pub fn oldest(&self) -> u64 {
+        self.written.saturating_sub(self.samples.len() as u64)
+    }
+
+    /// Copies samples `from..to` (clamped to what is held) into `out`; returns the first index copied.
+    pub fn copy_samples(&self, from: u64, to: u64, out: &mut Vec<f32>) -> u64 {
+        let (from, to) = (from.max(self.oldest()), to.min(self.written));
+        out.clear();
+        let capacity = self.samples.len() as u64;
+        let mut n = from;
+        while n < to {
+            let at = (n % capacity) as usize;
+            let len = ((to - n) as usize).min(self.samples.len() - at);
+            out.extend_from_slice(&self.samples[at..at + len]);
+            n += len as u64;
+        }
+        from
+    }
+
+    /// The chips that start in `from..to` (samples).
+    pub fn chips_in(&self, from: f64, to: f64) -> impl Iterator<Item = &ChipMark> {
+        let first = self.chips.partition_point(|c| c.start_sample < from);
+        self.chips.range(first..).take_while(move |c| c.start_sample < to)
+    }
+
+    /// The detections whose frames start in `from_s..to_s`.
+    pub fn detections_in(&self, from_s: f64, to_s: f64) -> impl Iterator<Item = &Detection> {
+        self.detections.iter().filter(move |d| d.t_s >= from_s && d.t_s < to_s)
+    }
 }
 
 /// What the capture tells its owner.
@@ -96,12 +254,14 @@ pub enum CaptureEvent {
     Failed(String),
     /// The sample limit was reached: the whole report.
     Finished(Report),
+    /// Writing the recording failed; it has stopped, and what was written before is kept.
+    RecordingFailed(String),
 }
 
-/// What produces the samples: a device's stream, or the simulator's thread.
+/// What produces the samples: a device's stream, or a thread playing the simulator or a file.
 enum Producer {
     Device(cpal::Stream),
-    Simulator(Option<JoinHandle<()>>),
+    Thread(Option<JoinHandle<()>>),
 }
 
 /// A running capture. Dropping it stops the stream and the decode thread.
@@ -111,6 +271,13 @@ pub struct Capture {
     dropped: Arc<AtomicU64>,
     decode: Option<JoinHandle<()>>,
     events: Receiver<CaptureEvent>,
+    scope: Option<Arc<Mutex<Scope>>>,
+    /// New settings for the simulator thread.
+    simulation: Option<SyncSender<sim::Capture>>,
+    /// When a real-time producer (simulator) started: its sample `n` is due at `started + n / Fs`.
+    clock: Option<(Instant, f64)>,
+    /// The recording the decode thread writes the samples to, if one runs.
+    recording: Arc<Mutex<Option<WavRecorder>>>,
 }
 
 impl std::fmt::Debug for Capture {
@@ -125,12 +292,14 @@ const RING_SAMPLES: usize = 1 << 19;
 const EVENT_QUEUE: usize = 256;
 
 impl Capture {
-    /// Opens the source and starts capturing and decoding.
-    pub fn start(config: &CaptureConfig) -> anyhow::Result<Self> {
+    /// Opens the source and starts capturing and decoding; `waker` is called after each event is sent.
+    pub fn start(config: &CaptureConfig, waker: Option<Waker>) -> anyhow::Result<Self> {
         let (ring_in, ring_out) = rtrb::RingBuffer::<f32>::new(RING_SAMPLES);
         let dropped = Arc::new(AtomicU64::new(0));
         let stop = Arc::new(AtomicBool::new(false));
         let (events_tx, events) = sync_channel(EVENT_QUEUE);
+        let mut simulation = None;
+        let mut clock = None;
         let (producer, name, sample_rate_hz, channels) = match &config.source {
             Source::Device { name, sample_rate_hz } => {
                 let (stream, name, rate, channels) = open_device(
@@ -139,6 +308,7 @@ impl Capture {
                     config.channel,
                     (ring_in, Arc::clone(&dropped)),
                     events_tx.clone(),
+                    waker.clone(),
                 )?;
                 (Producer::Device(stream), name, rate, channels)
             }
@@ -149,11 +319,44 @@ impl Capture {
                 let rate = capture.sample_rate_hz.round() as u32;
                 let renderer = capture.renderer();
                 let (stop, dropped) = (Arc::clone(&stop), Arc::clone(&dropped));
+                let (settings_tx, settings) = sync_channel(4);
+                simulation = Some(settings_tx);
+                let started = Instant::now();
+                clock = Some((started, f64::from(rate)));
                 let thread = std::thread::Builder::new()
                     .name("simulator".into())
-                    .spawn(move || simulate(renderer, f64::from(rate), ring_in, &stop, &dropped))
+                    .spawn(move || {
+                        let mut renderer = renderer;
+                        let mut render = |out: &mut [f32]| {
+                            if let Some(new) = settings.try_iter().last() {
+                                update_renderer(&mut renderer, new);
+                            }
+                            renderer.fill(out);
+                            out.len()
+                        };
+                        play_in_real_time(&mut render, f64::from(rate), started, ring_in, &stop, &dropped);
+                    })
                     .context("starting the simulator thread")?;
-                (Producer::Simulator(Some(thread)), "the simulated beacon".to_owned(), rate, 1)
+                (Producer::Thread(Some(thread)), "the simulated beacon".to_owned(), rate, 1)
+            }
+            Source::Wav(wav) => {
+                if config.channel != 0 {
+                    bail!("a WAV source plays the channel it was loaded with; channel {} asked for", config.channel);
+                }
+                let (rate, samples, player) = (wav.sample_rate_hz, Arc::clone(&wav.samples), Arc::clone(&wav.player));
+                let (stop, dropped) = (Arc::clone(&stop), Arc::clone(&dropped));
+                let thread = std::thread::Builder::new()
+                    .name("wav player".into())
+                    .spawn(move || {
+                        let mut render = |out: &mut [f32]| replay(&samples, &player, out);
+                        play_in_real_time(&mut render, f64::from(rate), Instant::now(), ring_in, &stop, &dropped);
+                    })
+                    .context("starting the WAV player thread")?;
+                let name = wav
+                    .path
+                    .file_name()
+                    .map_or_else(|| wav.path.display().to_string(), |n| n.to_string_lossy().into_owned());
+                (Producer::Thread(Some(thread)), name, rate, 1)
             }
         };
         let decoder_config = DecoderConfig { sample_rate_hz: f64::from(sample_rate_hz), ..config.decoder }
@@ -161,18 +364,60 @@ impl Capture {
             .map_err(|e| anyhow!(e))?;
         let limit = config.sample_limit_s.map(|s| (s * f64::from(sample_rate_hz)).round() as u64);
         let decoder = RobustDecoder::new(&decoder_config);
+        let scope = config.scope_s.map(|s| Arc::new(Mutex::new(Scope::new(f64::from(sample_rate_hz), s))));
         let thread_stop = Arc::clone(&stop);
         let started_tx = events_tx.clone();
+        let recording = Arc::new(Mutex::new(None));
+        let outlet = Outlet { events: events_tx, waker, scope: scope.clone(), recording: Arc::clone(&recording) };
         let decode = std::thread::Builder::new()
             .name("decode".into())
-            .spawn(move || decode_loop(ring_out, decoder, &events_tx, &thread_stop, limit))
+            .spawn(move || decode_loop(ring_out, decoder, &outlet, &thread_stop, limit))
             .context("starting the decode thread")?;
         // The queue is empty this early, and nothing is decoded before the stream plays.
         let _ = started_tx.try_send(CaptureEvent::Started { device: name.clone(), sample_rate_hz, channels });
-        if let Producer::Device(stream) = &producer {
+        let capture =
+            Self { producer, stop, dropped, decode: Some(decode), events, scope, simulation, clock, recording };
+        if let Producer::Device(stream) = &capture.producer {
             stream.play().with_context(|| format!("starting the capture from {name}"))?;
         }
-        Ok(Self { producer, stop, dropped, decode: Some(decode), events })
+        Ok(capture)
+    }
+
+    /// What the decode thread keeps for drawing, if asked for.
+    pub fn scope(&self) -> Option<&Arc<Mutex<Scope>>> {
+        self.scope.as_ref()
+    }
+
+    /// Gives a simulated source new settings (of the same sample rate); nothing for other sources. Beacons
+    /// whose codes and clocks are unchanged play on; otherwise the simulation starts again.
+    pub fn update_simulation(&self, capture: sim::Capture) {
+        if let Some(tx) = &self.simulation {
+            let _ = tx.try_send(capture);
+        }
+    }
+
+    /// Starts writing every sample captured from now on to a 16-bit WAV file at `path`.
+    pub fn start_recording(&self, path: &std::path::Path) -> anyhow::Result<()> {
+        let rate = self.scope.as_ref().and_then(|s| s.lock().ok().map(|s| s.sample_rate_hz));
+        let Some(rate) = rate else { bail!("this capture keeps no samples to record") };
+        let recorder = WavRecorder::create(path, rate.round() as u32)?;
+        let mut slot = self.recording.lock().map_err(|_| anyhow!("the decode thread failed"))?;
+        if slot.is_some() {
+            bail!("a recording already runs");
+        }
+        *slot = Some(recorder);
+        Ok(())
+    }
+
+    /// Completes the recording under its name; `None` if none ran.
+    pub fn stop_recording(&self) -> anyhow::Result<Option<PathBuf>> {
+        let recorder = self.recording.lock().map_err(|_| anyhow!("the decode thread failed"))?.take();
+        recorder.map(WavRecorder::finish).transpose().map_err(Into::into)
+    }
+
+    /// When sample `n` was due, for a source with a clock of its own (the simulator).
+    pub fn sample_due(&self, n: f64) -> Option<Instant> {
+        self.clock.map(|(started, fs)| started + Duration::from_secs_f64((n / fs).max(0.0)))
     }
 
     /// The events that came since the last call, without waiting.
@@ -193,12 +438,17 @@ impl Capture {
 
 impl Drop for Capture {
     fn drop(&mut self) {
+        // A recording still running is completed, not lost (its owner should have stopped it to hear why
+        // a completion failed).
+        if let Err(e) = self.stop_recording() {
+            log::error!("{e:#}");
+        }
         self.stop.store(true, Ordering::Relaxed);
         match &mut self.producer {
             Producer::Device(stream) => {
                 let _ = stream.pause();
             }
-            Producer::Simulator(thread) => {
+            Producer::Thread(thread) => {
                 if let Some(handle) = thread.take() {
                     let _ = handle.join();
                 }
@@ -218,6 +468,7 @@ fn open_device(
     channel: usize,
     (producer, dropped): (rtrb::Producer<f32>, Arc<AtomicU64>),
     events: SyncSender<CaptureEvent>,
+    waker: Option<Waker>,
 ) -> anyhow::Result<(cpal::Stream, String, u32, u16)> {
     let host = cpal::default_host();
     let device = find_device(&host, wanted)?;
@@ -232,7 +483,11 @@ fn open_device(
     let config = cpal::StreamConfig { channels, sample_rate: rate, buffer_size: cpal::BufferSize::Default };
     let on_error = move |e: cpal::Error| {
         // Not the data callback: this one may allocate.
-        let _ = events.try_send(CaptureEvent::Failed(format!("the input device failed: {e}")));
+        if events.try_send(CaptureEvent::Failed(format!("the input device failed: {e}"))).is_ok() {
+            if let Some(wake) = &waker {
+                wake();
+            }
+        }
     };
     let stream = match default.sample_format() {
         SampleFormat::I8 => build::<i8>(&device, config, input, on_error),
@@ -248,22 +503,65 @@ fn open_device(
     Ok((stream, name, rate, channels))
 }
 
-/// Plays the simulator in real time: every few milliseconds, renders the samples the clock says are due.
-fn simulate(
-    mut renderer: lumisurvey_core::sim::Renderer,
+/// Applies new simulator settings: in place if the beacons are the same, else from a new renderer.
+fn update_renderer(renderer: &mut sim::Renderer, new: sim::Capture) {
+    let old = renderer.capture_mut();
+    let same_beacons = old.sources.len() == new.sources.len()
+        && old.sources.iter().zip(&new.sources).all(|(a, b)| a.beacon == b.beacon)
+        && old.sample_rate_hz == new.sample_rate_hz;
+    if same_beacons {
+        *old = new;
+    } else {
+        *renderer = new.renderer();
+    }
+}
+
+/// Fills `out` from a WAV file at the player's position, following its controls; returns how many samples
+/// it played (none while paused or past the end).
+fn replay(samples: &[f32], player: &Player, out: &mut [f32]) -> usize {
+    let seek = player.seek.swap(u64::MAX, Ordering::Relaxed);
+    if seek != u64::MAX {
+        player.position.store(seek.min(samples.len() as u64), Ordering::Relaxed);
+    }
+    if player.is_paused() || samples.is_empty() {
+        return 0;
+    }
+    let mut at = player.position() as usize;
+    let mut filled = 0;
+    while filled < out.len() {
+        if at >= samples.len() {
+            if !player.is_looping() {
+                player.ended.store(true, Ordering::Relaxed);
+                break;
+            }
+            at = 0;
+        }
+        let n = (out.len() - filled).min(samples.len() - at);
+        out[filled..filled + n].copy_from_slice(&samples[at..at + n]);
+        filled += n;
+        at += n;
+    }
+    player.position.store(at as u64, Ordering::Relaxed);
+    filled
+}
+
+/// Plays a producer in real time from `started`: every few milliseconds, asks `render` for the samples the
+/// clock says are due. A producer that gives fewer (paused) is not owed them later.
+fn play_in_real_time(
+    render: &mut dyn FnMut(&mut [f32]) -> usize,
     sample_rate_hz: f64,
+    started: Instant,
     mut ring: rtrb::Producer<f32>,
     stop: &AtomicBool,
     dropped: &AtomicU64,
 ) {
-    let started = std::time::Instant::now();
     let mut produced = 0u64;
     let mut block = vec![0.0f32; (sample_rate_hz * 0.05) as usize + 1];
     while !stop.load(Ordering::Relaxed) {
         let due = (started.elapsed().as_secs_f64() * sample_rate_hz) as u64;
         let n = ((due - produced.min(due)) as usize).min(block.len());
         if n > 0 {
-            renderer.fill(&mut block[..n]);
+            let n = render(&mut block[..n]);
             let take = n.min(ring.slots());
             if let Ok(mut chunk) = ring.write_chunk(take) {
                 let (first, second) = chunk.as_mut_slices();
@@ -273,7 +571,8 @@ fn simulate(
                 chunk.commit_all();
             }
             dropped.fetch_add((n - take) as u64, Ordering::Relaxed);
-            produced += n as u64;
+            // Samples not given (a paused file) are not owed: the clock moves on without them.
+            produced = due.max(produced + n as u64);
         }
         std::thread::sleep(Duration::from_millis(5));
     }
@@ -331,15 +630,47 @@ where
     device.build_input_stream(config, data, on_error, None)
 }
 
+/// Where the decode thread's results go.
+struct Outlet {
+    events: SyncSender<CaptureEvent>,
+    waker: Option<Waker>,
+    scope: Option<Arc<Mutex<Scope>>>,
+    recording: Arc<Mutex<Option<WavRecorder>>>,
+}
+
+impl Outlet {
+    /// Appends samples to the recording, if one runs; a failure stops it and is reported.
+    fn record(&self, first: &[f32], second: &[f32]) {
+        let Ok(mut slot) = self.recording.lock() else { return };
+        let Some(recorder) = slot.as_mut() else { return };
+        if let Err(e) = recorder.write(first).and_then(|()| recorder.write(second)) {
+            let message = match slot.take().map(WavRecorder::finish) {
+                Some(Ok(path)) => format!("recording stopped: {e}; what came before is in {}", path.display()),
+                _ => format!("recording stopped: {e}"),
+            };
+            let _ = self.try_send(CaptureEvent::RecordingFailed(message));
+        }
+    }
+
+    fn try_send(&self, event: CaptureEvent) -> Result<(), TrySendError<CaptureEvent>> {
+        self.events.try_send(event)?;
+        if let Some(wake) = &self.waker {
+            wake();
+        }
+        Ok(())
+    }
+}
+
 fn decode_loop(
     mut consumer: rtrb::Consumer<f32>,
     mut decoder: RobustDecoder,
-    events: &SyncSender<CaptureEvent>,
+    outlet: &Outlet,
     stop: &AtomicBool,
     limit: Option<u64>,
 ) {
     let mut all = Vec::new();
     let mut pending = Vec::new();
+    let mut chips = Vec::new();
     let mut samples = 0u64;
     while !stop.load(Ordering::Relaxed) {
         let available = consumer.slots();
@@ -351,15 +682,27 @@ fn decode_loop(
         let Ok(chunk) = consumer.read_chunk(take) else { continue };
         let (first, second) = chunk.as_slices();
         let before = pending.len();
-        decoder.push(first, &mut pending);
-        decoder.push(second, &mut pending);
+        if let Some(scope) = &outlet.scope {
+            chips.clear();
+            decoder.push_traced(first, &mut pending, &mut chips);
+            decoder.push_traced(second, &mut pending, &mut chips);
+            // A poisoned lock means the window panicked while copying: nothing left to draw for.
+            if let Ok(mut scope) = scope.lock() {
+                scope.append(first, &[], &[]);
+                scope.append(second, &chips, &pending[before..]);
+            }
+        } else {
+            decoder.push(first, &mut pending);
+            decoder.push(second, &mut pending);
+        }
+        outlet.record(first, second);
         chunk.commit_all();
         samples += take as u64;
         if limit.is_some() {
             all.extend_from_slice(&pending[before..]);
         }
         if !pending.is_empty() {
-            match events.try_send(CaptureEvent::Detections(std::mem::take(&mut pending))) {
+            match outlet.try_send(CaptureEvent::Detections(std::mem::take(&mut pending))) {
                 Ok(()) | Err(TrySendError::Disconnected(_)) => {}
                 Err(TrySendError::Full(CaptureEvent::Detections(back))) => pending = back,
                 Err(TrySendError::Full(_)) => {}
@@ -369,7 +712,7 @@ fn decode_loop(
             let mut event = CaptureEvent::Finished(decoder.report(samples as usize, std::mem::take(&mut all)));
             // Never block: an owner that stops listening and drops the capture must not wait on this thread.
             while !stop.load(Ordering::Relaxed) {
-                match events.try_send(event) {
+                match outlet.try_send(event) {
                     Ok(()) | Err(TrySendError::Disconnected(_)) => return,
                     Err(TrySendError::Full(back)) => event = back,
                 }

@@ -51,9 +51,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         channel: args.options.channel,
         decoder: args.options.decoder_config(48_000.0),
         sample_limit_s: Some(args.seconds),
+        scope_s: None,
     };
     let started = Instant::now();
-    let capture = Capture::start(&config)?;
+    let capture = Capture::start(&config, None)?;
     let frame_s = args.options.decoder_config(48_000.0).check().map_or(0.0, |c| c.frame_duration_s());
     let mut delays_ms = Vec::new();
     let deadline = Instant::now() + FIRST_SAMPLE_TIMEOUT + Duration::from_secs_f64(args.seconds * 1.5);
@@ -74,7 +75,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
                 let now_s = started.elapsed().as_secs_f64();
                 delays_ms.extend(found.iter().map(|d| 1e3 * (now_s - (d.t_s + frame_s))));
             }
-            None => {}
+            None | Some(CaptureEvent::RecordingFailed(_)) => {}
             Some(CaptureEvent::Failed(message)) => return Err(anyhow!(message)),
             Some(CaptureEvent::Finished(report)) => {
                 if args.simulate.is_some() && !delays_ms.is_empty() {
