@@ -1,9 +1,12 @@
 # lumisurvey: `make run` opens the app, `make test` runs every check. Each installs what it needs first.
 
 CARGO ?= cargo
-# Debian packages the build and the tests need: ALSA headers for the capture, fonts for plots, and a sound
-# server with ALSA's pulse plugin for the end-to-end capture test.
-DEB_PACKAGES := pkg-config libasound2-dev fonts-dejavu-core pulseaudio pulseaudio-utils libasound2-plugins
+# Debian packages the build and the tests need: ALSA headers for the capture, fonts for plots, a sound
+# server with ALSA's pulse plugin for the end-to-end capture test, the libraries the window opens at run
+# time (OpenGL by Mesa, X11 and Wayland input), and a virtual display with screenshot tools for its test.
+DEB_PACKAGES := pkg-config libasound2-dev fonts-dejavu-core pulseaudio pulseaudio-utils libasound2-plugins \
+	libgl1-mesa-dri libegl1 libxkbcommon-x11-0 libxcursor1 libxrandr2 libxi6 libwayland-client0 \
+	xvfb x11-apps imagemagick
 
 .PHONY: run test deps lint fmt sweep bench
 

@@ -1,5 +1,6 @@
-//! lumisurvey, the application: the command-line subcommands and the live capture (and, to come, the eframe
-//! window), all built on `lumisurvey-core`.
+//! lumisurvey, the application: the eframe window, the command-line subcommands, and the live capture they
+//! share, all built on `lumisurvey-core`.
 
 pub mod capture;
 pub mod cli;
+pub mod gui;

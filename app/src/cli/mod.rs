@@ -50,10 +50,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> ExitC
         Some(Command::DecodeAudio(args)) => decode_audio::run(&args),
         Some(Command::Listen(args)) => listen::run(&args),
         Some(Command::Devices) => devices::run(),
-        None => {
-            println!("lumisurvey: the window is not built yet; the command line is. Try `lumisurvey --help`.");
-            Ok(())
-        }
+        None => crate::gui::run(),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

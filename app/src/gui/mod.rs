@@ -1,0 +1,707 @@
+//! The window: one eframe `App` over one file a panel. Panels draw and return a [`Command`]; the app applies
+//! the commands after drawing. Saved settings ([`Settings`]) live apart from the runtime state (the capture,
+//! its copies, the frozen window), which is never saved.
+
+mod beacons_panel;
+mod debugger_panel;
+mod live_panel;
+mod settings;
+mod source_panel;
+mod status_bar;
+mod theme;
+mod view;
+mod waveform;
+
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::Context as _;
+use lumisurvey_core::audio::DecoderConfig;
+use lumisurvey_core::audio::wav::{read_wav, write_wav};
+use lumisurvey_core::frame::BeaconId;
+
+use crate::capture::{Capture, CaptureConfig, CaptureEvent, DeviceInfo, Source, WavSource, input_devices};
+pub use settings::{Settings, SimSettings, SourceKind};
+pub use theme::Theme;
+use view::{BeaconTable, Frozen, Meter, Window};
+
+/// The key eframe saves the settings under.
+const SETTINGS_KEY: &str = "lumisurvey-settings";
+/// Seconds of samples the capture keeps for the window: the longest view and some to spare.
+const SCOPE_S: f64 = 12.0;
+/// With the "microphone, else simulated" source: how long a device may take to deliver its first sample.
+const AUTO_FIRST_SAMPLE: Duration = Duration::from_secs(4);
+
+/// What a panel asks the app to do.
+#[derive(Debug, Clone, PartialEq)]
+#[must_use]
+pub enum Command {
+    Start,
+    Stop,
+    /// Stop and start again with the current settings (after a device error, or new decoder settings).
+    Restart,
+    RefreshDevices,
+    /// The simulated beacon's sliders moved.
+    UpdateSimulation,
+    LoadWav(PathBuf),
+    WavPause(bool),
+    WavLoop(bool),
+    WavSeek(f64),
+    Freeze,
+    Resume,
+    ToggleRecording,
+    GuessChipRate,
+    UseChipRate(f64),
+    ExportWindowWav,
+    ExportBits,
+    ClearTable,
+}
+
+/// How the capture is doing.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Status {
+    Stopped,
+    Starting,
+    Running { device: String, sample_rate_hz: u32, channels: u16 },
+    Failed(String),
+}
+
+/// Frame times and detection delays, for the status bar and the log.
+#[derive(Debug, Default)]
+pub struct Perf {
+    /// CPU time of the last frames' `logic` and `ui`, milliseconds.
+    frame_ms: VecDeque<f64>,
+    /// Delay from a frame's last sample to its row in the table, milliseconds (sources with a clock).
+    delay_ms: VecDeque<f64>,
+    last_log: Option<Instant>,
+}
+
+const PERF_HISTORY: usize = 600;
+
+impl Perf {
+    fn push(queue: &mut VecDeque<f64>, value: f64) {
+        if queue.len() == PERF_HISTORY {
+            queue.pop_front();
+        }
+        queue.push_back(value);
+    }
+
+    /// `(median, max)` of the last values.
+    pub fn stats(queue: &VecDeque<f64>) -> Option<(f64, f64)> {
+        let mut v: Vec<f64> = queue.iter().copied().collect();
+        v.sort_by(f64::total_cmp);
+        Some((*v.get(v.len() / 2)?, *v.last()?))
+    }
+
+    pub fn frame_stats(&self) -> Option<(f64, f64)> {
+        Self::stats(&self.frame_ms)
+    }
+
+    pub fn delay_stats(&self) -> Option<(f64, f64)> {
+        Self::stats(&self.delay_ms)
+    }
+}
+
+/// The application.
+pub struct LumiApp {
+    pub settings: Settings,
+    devices: Option<Result<Vec<DeviceInfo>, String>>,
+    capture: Option<Capture>,
+    pub status: Status,
+    /// When the capture started, and whether a sample has come since.
+    started_at: Option<Instant>,
+    first_sample: bool,
+    wav: Option<WavSource>,
+    live: Window,
+    meter: Meter,
+    pub table: BeaconTable,
+    pub frozen: Option<Frozen>,
+    source_panel: source_panel::SourcePanel,
+    pub debugger: debugger_panel::DebuggerPanel,
+    /// A message for the user: what was saved where, or what went wrong.
+    pub notice: Option<(String, bool)>,
+    recording: Option<PathBuf>,
+    pub perf: Perf,
+    /// Labels of known beacons (from the open survey, once there is one).
+    labels: std::collections::BTreeMap<BeaconId, String>,
+    scratch: Vec<[f64; 2]>,
+    repaint: Option<egui::Context>,
+    show_shortcuts: bool,
+}
+
+impl std::fmt::Debug for LumiApp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LumiApp")
+            .field("settings", &self.settings)
+            .field("status", &self.status)
+            .finish_non_exhaustive()
+    }
+}
+
+impl LumiApp {
+    /// The app with these settings; nothing runs until [`Self::apply`]`(Command::Start)` or the first frame.
+    pub fn new(settings: Settings) -> Self {
+        Self {
+            source_panel: source_panel::SourcePanel::new(&settings),
+            settings,
+            devices: None,
+            capture: None,
+            status: Status::Stopped,
+            started_at: None,
+            first_sample: false,
+            wav: None,
+            live: Window::default(),
+            meter: Meter::default(),
+            table: BeaconTable::default(),
+            frozen: None,
+            debugger: debugger_panel::DebuggerPanel::default(),
+            notice: None,
+            recording: None,
+            perf: Perf::default(),
+            labels: std::collections::BTreeMap::new(),
+            scratch: Vec::new(),
+            repaint: None,
+            show_shortcuts: false,
+        }
+    }
+
+    /// The app as eframe creates it: the saved settings, the theme, and the capture started.
+    pub fn from_storage(cc: &eframe::CreationContext<'_>) -> Self {
+        let settings: Settings = cc.storage.and_then(|s| eframe::get_value(s, SETTINGS_KEY)).unwrap_or_default();
+        settings.theme.apply(&cc.egui_ctx);
+        let mut app = Self::new(settings);
+        app.repaint = Some(cc.egui_ctx.clone());
+        app.apply(Command::Start);
+        app
+    }
+
+    /// Wakes this context when the capture has news (the window, or a test's harness).
+    pub fn set_repaint_context(&mut self, ctx: egui::Context) {
+        self.repaint = Some(ctx);
+    }
+
+    pub fn is_capturing(&self) -> bool {
+        self.capture.is_some()
+    }
+
+    pub fn dropped_samples(&self) -> u64 {
+        self.capture.as_ref().map_or(0, Capture::dropped_samples)
+    }
+
+    /// The decoder settings, at the rate the source delivers (the decoder is told the real one at start).
+    fn decoder_config(&self) -> DecoderConfig {
+        let s = &self.settings;
+        DecoderConfig {
+            mode: s.mode,
+            chip_rate_hz: s.chip_rate_hz,
+            pattern_bits: s.pattern_bits,
+            inverted: s.inverted,
+            ..DecoderConfig::new(48_000.0)
+        }
+    }
+
+    fn source(&self, kind: SourceKind) -> anyhow::Result<Source> {
+        let s = &self.settings;
+        Ok(match kind {
+            SourceKind::Auto | SourceKind::Device => {
+                Source::Device { name: s.device.clone(), sample_rate_hz: s.sample_rate_hz }
+            }
+            SourceKind::Simulated => {
+                let scene = s.sim.scene(s.chip_rate_hz).map_err(|e| anyhow::anyhow!("simulated beacon: {e}"))?;
+                Source::Simulated(scene.capture())
+            }
+            SourceKind::Wav => match &self.wav {
+                Some(wav) => Source::Wav(wav.clone()),
+                None => anyhow::bail!("no WAV file loaded: give its path and press Load"),
+            },
+        })
+    }
+
+    fn start(&mut self) {
+        self.stop();
+        if self.settings.source == SourceKind::Wav && self.wav.is_none() {
+            if let Some(path) = self.settings.wav_path.clone() {
+                self.load_wav(&path);
+            }
+        }
+        let kind = self.settings.source;
+        let result = self.source(kind).and_then(|source| self.start_source(source));
+        match result {
+            Ok(()) => {}
+            Err(e) if kind == SourceKind::Auto => self.fall_back_to_simulated(&format!("{e:#}")),
+            Err(e) => self.status = Status::Failed(format!("{e:#}")),
+        }
+    }
+
+    fn start_source(&mut self, source: Source) -> anyhow::Result<()> {
+        let config = CaptureConfig {
+            source,
+            channel: self.settings.channel,
+            decoder: self.decoder_config(),
+            sample_limit_s: None,
+            scope_s: Some(SCOPE_S),
+        };
+        let waker = self.repaint.clone().map(|ctx| Arc::new(move || ctx.request_repaint()) as crate::capture::Waker);
+        let capture = Capture::start(&config, waker)?;
+        self.capture = Some(capture);
+        self.status = Status::Starting;
+        self.started_at = Some(Instant::now());
+        self.first_sample = false;
+        self.table = BeaconTable::default();
+        self.meter = Meter::default();
+        self.live = Window::default();
+        Ok(())
+    }
+
+    fn fall_back_to_simulated(&mut self, why: &str) {
+        self.stop();
+        self.notice = Some((format!("No microphone ({why}): playing a simulated beacon."), false));
+        match self.source(SourceKind::Simulated).and_then(|s| self.start_source(s)) {
+            Ok(()) => self.settings.source = SourceKind::Simulated,
+            Err(e) => self.status = Status::Failed(format!("{e:#}")),
+        }
+    }
+
+    fn stop(&mut self) {
+        self.finish_recording();
+        self.capture = None;
+        self.status = Status::Stopped;
+    }
+
+    fn load_wav(&mut self, path: &Path) {
+        match read_wav(path, self.settings.channel) {
+            Ok(audio) => {
+                let wav = WavSource::new(path.to_owned(), audio);
+                wav.player.set_looping(self.settings.wav_loop);
+                self.wav = Some(wav);
+                self.settings.wav_path = Some(path.to_owned());
+            }
+            Err(e) => {
+                self.wav = None;
+                self.notice = Some((format!("{e}"), true));
+            }
+        }
+    }
+
+    fn finish_recording(&mut self) {
+        let Some(capture) = &self.capture else { return };
+        if self.recording.take().is_some() {
+            self.notice = Some(match capture.stop_recording() {
+                Ok(Some(path)) => (format!("Recorded to {}", path.display()), false),
+                Ok(None) => ("The recording had already stopped.".into(), true),
+                Err(e) => (format!("{e:#}"), true),
+            });
+        }
+    }
+
+    /// Where exports and recordings go: the current folder, under a name from the capture time.
+    fn export_path(&self, what: &str, extension: &str) -> PathBuf {
+        let stamp = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+        PathBuf::from(format!("lumisurvey-{what}-{stamp}.{extension}"))
+    }
+
+    /// Applies a command a panel or a shortcut gave.
+    pub fn apply(&mut self, command: Command) {
+        match command {
+            Command::Start | Command::Restart => self.start(),
+            Command::Stop => self.stop(),
+            Command::RefreshDevices => {
+                self.devices = Some(input_devices().map_err(|e| format!("{e:#}")));
+            }
+            Command::UpdateSimulation => {
+                if let (Some(capture), SourceKind::Simulated) = (&self.capture, self.settings.source) {
+                    match self.settings.sim.scene(self.settings.chip_rate_hz) {
+                        Ok(scene) => capture.update_simulation(scene.capture()),
+                        Err(e) => self.notice = Some((format!("simulated beacon: {e}"), true)),
+                    }
+                }
+            }
+            Command::LoadWav(path) => {
+                self.load_wav(&path);
+                if self.wav.is_some() {
+                    self.settings.source = SourceKind::Wav;
+                    self.start();
+                }
+            }
+            Command::WavPause(paused) => {
+                if let Some(w) = &self.wav {
+                    w.player.set_paused(paused);
+                }
+            }
+            Command::WavLoop(looping) => {
+                self.settings.wav_loop = looping;
+                if let Some(w) = &self.wav {
+                    w.player.set_looping(looping);
+                }
+            }
+            Command::WavSeek(t_s) => {
+                if let Some(w) = &self.wav {
+                    w.player.seek((t_s.max(0.0) * f64::from(w.sample_rate_hz)) as u64);
+                }
+            }
+            Command::Freeze => {
+                if !self.live.samples.is_empty() {
+                    let frozen = Frozen::new(self.live.clone(), &self.decoder_config());
+                    self.debugger.reset(&frozen);
+                    self.frozen = Some(frozen);
+                }
+            }
+            Command::Resume => self.frozen = None,
+            Command::ToggleRecording => self.toggle_recording(),
+            Command::GuessChipRate => {
+                if let Some(f) = &mut self.frozen {
+                    if f.guess_chip_rate().is_none() {
+                        self.notice = Some(("No chip rate stands out in this window.".into(), true));
+                    }
+                }
+            }
+            Command::UseChipRate(hz) => {
+                self.settings.chip_rate_hz = hz.round();
+                self.source_panel = source_panel::SourcePanel::new(&self.settings);
+                self.start();
+            }
+            Command::ExportWindowWav => self.export_window_wav(),
+            Command::ExportBits => self.export_bits(),
+            Command::ClearTable => self.table = BeaconTable::default(),
+        }
+    }
+
+    fn toggle_recording(&mut self) {
+        if self.recording.is_some() {
+            self.finish_recording();
+            return;
+        }
+        let Some(capture) = &self.capture else {
+            self.notice = Some(("Start a capture to record it.".into(), true));
+            return;
+        };
+        let path = self.export_path("recording", "wav");
+        match capture.start_recording(&path) {
+            Ok(()) => self.recording = Some(path),
+            Err(e) => self.notice = Some((format!("{e:#}"), true)),
+        }
+    }
+
+    fn export_window_wav(&mut self) {
+        let Some(f) = &self.frozen else { return };
+        let path = self.export_path("window", "wav");
+        let rate = f.window.sample_rate_hz.round() as u32;
+        let result = write_wav(&path, &f.window.samples, rate, lumisurvey_core::audio::wav::SampleFormat::Float32);
+        self.notice = Some(match result {
+            Ok(()) => (format!("Saved the window to {}", path.display()), false),
+            Err(e) => (e.to_string(), true),
+        });
+    }
+
+    fn export_bits(&mut self) {
+        let Some(f) = &self.frozen else { return };
+        let path = self.export_path("bits", "txt");
+        let result = write_atomically(&path, f.bits_text().as_bytes());
+        self.notice = Some(match result {
+            Ok(()) => (format!("Saved the bits to {}", path.display()), false),
+            Err(e) => (format!("{e:#}"), true),
+        });
+    }
+
+    /// Takes what the capture sent: detections into the table, a failure into the status. Never waits.
+    pub fn logic(&mut self, ctx: &egui::Context) {
+        let started = Instant::now();
+        let mut events = Vec::new();
+        if let Some(capture) = &self.capture {
+            events.extend(capture.events());
+        }
+        for event in events {
+            match event {
+                CaptureEvent::Started { device, sample_rate_hz, channels } => {
+                    self.status = Status::Running { device, sample_rate_hz, channels };
+                }
+                CaptureEvent::Detections(found) => {
+                    let now = Instant::now();
+                    for d in &found {
+                        self.table.add(d);
+                        let frame_s = self.frame_duration_s(d.chip_rate_hz);
+                        let end = (d.t_s + frame_s) * self.live.sample_rate_hz.max(1.0);
+                        if let Some(due) = self.capture.as_ref().and_then(|c| c.sample_due(end)) {
+                            let delay = now.checked_duration_since(due).unwrap_or_default();
+                            Perf::push(&mut self.perf.delay_ms, delay.as_secs_f64() * 1e3);
+                        }
+                    }
+                }
+                CaptureEvent::Failed(message) => {
+                    self.finish_recording();
+                    self.capture = None;
+                    self.status = Status::Failed(message);
+                }
+                CaptureEvent::RecordingFailed(message) => {
+                    self.recording = None;
+                    self.notice = Some((message, true));
+                }
+                CaptureEvent::Finished(_) => {}
+            }
+        }
+        if let Some(scope) = self.capture.as_ref().and_then(|c| c.scope()) {
+            // Never wait on the decode thread: if it holds the lock, draw last frame's copy.
+            if let Ok(scope) = scope.try_lock() {
+                self.live.copy_from(&scope, self.settings.window_s);
+            }
+            if !self.live.samples.is_empty() {
+                self.first_sample = true;
+                self.meter.update(&self.live);
+            }
+        }
+        let waiting = self.settings.source == SourceKind::Auto && !self.first_sample && self.capture.is_some();
+        if waiting && self.started_at.is_some_and(|t| t.elapsed() > AUTO_FIRST_SAMPLE) {
+            self.fall_back_to_simulated("the default input gave no samples");
+        }
+        if self.capture.is_some() && self.frozen.is_none() {
+            ctx.request_repaint_after(Duration::from_millis(16));
+        }
+        self.log_perf();
+        Perf::push(&mut self.perf.frame_ms, started.elapsed().as_secs_f64() * 1e3);
+    }
+
+    fn frame_duration_s(&self, chip_rate_hz: f64) -> f64 {
+        let config = DecoderConfig { chip_rate_hz, ..self.decoder_config() };
+        config.check().map_or(0.0, |c| c.frame_duration_s())
+    }
+
+    fn log_perf(&mut self) {
+        let now = Instant::now();
+        if self.perf.last_log.is_some_and(|t| now - t < Duration::from_secs(10)) {
+            return;
+        }
+        self.perf.last_log = Some(now);
+        if let (Some((frame_median, frame_max)), rss) = (self.perf.frame_stats(), resident_memory_bytes()) {
+            let delay = self
+                .perf
+                .delay_stats()
+                .map_or_else(String::new, |(m, x)| format!(", detection to table: median {m:.1} ms, max {x:.1} ms"));
+            log::info!(
+                "ui: frame CPU median {frame_median:.2} ms, max {frame_max:.2} ms{delay}, resident memory {:.1} MiB, dropped samples {}",
+                rss.unwrap_or(0) as f64 / (1024.0 * 1024.0),
+                self.dropped_samples()
+            );
+        }
+    }
+
+    /// Draws the whole window.
+    pub fn show(&mut self, ui: &mut egui::Ui) {
+        let started = Instant::now();
+        let mut commands = Vec::new();
+        self.shortcuts(ui.ctx(), &mut commands);
+        egui::Panel::top("menu").show(ui, |ui| {
+            egui::MenuBar::new().ui(ui, |ui| self.menu_ui(ui, &mut commands));
+        });
+        egui::Panel::bottom("status").show(ui, |ui| {
+            status_bar::ui(ui, self, &mut commands);
+        });
+        egui::Panel::left("source").resizable(true).default_size(290.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                let running = self.capture.is_some();
+                if let Some(c) =
+                    self.source_panel.ui(ui, &mut self.settings, self.devices.as_ref(), self.wav.as_ref(), running)
+                {
+                    commands.push(c);
+                }
+            });
+        });
+        egui::Panel::bottom("beacons").resizable(true).default_size(170.0).show(ui, |ui| {
+            if let Some(c) = beacons_panel::ui(ui, &self.table, &self.labels, self.live.end_s()) {
+                commands.push(c);
+            }
+        });
+        egui::CentralPanel::default().show(ui, |ui| {
+            let command = match &mut self.frozen {
+                Some(frozen) => self.debugger.ui(ui, frozen, &mut self.scratch),
+                None => live_panel::ui(
+                    ui,
+                    &mut self.settings,
+                    &self.live,
+                    &self.meter,
+                    &self.table,
+                    self.recording.is_some(),
+                    &mut self.scratch,
+                ),
+            };
+            if let Some(c) = command {
+                commands.push(c);
+            }
+        });
+        if self.show_shortcuts {
+            egui::Window::new("Shortcuts").open(&mut self.show_shortcuts).show(ui.ctx(), |ui| {
+                egui::Grid::new("shortcuts").show(ui, |ui| {
+                    for (keys, what) in SHORTCUTS {
+                        ui.monospace(*keys);
+                        ui.label(*what);
+                        ui.end_row();
+                    }
+                });
+            });
+        }
+        let theme = self.settings.theme;
+        for c in commands {
+            self.apply(c);
+        }
+        if theme != self.settings.theme {
+            self.settings.theme.apply(ui.ctx());
+        }
+        if let Some(last) = self.perf.frame_ms.back_mut() {
+            *last += started.elapsed().as_secs_f64() * 1e3;
+        }
+    }
+
+    fn menu_ui(&mut self, ui: &mut egui::Ui, commands: &mut Vec<Command>) {
+        ui.menu_button("File", |ui| {
+            let recording = if self.recording.is_some() { "Stop recording" } else { "Record to WAV" };
+            if ui.add(egui::Button::new(recording).shortcut_text("Ctrl+R")).clicked() {
+                commands.push(Command::ToggleRecording);
+            }
+            ui.add_enabled_ui(self.frozen.is_some(), |ui| {
+                if ui.add(egui::Button::new("Export window as WAV").shortcut_text("Ctrl+E")).clicked() {
+                    commands.push(Command::ExportWindowWav);
+                }
+                if ui.add(egui::Button::new("Export bits as text").shortcut_text("Ctrl+B")).clicked() {
+                    commands.push(Command::ExportBits);
+                }
+            });
+            ui.separator();
+            if ui.button("Quit").clicked() {
+                ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
+            }
+        });
+        ui.menu_button("View", |ui| {
+            let freeze = if self.frozen.is_some() { "Resume" } else { "Freeze" };
+            if ui.add(egui::Button::new(freeze).shortcut_text("Space")).clicked() {
+                commands.push(if self.frozen.is_some() { Command::Resume } else { Command::Freeze });
+            }
+            if ui.add(egui::Button::new("Clear the beacon table").shortcut_text("Ctrl+L")).clicked() {
+                commands.push(Command::ClearTable);
+            }
+            ui.separator();
+            for theme in Theme::ALL {
+                ui.radio_value(&mut self.settings.theme, theme, theme.label());
+            }
+        });
+        ui.menu_button("Help", |ui| {
+            if ui.button("Keyboard shortcuts").clicked() {
+                self.show_shortcuts = true;
+            }
+            ui.label(concat!("lumisurvey ", env!("CARGO_PKG_VERSION")));
+        });
+    }
+
+    fn shortcuts(&mut self, ctx: &egui::Context, commands: &mut Vec<Command>) {
+        use egui::{Key, KeyboardShortcut, Modifiers};
+        // Plain keys act only when no text field has the keyboard.
+        let typing = ctx.memory(|m| m.focused().is_some());
+        let ctrl = |key| KeyboardShortcut::new(Modifiers::COMMAND, key);
+        let plain = |key| KeyboardShortcut::new(Modifiers::NONE, key);
+        ctx.input_mut(|i| {
+            if i.consume_shortcut(&ctrl(Key::R)) {
+                commands.push(Command::ToggleRecording);
+            }
+            if i.consume_shortcut(&ctrl(Key::E)) {
+                commands.push(Command::ExportWindowWav);
+            }
+            if i.consume_shortcut(&ctrl(Key::B)) {
+                commands.push(Command::ExportBits);
+            }
+            if i.consume_shortcut(&ctrl(Key::G)) {
+                commands.push(Command::GuessChipRate);
+            }
+            if i.consume_shortcut(&ctrl(Key::L)) {
+                commands.push(Command::ClearTable);
+            }
+            if i.consume_shortcut(&plain(Key::F5)) {
+                commands.push(Command::Restart);
+            }
+            if typing {
+                return;
+            }
+            if i.consume_shortcut(&plain(Key::Space)) {
+                commands.push(if self.frozen.is_some() { Command::Resume } else { Command::Freeze });
+            }
+            let (lo, hi) = settings::WINDOW_RANGE_S;
+            if i.consume_shortcut(&plain(Key::Plus)) || i.consume_shortcut(&plain(Key::Equals)) {
+                self.settings.window_s = (self.settings.window_s * 2.0).min(hi);
+            }
+            if i.consume_shortcut(&plain(Key::Minus)) {
+                self.settings.window_s = (self.settings.window_s / 2.0).max(lo);
+            }
+        });
+    }
+}
+
+/// The keyboard shortcuts, as the Help menu lists them.
+pub const SHORTCUTS: &[(&str, &str)] = &[
+    ("Space", "freeze the view / resume"),
+    ("+ / -", "longer / shorter window"),
+    ("F5", "restart the capture"),
+    ("Ctrl+R", "start / stop recording to WAV"),
+    ("Ctrl+G", "guess the chip rate of the frozen window"),
+    ("Ctrl+E", "export the frozen window as WAV"),
+    ("Ctrl+B", "export the frozen window's bits as text"),
+    ("Ctrl+L", "clear the beacon table"),
+    ("Click / Shift+click", "place cursor A / B on a frozen window"),
+];
+
+impl eframe::App for LumiApp {
+    fn logic(&mut self, ctx: &egui::Context, _frame: &mut eframe::Frame) {
+        LumiApp::logic(self, ctx);
+    }
+
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.show(ui);
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        eframe::set_value(storage, SETTINGS_KEY, &self.settings);
+    }
+
+    fn on_exit(&mut self, _gl: Option<&eframe::glow::Context>) {
+        // A recording in progress is completed, not lost.
+        self.finish_recording();
+    }
+}
+
+/// Writes `bytes` beside `path` and renames the file into place.
+fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    use std::io::Write;
+    let partial = path.with_extension("partial");
+    let result = (|| {
+        let mut file = std::fs::File::create(&partial)?;
+        file.write_all(bytes)?;
+        file.sync_all()?;
+        std::fs::rename(&partial, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&partial);
+    }
+    result.with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// The process's resident memory, from `/proc/self/statm` (Linux).
+pub fn resident_memory_bytes() -> Option<u64> {
+    let statm = std::fs::read_to_string("/proc/self/statm").ok()?;
+    let pages: u64 = statm.split_whitespace().nth(1)?.parse().ok()?;
+    Some(pages * 4096)
+}
+
+/// Opens the window on the saved settings (the first time: the microphone, else a simulated beacon).
+pub fn run() -> anyhow::Result<()> {
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title("lumisurvey")
+            .with_app_id("lumisurvey")
+            .with_inner_size([1280.0, 800.0])
+            .with_min_inner_size([640.0, 420.0]),
+        ..Default::default()
+    };
+    eframe::run_native("lumisurvey", options, Box::new(|cc| Ok(Box::new(LumiApp::from_storage(cc)))))
+        .map_err(|e| anyhow::anyhow!("cannot open the window: {e}"))
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,159 @@
+//! What the window remembers between runs (eframe's persistence). Every field has a default, so settings
+//! saved by an older version still load.
+
+use std::path::PathBuf;
+
+use lumisurvey_core::frame::{BeaconId, DEFAULT_CHIP_RATE_HZ, DEFAULT_PATTERN_BITS, Mode};
+use lumisurvey_core::sim::LiveScene;
+use serde::{Deserialize, Serialize};
+
+use super::theme::Theme;
+
+/// Where the samples come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum SourceKind {
+    /// The default microphone if it delivers samples, else the simulated beacon (the first run).
+    #[default]
+    Auto,
+    Device,
+    Simulated,
+    Wav,
+}
+
+impl SourceKind {
+    pub const ALL: [Self; 4] = [Self::Auto, Self::Device, Self::Simulated, Self::Wav];
+
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Auto => "Microphone, else simulated",
+            Self::Device => "Input device",
+            Self::Simulated => "Simulated beacon",
+            Self::Wav => "WAV file",
+        }
+    }
+}
+
+/// The simulated beacon's sliders.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SimSettings {
+    /// Beacon IDs in FRAME.md's written form, separated by commas or spaces; the first is the nearest.
+    pub ids: String,
+    pub distance_m: f64,
+    pub noise_dbfs: f64,
+    pub clock_ppm: f64,
+    pub flicker: bool,
+    pub flicker_dbfs: f64,
+    pub flicker_hz: f64,
+    pub sample_rate_hz: u32,
+}
+
+impl Default for SimSettings {
+    fn default() -> Self {
+        Self {
+            ids: "0x1234".into(),
+            distance_m: 2.0,
+            noise_dbfs: -60.0,
+            clock_ppm: 0.0,
+            flicker: false,
+            flicker_dbfs: -30.0,
+            flicker_hz: 100.0,
+            sample_rate_hz: 48_000,
+        }
+    }
+}
+
+impl SimSettings {
+    /// The IDs, or what is wrong with them.
+    pub fn parse_ids(&self) -> Result<Vec<BeaconId>, String> {
+        let ids: Result<Vec<BeaconId>, _> =
+            self.ids.split([',', ' ']).filter(|s| !s.is_empty()).map(str::parse::<BeaconId>).collect();
+        match ids {
+            Ok(ids) if ids.is_empty() => Err("give at least one beacon ID, as 0x1234".into()),
+            Ok(ids) => Ok(ids),
+            Err(e) => Err(e.to_string()),
+        }
+    }
+
+    pub fn scene(&self, chip_rate_hz: f64) -> Result<LiveScene, String> {
+        let mut scene = LiveScene::new(self.parse_ids()?);
+        scene.sample_rate_hz = f64::from(self.sample_rate_hz);
+        scene.chip_rate_hz = chip_rate_hz;
+        scene.distance_m = self.distance_m;
+        scene.noise_dbfs = self.noise_dbfs;
+        scene.clock_ppm = self.clock_ppm;
+        scene.flicker_dbfs = self.flicker.then_some(self.flicker_dbfs);
+        scene.flicker_hz = self.flicker_hz;
+        Ok(scene)
+    }
+}
+
+/// Everything saved.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Settings {
+    pub source: SourceKind,
+    /// The input device by name; `None` for the default input.
+    pub device: Option<String>,
+    /// The sample rate asked of the device; `None` for its default.
+    pub sample_rate_hz: Option<u32>,
+    pub channel: usize,
+    pub wav_path: Option<PathBuf>,
+    pub wav_loop: bool,
+    pub sim: SimSettings,
+    pub mode: Mode,
+    pub chip_rate_hz: f64,
+    pub pattern_bits: usize,
+    pub inverted: bool,
+    /// The live view's width, seconds.
+    pub window_s: f64,
+    pub theme: Theme,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            source: SourceKind::Auto,
+            device: None,
+            sample_rate_hz: None,
+            channel: 0,
+            wav_path: None,
+            wav_loop: true,
+            sim: SimSettings::default(),
+            mode: Mode::Manchester,
+            chip_rate_hz: DEFAULT_CHIP_RATE_HZ,
+            pattern_bits: DEFAULT_PATTERN_BITS,
+            inverted: false,
+            window_s: 0.02,
+            theme: Theme::Dark,
+        }
+    }
+}
+
+/// The live view's shortest and longest window, seconds.
+pub const WINDOW_RANGE_S: (f64, f64) = (0.01, 10.0);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn old_settings_with_missing_and_unknown_fields_still_load() {
+        let old = r#"(source: Simulated, window_s: 2.5, retired_field: 3)"#;
+        let settings: Settings = ron::from_str(old).unwrap();
+        assert_eq!(settings.source, SourceKind::Simulated);
+        assert_eq!(settings.window_s, 2.5);
+        assert_eq!(settings.sim, SimSettings::default());
+        let back: Settings = ron::from_str(&ron::to_string(&settings).unwrap()).unwrap();
+        assert_eq!(back, settings);
+    }
+
+    #[test]
+    fn ids_parse_or_say_what_is_wrong() {
+        let sim = SimSettings { ids: "0x1234, 0x0042 p:0f3a9c55".into(), ..SimSettings::default() };
+        assert_eq!(sim.parse_ids().unwrap().len(), 3);
+        let bad = SimSettings { ids: "0x12".into(), ..SimSettings::default() };
+        assert!(bad.parse_ids().unwrap_err().contains("0x12"));
+        assert!(SimSettings { ids: " ".into(), ..SimSettings::default() }.parse_ids().is_err());
+    }
+}

@@ -1,0 +1,243 @@
+//! The source panel: where the samples come from (an input device, the simulated beacon, a WAV file), how
+//! they are decoded, and the start and stop buttons.
+
+use std::path::PathBuf;
+
+use lumisurvey_core::frame::{CHIP_RATE_RANGE_HZ, Mode};
+
+use super::Command;
+use super::settings::{Settings, SourceKind};
+use crate::capture::{DeviceInfo, WavSource};
+
+/// Sample rates offered, where the device supports them.
+const COMMON_RATES_HZ: [u32; 8] = [8_000, 16_000, 22_050, 32_000, 44_100, 48_000, 96_000, 192_000];
+
+/// The panel's own state: the text of the WAV path field.
+#[derive(Debug, Clone, Default)]
+pub struct SourcePanel {
+    wav_path: String,
+}
+
+impl SourcePanel {
+    pub fn new(settings: &Settings) -> Self {
+        Self { wav_path: settings.wav_path.as_ref().map(|p| p.display().to_string()).unwrap_or_default() }
+    }
+
+    pub fn ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        settings: &mut Settings,
+        devices: Option<&Result<Vec<DeviceInfo>, String>>,
+        wav: Option<&WavSource>,
+        running: bool,
+    ) -> Option<Command> {
+        let mut command = None;
+        ui.heading("Source");
+        let before = settings.source;
+        for kind in SourceKind::ALL {
+            ui.radio_value(&mut settings.source, kind, kind.label());
+        }
+        if settings.source != before {
+            command = Some(Command::Restart);
+        }
+        ui.horizontal(|ui| {
+            if running {
+                if ui.button("Stop").clicked() {
+                    command = Some(Command::Stop);
+                }
+                if ui.button("Restart").on_hover_text("F5").clicked() {
+                    command = Some(Command::Restart);
+                }
+            } else if ui.button("Start").on_hover_text("F5").clicked() {
+                command = Some(Command::Start);
+            }
+        });
+        ui.separator();
+        let section = match settings.source {
+            SourceKind::Auto | SourceKind::Device => device_ui(ui, settings, devices),
+            SourceKind::Simulated => simulated_ui(ui, settings),
+            SourceKind::Wav => self.wav_ui(ui, settings, wav),
+        };
+        ui.separator();
+        let decoder = decoder_ui(ui, settings);
+        section.or(decoder).or(command)
+    }
+
+    fn wav_ui(&mut self, ui: &mut egui::Ui, settings: &mut Settings, wav: Option<&WavSource>) -> Option<Command> {
+        let mut command = None;
+        ui.label("WAV file (16, 24 or 32-bit; the channel below):");
+        let field = ui.add(egui::TextEdit::singleline(&mut self.wav_path).hint_text("/path/to/capture.wav"));
+        let entered = field.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+        if (ui.button("Load").clicked() || entered) && !self.wav_path.trim().is_empty() {
+            command = Some(Command::LoadWav(PathBuf::from(self.wav_path.trim())));
+        }
+        ui.horizontal(|ui| {
+            let label = ui.label("Channel");
+            ui.add(egui::DragValue::new(&mut settings.channel).range(0..=31)).labelled_by(label.id);
+        });
+        let Some(wav) = wav else { return command };
+        ui.label(format!(
+            "{} · {} Hz · {:.2} s",
+            wav.path.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
+            wav.sample_rate_hz,
+            wav.duration_s()
+        ));
+        let player = &wav.player;
+        ui.horizontal(|ui| {
+            let paused = player.is_paused();
+            if ui.button(if paused { "Play" } else { "Pause" }).clicked() {
+                command = Some(Command::WavPause(!paused));
+            }
+            let mut looping = player.is_looping();
+            if ui.checkbox(&mut looping, "Loop").changed() {
+                command = Some(Command::WavLoop(looping));
+            }
+        });
+        let mut position_s = player.position() as f64 / f64::from(wav.sample_rate_hz);
+        let slider = egui::Slider::new(&mut position_s, 0.0..=wav.duration_s()).suffix(" s").text("position");
+        if ui.add(slider).changed() {
+            command = Some(Command::WavSeek(position_s));
+        }
+        if player.has_ended() {
+            ui.label("At the end: press Play after seeking, or tick Loop.");
+        }
+        command
+    }
+}
+
+fn device_ui(
+    ui: &mut egui::Ui,
+    settings: &mut Settings,
+    devices: Option<&Result<Vec<DeviceInfo>, String>>,
+) -> Option<Command> {
+    let mut command = None;
+    ui.horizontal(|ui| {
+        ui.label("Input devices");
+        if ui.button("List").clicked() {
+            command = Some(Command::RefreshDevices);
+        }
+    });
+    let list = match devices {
+        None => {
+            ui.label("Press List to see the inputs and what they support.");
+            &[][..]
+        }
+        Some(Err(e)) => {
+            ui.colored_label(super::theme::Palette::of(ui).warning, e);
+            &[][..]
+        }
+        Some(Ok(list)) => list.as_slice(),
+    };
+    let current = settings.device.clone().unwrap_or_else(|| "Default input".into());
+    let before = (settings.device.clone(), settings.sample_rate_hz, settings.channel);
+    egui::ComboBox::from_label("Device").selected_text(current).show_ui(ui, |ui| {
+        ui.selectable_value(&mut settings.device, None, "Default input");
+        for d in list {
+            let label = if d.is_default { format!("{} (default)", d.name) } else { d.name.clone() };
+            ui.selectable_value(&mut settings.device, Some(d.name.clone()), label);
+        }
+    });
+    let chosen = list.iter().find(|d| match &settings.device {
+        Some(name) => &d.name == name,
+        None => d.is_default,
+    });
+    if let Some(d) = chosen {
+        if let Some((rate, channels, format)) = &d.default_config {
+            ui.label(format!("Default: {rate} Hz, {channels} channel(s), {format}"));
+        }
+        let ranges: Vec<String> =
+            d.sample_rates.iter().map(|(a, b)| if a == b { format!("{a}") } else { format!("{a}–{b}") }).collect();
+        ui.label(format!("Rates: {} Hz; channels: {:?}", ranges.join(", "), d.channels));
+    }
+    let supported = |rate: u32| chosen.is_none_or(|d| d.sample_rates.iter().any(|&(a, b)| (a..=b).contains(&rate)));
+    let rate_text = settings.sample_rate_hz.map_or_else(|| "device default".to_owned(), |r| format!("{r} Hz"));
+    egui::ComboBox::from_label("Sample rate").selected_text(rate_text).show_ui(ui, |ui| {
+        ui.selectable_value(&mut settings.sample_rate_hz, None, "device default");
+        for rate in COMMON_RATES_HZ.into_iter().filter(|&r| supported(r)) {
+            ui.selectable_value(&mut settings.sample_rate_hz, Some(rate), format!("{rate} Hz"));
+        }
+    });
+    let max_channel = chosen.and_then(|d| d.channels.iter().max()).map_or(31, |&c| usize::from(c.max(1)) - 1);
+    ui.horizontal(|ui| {
+        let label = ui.label("Channel (from 0)");
+        ui.add(egui::DragValue::new(&mut settings.channel).range(0..=max_channel)).labelled_by(label.id);
+    });
+    if (settings.device.clone(), settings.sample_rate_hz, settings.channel) != before {
+        command = Some(Command::Restart);
+    }
+    command
+}
+
+fn simulated_ui(ui: &mut egui::Ui, settings: &mut Settings) -> Option<Command> {
+    let sim = &mut settings.sim;
+    let mut changed = false;
+    let mut restart = false;
+    ui.label("Beacon IDs, nearest first:");
+    let ids = ui.add(egui::TextEdit::singleline(&mut sim.ids).hint_text("0x1234, 0x0042"));
+    if ids.lost_focus() {
+        restart = true;
+    }
+    if let Err(e) = sim.parse_ids() {
+        ui.colored_label(super::theme::Palette::of(ui).warning, e);
+    }
+    changed |= ui
+        .add(egui::Slider::new(&mut sim.distance_m, 0.3..=10.0).logarithmic(true).suffix(" m").text("distance"))
+        .changed();
+    changed |= ui.add(egui::Slider::new(&mut sim.noise_dbfs, -90.0..=-20.0).suffix(" dBFS").text("noise")).changed();
+    restart |= ui
+        .add(egui::Slider::new(&mut sim.clock_ppm, -30_000.0..=30_000.0).suffix(" ppm").text("clock error"))
+        .drag_stopped();
+    changed |= ui.checkbox(&mut sim.flicker, "Mains flicker of other lamps").changed();
+    ui.add_enabled_ui(sim.flicker, |ui| {
+        changed |=
+            ui.add(egui::Slider::new(&mut sim.flicker_dbfs, -60.0..=-6.0).suffix(" dBFS").text("flicker")).changed();
+        ui.horizontal(|ui| {
+            changed |= ui.radio_value(&mut sim.flicker_hz, 100.0, "100 Hz").changed();
+            changed |= ui.radio_value(&mut sim.flicker_hz, 120.0, "120 Hz").changed();
+        });
+    });
+    ui.horizontal(|ui| {
+        ui.label("Sample rate");
+        restart |= ui.radio_value(&mut sim.sample_rate_hz, 44_100, "44.1 kHz").changed();
+        restart |= ui.radio_value(&mut sim.sample_rate_hz, 48_000, "48 kHz").changed();
+    });
+    if restart {
+        Some(Command::Restart)
+    } else if changed {
+        Some(Command::UpdateSimulation)
+    } else {
+        None
+    }
+}
+
+fn decoder_ui(ui: &mut egui::Ui, settings: &mut Settings) -> Option<Command> {
+    ui.heading("Decoder");
+    let before = (settings.mode, settings.chip_rate_hz, settings.pattern_bits, settings.inverted);
+    egui::ComboBox::from_label("Mode").selected_text(settings.mode.as_str()).show_ui(ui, |ui| {
+        for mode in Mode::ALL {
+            ui.selectable_value(&mut settings.mode, mode, mode.as_str());
+        }
+    });
+    let mut rate_done = false;
+    ui.add_enabled_ui(settings.mode != Mode::Tone, |ui| {
+        ui.horizontal(|ui| {
+            let label = ui.label("Chip rate");
+            let (lo, hi) = CHIP_RATE_RANGE_HZ;
+            let value = egui::DragValue::new(&mut settings.chip_rate_hz).range(lo..=hi).speed(10.0).suffix(" chips/s");
+            let r = ui.add(value).labelled_by(label.id);
+            rate_done = r.drag_stopped() || r.lost_focus();
+        });
+    });
+    ui.add_enabled_ui(settings.mode == Mode::NrzPattern, |ui| {
+        ui.horizontal(|ui| {
+            let label = ui.label("Pattern bits");
+            ui.add(egui::DragValue::new(&mut settings.pattern_bits).range(8..=64).speed(0.1)).labelled_by(label.id);
+        });
+        settings.pattern_bits = (settings.pattern_bits / 4 * 4).clamp(8, 64);
+    });
+    ui.checkbox(&mut settings.inverted, "Inverting amplifier (manchester finds out itself)");
+    let after = (settings.mode, settings.chip_rate_hz, settings.pattern_bits, settings.inverted);
+    // The chip rate restarts the capture once its drag or typing is done; the rest at once.
+    let rate_changed = after.1 != before.1;
+    (rate_done || (after != before && !rate_changed)).then_some(Command::Restart)
+}

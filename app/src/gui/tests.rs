@@ -1,0 +1,106 @@
+//! The window driven as a user would, through `egui_kittest`: widgets found by role and label, clicked and
+//! typed into, with the real capture (the simulated beacon in real time) behind them.
+
+use std::time::{Duration, Instant};
+
+use egui::accesskit::Role;
+use egui_kittest::Harness;
+use egui_kittest::kittest::{NodeT, Queryable};
+
+use super::{LumiApp, Settings, SourceKind};
+
+fn harness(settings: Settings) -> Harness<'static, LumiApp> {
+    Harness::builder().with_size(egui::vec2(1280.0, 800.0)).build_ui_state(
+        |ui, app: &mut LumiApp| {
+            app.logic(ui.ctx());
+            app.show(ui);
+        },
+        LumiApp::new(settings),
+    )
+}
+
+/// Steps the harness in real time until `done` holds, for at most `limit` (the simulated beacon plays at
+/// real speed, so its first frames take a moment).
+fn run_until(harness: &mut Harness<'_, LumiApp>, limit: Duration, done: impl Fn(&Harness<'_, LumiApp>) -> bool) {
+    let start = Instant::now();
+    while !done(harness) {
+        assert!(start.elapsed() < limit, "not done after {limit:?}; status {:?}", harness.state().status);
+        harness.step();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn choosing_the_simulated_source_shows_its_id_in_the_table() {
+    let mut settings = Settings { source: SourceKind::Wav, ..Settings::default() };
+    settings.sim.ids = "0x2a5c".into();
+    let mut harness = harness(settings);
+    harness.run_steps(2);
+    assert!(harness.query_by_label("0x2a5c").is_none());
+    harness.get_by_role_and_label(Role::RadioButton, "Simulated beacon").click();
+    run_until(&mut harness, Duration::from_secs(20), |h| h.query_by_label("0x2a5c").is_some());
+    let app = harness.state();
+    assert_eq!(app.settings.source, SourceKind::Simulated);
+    let row = app.table.rows.values().next().unwrap();
+    assert!(row.frames_ok >= 2, "{row:?}");
+    // -26 dBFS at the default 2 m (SWING_AT_1M_DBFS - 12 dB), within 1.5 dB.
+    assert!((row.amplitude_dbfs() + 26.0).abs() < 1.5, "{row:?}");
+    assert_eq!(app.dropped_samples(), 0);
+}
+
+#[test]
+fn freezing_and_moving_a_cursor_reads_the_time_between_cursors() {
+    let settings = Settings { source: SourceKind::Simulated, window_s: 0.1, ..Settings::default() };
+    let mut harness = harness(settings);
+    harness.state_mut().apply(super::Command::Start);
+    run_until(&mut harness, Duration::from_secs(20), |h| h.state().table.rows.values().any(|r| r.frames_ok >= 10));
+    harness.get_by_role_and_label(Role::Button, "Freeze").click();
+    harness.run_steps(2);
+    let frozen = harness.state().frozen.as_ref().expect("frozen");
+    let start = frozen.window.start_s();
+    assert!(!frozen.frames.is_empty(), "a 100 ms window holds whole 13.5 ms frames");
+    assert!(frozen.frames.iter().all(|f| f.crc_ok));
+
+    // Cursor A 12.5 ms after the window's start, cursor B 37.5 ms after: 25 ms, 40 Hz, 1200 samples.
+    harness.get_by_role_and_label(Role::SpinButton, "Cursor A").set_value_accesskit(start + 0.0125);
+    harness.run_steps(2);
+    harness.get_by_role_and_label(Role::SpinButton, "Cursor B").set_value_accesskit(start + 0.0375);
+    harness.run_steps(2);
+    let reading = harness.get_by_label_contains("Δt =");
+    let text = reading.accesskit_node().value().unwrap_or_default();
+    assert!(text.contains("Δt = 25.0 ms"), "{text}");
+    assert!(text.contains("1/Δt = 40.00 Hz"), "{text}");
+    assert!(text.contains("1200 samples"), "{text}");
+
+    // Resume goes back to the live view.
+    harness.get_by_role_and_label(Role::Button, "Resume").click();
+    harness.run_steps(2);
+    assert!(harness.state().frozen.is_none());
+}
+
+#[test]
+fn guessing_the_chip_rate_of_a_frozen_window_finds_the_beacons_clock() {
+    let mut settings = Settings { source: SourceKind::Simulated, window_s: 1.0, ..Settings::default() };
+    settings.sim.clock_ppm = 12_000.0;
+    let mut harness = harness(settings);
+    harness.state_mut().apply(super::Command::Start);
+    run_until(&mut harness, Duration::from_secs(20), |h| h.state().live.samples.len() >= 48_000);
+    harness.get_by_role_and_label(Role::Button, "Freeze").click();
+    harness.run_steps(2);
+    harness.get_by_role_and_label(Role::Button, "Guess chip rate").click();
+    harness.run_steps(2);
+    let guess = harness.state().frozen.as_ref().and_then(|f| f.guessed_chip_rate_hz).flatten().unwrap();
+    // 4000 chips/s + 1.2 %, within 0.2 %.
+    assert!((guess - 4048.0).abs() < 8.0, "{guess}");
+}
+
+#[test]
+fn a_missing_wav_file_is_a_message_not_a_crash() {
+    let mut harness = harness(Settings { source: SourceKind::Wav, ..Settings::default() });
+    harness.state_mut().apply(super::Command::LoadWav("/nonexistent/capture.wav".into()));
+    harness.run_steps(2);
+    let app = harness.state();
+    assert!(!app.is_capturing());
+    let (message, is_error) = app.notice.clone().unwrap();
+    assert!(is_error && message.contains("/nonexistent/capture.wav"), "{message}");
+}

@@ -1,0 +1,87 @@
+//! Every colour the window draws with, in one place, for the dark and the light theme.
+
+use egui::Color32;
+use serde::{Deserialize, Serialize};
+
+/// The theme the user chose.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum Theme {
+    #[default]
+    Dark,
+    Light,
+    /// Follow the desktop.
+    System,
+}
+
+impl Theme {
+    pub const ALL: [Self; 3] = [Self::Dark, Self::Light, Self::System];
+
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Dark => "Dark",
+            Self::Light => "Light",
+            Self::System => "System",
+        }
+    }
+
+    pub fn apply(self, ctx: &egui::Context) {
+        ctx.set_theme(match self {
+            Self::Dark => egui::ThemePreference::Dark,
+            Self::Light => egui::ThemePreference::Light,
+            Self::System => egui::ThemePreference::System,
+        });
+    }
+}
+
+/// The colours of the plots and indicators.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Palette {
+    pub waveform: Color32,
+    pub decision: Color32,
+    pub chip_edge: Color32,
+    pub frame_ok: Color32,
+    pub frame_bad: Color32,
+    pub cursor_a: Color32,
+    pub cursor_b: Color32,
+    pub meter: Color32,
+    pub meter_hot: Color32,
+    pub clip: Color32,
+    pub warning: Color32,
+    pub dim: Color32,
+}
+
+impl Palette {
+    pub fn of(ui: &egui::Ui) -> Self {
+        if ui.visuals().dark_mode { Self::DARK } else { Self::LIGHT }
+    }
+
+    const DARK: Self = Self {
+        waveform: Color32::from_rgb(110, 180, 255),
+        decision: Color32::from_rgb(255, 200, 60),
+        chip_edge: Color32::from_rgba_premultiplied(90, 90, 90, 90),
+        frame_ok: Color32::from_rgb(70, 190, 90),
+        frame_bad: Color32::from_rgb(230, 70, 60),
+        cursor_a: Color32::from_rgb(240, 120, 240),
+        cursor_b: Color32::from_rgb(80, 230, 230),
+        meter: Color32::from_rgb(70, 190, 90),
+        meter_hot: Color32::from_rgb(240, 180, 40),
+        clip: Color32::from_rgb(240, 50, 40),
+        warning: Color32::from_rgb(250, 170, 60),
+        dim: Color32::from_gray(140),
+    };
+
+    const LIGHT: Self = Self {
+        waveform: Color32::from_rgb(20, 90, 200),
+        decision: Color32::from_rgb(190, 120, 0),
+        chip_edge: Color32::from_rgba_premultiplied(120, 120, 120, 90),
+        frame_ok: Color32::from_rgb(30, 140, 50),
+        frame_bad: Color32::from_rgb(200, 40, 30),
+        cursor_a: Color32::from_rgb(170, 40, 170),
+        cursor_b: Color32::from_rgb(0, 140, 140),
+        meter: Color32::from_rgb(30, 150, 50),
+        meter_hot: Color32::from_rgb(210, 140, 0),
+        clip: Color32::from_rgb(210, 30, 20),
+        warning: Color32::from_rgb(190, 100, 0),
+        dim: Color32::from_gray(110),
+    };
+}

@@ -1,0 +1,135 @@
+//! The waveform plot both the live view and the debugger draw: the min/max envelope of the samples, the
+//! decoder's chips (their high/low decision as a step line and their boundaries as a ruler), the frames as
+//! coloured bands with their IDs and bits, and the debugger's two cursors. Only what is visible is built,
+//! decimated to the plot's width.
+
+use egui_plot::{HoverPosition, Line, Plot, PlotPoint, PlotPoints, PlotResponse, Polygon, Text, VLine};
+use lumisurvey_core::audio::FrameMark;
+
+use super::theme::Palette;
+use super::view::{Window, envelope};
+
+/// Chips are drawn when each gets at least this many pixels.
+const MIN_PX_PER_CHIP: f64 = 3.0;
+/// Bits are written when each gets at least this many pixels.
+const MIN_PX_PER_BIT: f64 = 8.0;
+
+/// How the plot behaves.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlotOptions {
+    /// `Some((from_s, to_s, y_half_span))`: follow the capture, no zoom or pan; `None`: free zoom and pan.
+    pub follow: Option<(f64, f64, f64)>,
+    pub cursors: Option<(f64, f64)>,
+    pub height: f32,
+}
+
+/// Draws `window` with its `frames`.
+pub fn waveform_ui(
+    ui: &mut egui::Ui,
+    id: &str,
+    window: &Window,
+    frames: &[FrameMark],
+    options: PlotOptions,
+    scratch: &mut Vec<[f64; 2]>,
+) -> PlotResponse<()> {
+    let palette = Palette::of(ui);
+    let mut plot = Plot::new(id)
+        .height(options.height)
+        .x_axis_label("capture time (s)")
+        .y_axis_label("full scale")
+        .show_grid(true)
+        .label_formatter(|hover| {
+            let (HoverPosition::NearDataPoint { position: p, .. } | HoverPosition::Elsewhere { position: p }) = hover;
+            Some(format!("{:.6} s\n{:.4}", p.x, p.y))
+        });
+    if options.follow.is_some() {
+        plot = plot.allow_drag(false).allow_zoom(false).allow_scroll(false).allow_boxed_zoom(false);
+    } else {
+        plot = plot.allow_boxed_zoom(true).allow_double_click_reset(true);
+        plot = plot.default_x_bounds(window.start_s(), window.end_s().max(window.start_s() + 1e-3));
+    }
+    let response = plot.show(ui, |plot_ui| {
+        // Bounds set here apply after this closure, so the visible range is computed, not read back: the
+        // followed one exactly, a free one as last frame's widened by half on each side (a pan or zoom in
+        // progress then shows no gap, and the repaint below draws it exact).
+        let (from_s, to_s) = if let Some((from, to, half_span)) = options.follow {
+            plot_ui.set_plot_bounds_x(from..=to);
+            plot_ui.set_plot_bounds_y(-half_span * 1.45..=half_span * 1.8);
+            (from, to)
+        } else {
+            let bounds = plot_ui.plot_bounds();
+            let (a, b) = (bounds.min()[0], bounds.max()[0]);
+            (a - 0.5 * (b - a), b + 0.5 * (b - a))
+        };
+        let widening = if options.follow.is_some() { 1.0 } else { 2.0 };
+        let width_px = widening * f64::from(plot_ui.transform().frame().width()).max(1.0);
+        envelope(window, from_s, to_s, width_px as usize, scratch);
+        let (lo, hi) =
+            scratch.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p[1]), hi.max(p[1])));
+        let (lo, hi) = if lo.is_finite() { (lo, hi.max(lo + 1e-6)) } else { (-1.0, 1.0) };
+        plot_ui.line(Line::new("signal", PlotPoints::new(scratch.clone())).color(palette.waveform).width(1.0));
+
+        let fs = window.sample_rate_hz.max(1.0);
+        let px_per_s = width_px / (to_s - from_s).max(1e-12);
+        let visible = |a: f64, b: f64| b >= from_s && a <= to_s;
+        // Chips: decision as a step line over the middle of the signal, boundaries as a ruler below it.
+        let chips: Vec<_> = window.chips.iter().filter(|c| visible(c.start_sample / fs, c.end_sample() / fs)).collect();
+        if let Some(first) = chips.first() {
+            if first.period_samples / fs * px_per_s >= MIN_PX_PER_CHIP {
+                let span = hi - lo;
+                let (y_hi, y_lo) = (hi - 0.15 * span, lo + 0.15 * span);
+                let mut steps = Vec::with_capacity(2 * chips.len());
+                let mut ruler = Vec::with_capacity(3 * chips.len());
+                let ruler_y = lo - 0.08 * span;
+                for c in &chips {
+                    let y = if c.high { y_hi } else { y_lo };
+                    steps.push([c.start_sample / fs, y]);
+                    steps.push([c.end_sample() / fs, y]);
+                    let x = c.start_sample / fs;
+                    ruler.extend([[x, ruler_y], [x, ruler_y - 0.06 * span], [x, ruler_y]]);
+                }
+                plot_ui.line(
+                    Line::new("decision", PlotPoints::new(steps))
+                        .color(palette.decision.gamma_multiply(0.6))
+                        .width(1.0),
+                );
+                plot_ui.line(Line::new("chip boundaries", PlotPoints::new(ruler)).color(palette.chip_edge));
+            }
+        }
+        // Frames: a band above the signal, green or red by the CRC, with the ID and (zoomed in) the bits.
+        let span = hi - lo;
+        let (band_lo, band_hi) = (hi + 0.05 * span, hi + 0.25 * span);
+        for f in frames.iter().filter(|f| visible(f.start_sample / fs, f.end_sample / fs)) {
+            let (a, b) = (f.start_sample / fs, f.end_sample / fs);
+            let colour = if f.crc_ok { palette.frame_ok } else { palette.frame_bad };
+            let rect = vec![[a, band_lo], [b, band_lo], [b, band_hi], [a, band_hi]];
+            plot_ui.polygon(
+                Polygon::new("frames", PlotPoints::new(rect))
+                    .fill_color(colour.gamma_multiply(0.25))
+                    .stroke((1.0, colour)),
+            );
+            let bit_px = f.bits.first().map_or(0.0, |bit| (bit.end_sample - bit.start_sample) / fs * px_per_s);
+            if (b - a) * px_per_s > 40.0 {
+                let label = format!("{}{}", f.id, if f.crc_ok { "" } else { " CRC bad" });
+                plot_ui.text(
+                    Text::new("frames", PlotPoint::new(0.5 * (a + b), band_hi + 0.06 * span), label).color(colour),
+                );
+            }
+            if bit_px >= MIN_PX_PER_BIT {
+                for bit in &f.bits {
+                    let x = 0.5 * (bit.start_sample + bit.end_sample) / fs;
+                    let text = if bit.bit { "1" } else { "0" };
+                    plot_ui.text(Text::new("bits", PlotPoint::new(x, 0.5 * (band_lo + band_hi)), text).color(colour));
+                }
+            }
+        }
+        if let Some((a, b)) = options.cursors {
+            plot_ui.vline(VLine::new("cursor A", a).color(palette.cursor_a).width(1.5));
+            plot_ui.vline(VLine::new("cursor B", b).color(palette.cursor_b).width(1.5));
+        }
+    });
+    if options.follow.is_none() && (response.response.hovered() || response.response.dragged()) {
+        ui.ctx().request_repaint();
+    }
+    response
+}
