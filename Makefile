@@ -6,9 +6,9 @@ CARGO ?= cargo
 # time (OpenGL by Mesa, X11 and Wayland input), and a virtual display with screenshot tools for its test.
 DEB_PACKAGES := pkg-config libasound2-dev fonts-dejavu-core pulseaudio pulseaudio-utils libasound2-plugins \
 	libgl1-mesa-dri libegl1 libxkbcommon-x11-0 libxcursor1 libxrandr2 libxi6 libwayland-client0 \
-	xvfb x11-apps imagemagick
+	xvfb x11-apps imagemagick xdotool
 
-.PHONY: run test deps lint fmt sweep bench
+.PHONY: run test deps lint fmt sweep bench screenshots
 
 deps:
 	@missing=""; for p in $(DEB_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
@@ -33,6 +33,11 @@ test: lint
 # The frame error rate sweep: writes docs/fer_sweep.{csv,png,txt} and docs/fer_at_20db.csv.
 sweep: deps
 	$(CARGO) test --release -p lumisurvey-tests --test sweep -- --ignored --nocapture --test-threads 1
+
+# The README's screenshots: the window under Xvfb, live and frozen, into docs/.
+screenshots: deps
+	$(CARGO) build -p lumisurvey
+	LUMISURVEY_UPDATE_DOCS=1 $(CARGO) test -p lumisurvey-tests --test window
 
 bench: deps
 	$(CARGO) bench --workspace

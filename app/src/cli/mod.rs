@@ -21,6 +21,29 @@ use clap::{Parser, Subcommand};
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    #[command(flatten)]
+    window: WindowArgs,
+}
+
+/// With no subcommand, the window opens; these override its saved settings.
+#[derive(Debug, Clone, clap::Args)]
+struct WindowArgs {
+    /// Where the window's samples come from.
+    #[arg(long, value_enum, value_name = "SOURCE")]
+    source: Option<SourceArg>,
+    /// Open the window replaying this WAV file.
+    #[arg(long, value_name = "FILE", conflicts_with = "source")]
+    wav: Option<std::path::PathBuf>,
+}
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum SourceArg {
+    /// The default microphone if it delivers samples, else the simulated beacon.
+    Auto,
+    /// The input device chosen last (or the default one).
+    Device,
+    /// The simulated beacon.
+    Simulated,
 }
 
 #[derive(Debug, Subcommand)]
@@ -50,7 +73,15 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> ExitC
         Some(Command::DecodeAudio(args)) => decode_audio::run(&args),
         Some(Command::Listen(args)) => listen::run(&args),
         Some(Command::Devices) => devices::run(),
-        None => crate::gui::run(),
+        None => {
+            use crate::gui::{Overrides, SourceKind};
+            let source = cli.window.source.map(|s| match s {
+                SourceArg::Auto => SourceKind::Auto,
+                SourceArg::Device => SourceKind::Device,
+                SourceArg::Simulated => SourceKind::Simulated,
+            });
+            crate::gui::run(Overrides { source, wav: cli.window.wav })
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -17,6 +17,8 @@ pub struct DebuggerPanel {
     /// Cursor positions, capture time in seconds.
     pub cursor_a_s: f64,
     pub cursor_b_s: f64,
+    /// The view to start from after a freeze (the live view's range), once.
+    reset_to: Option<(f64, f64)>,
 }
 
 /// What the two cursors measure.
@@ -34,11 +36,13 @@ impl CursorReading {
 }
 
 impl DebuggerPanel {
-    /// Puts the cursors a third and two thirds into the window.
-    pub fn reset(&mut self, frozen: &Frozen) {
-        let (a, b) = (frozen.window.start_s(), frozen.window.end_s());
+    /// Shows the last `view_s` of the frozen window, with the cursors a third and two thirds into it.
+    pub fn reset(&mut self, frozen: &Frozen, view_s: f64) {
+        let b = frozen.window.end_s();
+        let a = (b - view_s).max(frozen.window.start_s());
         self.cursor_a_s = a + (b - a) / 3.0;
         self.cursor_b_s = a + 2.0 * (b - a) / 3.0;
+        self.reset_to = Some((a, b));
     }
 
     pub fn reading(&self, sample_rate_hz: f64) -> CursorReading {
@@ -101,7 +105,12 @@ impl DebuggerPanel {
             ui.label(egui::RichText::new("(click: A, shift+click: B; drag to pan, scroll to zoom)").color(palette.dim));
         });
         let height = (ui.available_height() * 0.55).max(160.0);
-        let options = PlotOptions { follow: None, cursors: Some((self.cursor_a_s, self.cursor_b_s)), height };
+        let options = PlotOptions {
+            follow: None,
+            reset_to: self.reset_to.take(),
+            cursors: Some((self.cursor_a_s, self.cursor_b_s)),
+            height,
+        };
         let response = waveform_ui(ui, "debugger", window, &frozen.frames, options, scratch);
         if response.response.clicked() {
             if let Some(pos) = response.response.interact_pointer_pos() {

@@ -49,6 +49,7 @@ pub fn ui(
     let half_span = live.samples.iter().fold(1e-3f32, |m, &x| m.max(x.abs()));
     let options = PlotOptions {
         follow: Some((from, to, f64::from(half_span))),
+        reset_to: None,
         cursors: None,
         height: ui.available_height().max(120.0),
     };

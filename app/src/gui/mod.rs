@@ -31,6 +31,8 @@ use view::{BeaconTable, Frozen, Meter, Window};
 const SETTINGS_KEY: &str = "lumisurvey-settings";
 /// Seconds of samples the capture keeps for the window: the longest view and some to spare.
 const SCOPE_S: f64 = 12.0;
+/// A frozen window holds at least this much, seconds.
+const FREEZE_MIN_S: f64 = 0.5;
 /// With the "microphone, else simulated" source: how long a device may take to deliver its first sample.
 const AUTO_FIRST_SAMPLE: Duration = Duration::from_secs(4);
 
@@ -167,9 +169,17 @@ impl LumiApp {
         }
     }
 
-    /// The app as eframe creates it: the saved settings, the theme, and the capture started.
-    pub fn from_storage(cc: &eframe::CreationContext<'_>) -> Self {
-        let settings: Settings = cc.storage.and_then(|s| eframe::get_value(s, SETTINGS_KEY)).unwrap_or_default();
+    /// The app as eframe creates it: the saved settings (less what the command line overrides), the
+    /// theme, and the capture started.
+    pub fn from_storage(cc: &eframe::CreationContext<'_>, overrides: Overrides) -> Self {
+        let mut settings: Settings = cc.storage.and_then(|s| eframe::get_value(s, SETTINGS_KEY)).unwrap_or_default();
+        if let Some(source) = overrides.source {
+            settings.source = source;
+        }
+        if let Some(wav) = overrides.wav {
+            settings.source = SourceKind::Wav;
+            settings.wav_path = Some(wav);
+        }
         settings.theme.apply(&cc.egui_ctx);
         let mut app = Self::new(settings);
         app.repaint = Some(cc.egui_ctx.clone());
@@ -342,9 +352,14 @@ impl LumiApp {
                 }
             }
             Command::Freeze => {
-                if !self.live.samples.is_empty() {
-                    let frozen = Frozen::new(self.live.clone(), &self.decoder_config());
-                    self.debugger.reset(&frozen);
+                // Hold more than the view shows, so that whole frames around it can be panned to.
+                let mut window = self.live.clone();
+                if let Some(Ok(scope)) = self.capture.as_ref().and_then(|c| c.scope()).map(|s| s.try_lock()) {
+                    window.copy_from(&scope, self.settings.window_s.max(FREEZE_MIN_S));
+                }
+                if !window.samples.is_empty() {
+                    let frozen = Frozen::new(window, &self.decoder_config());
+                    self.debugger.reset(&frozen, self.settings.window_s);
                     self.frozen = Some(frozen);
                 }
             }
@@ -689,8 +704,15 @@ pub fn resident_memory_bytes() -> Option<u64> {
     Some(pages * 4096)
 }
 
+/// What the command line says over the saved settings.
+#[derive(Debug, Clone, Default)]
+pub struct Overrides {
+    pub source: Option<SourceKind>,
+    pub wav: Option<PathBuf>,
+}
+
 /// Opens the window on the saved settings (the first time: the microphone, else a simulated beacon).
-pub fn run() -> anyhow::Result<()> {
+pub fn run(overrides: Overrides) -> anyhow::Result<()> {
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title("lumisurvey")
@@ -699,7 +721,7 @@ pub fn run() -> anyhow::Result<()> {
             .with_min_inner_size([640.0, 420.0]),
         ..Default::default()
     };
-    eframe::run_native("lumisurvey", options, Box::new(|cc| Ok(Box::new(LumiApp::from_storage(cc)))))
+    eframe::run_native("lumisurvey", options, Box::new(|cc| Ok(Box::new(LumiApp::from_storage(cc, overrides)))))
         .map_err(|e| anyhow::anyhow!("cannot open the window: {e}"))
 }
 

@@ -53,12 +53,13 @@ fn freezing_and_moving_a_cursor_reads_the_time_between_cursors() {
     let settings = Settings { source: SourceKind::Simulated, window_s: 0.1, ..Settings::default() };
     let mut harness = harness(settings);
     harness.state_mut().apply(super::Command::Start);
-    run_until(&mut harness, Duration::from_secs(20), |h| h.state().table.rows.values().any(|r| r.frames_ok >= 10));
+    run_until(&mut harness, Duration::from_secs(20), |h| h.state().table.rows.values().any(|r| r.frames_ok >= 45));
     harness.get_by_role_and_label(Role::Button, "Freeze").click();
     harness.run_steps(2);
     let frozen = harness.state().frozen.as_ref().expect("frozen");
     let start = frozen.window.start_s();
-    assert!(!frozen.frames.is_empty(), "a 100 ms window holds whole 13.5 ms frames");
+    assert!(frozen.window.samples.len() >= 24_000, "a freeze holds at least 0.5 s");
+    assert!(frozen.frames.len() >= 30, "0.5 s holds 37 frames of 13.5 ms: {}", frozen.frames.len());
     assert!(frozen.frames.iter().all(|f| f.crc_ok));
 
     // Cursor A 12.5 ms after the window's start, cursor B 37.5 ms after: 25 ms, 40 Hz, 1200 samples.

@@ -23,13 +23,14 @@ pub struct Window {
 }
 
 impl Window {
-    /// Copies the last `seconds` of `scope` into `self`, reusing its buffers.
+    /// Copies the last `seconds` of `scope` into `self`, reusing its buffers; chips and detections from a
+    /// frame's length earlier too, so that a frame cut by the window's start is still drawn.
     pub fn copy_from(&mut self, scope: &Scope, seconds: f64) {
         self.sample_rate_hz = scope.sample_rate_hz;
         let end = scope.written();
         let start = end.saturating_sub((seconds * scope.sample_rate_hz).round() as u64);
         self.first_sample = scope.copy_samples(start, end, &mut self.samples);
-        let (from, to) = (self.first_sample as f64, end as f64);
+        let (from, to) = (self.first_sample as f64 - LONGEST_FRAME_S * self.sample_rate_hz, end as f64);
         self.chips.clear();
         self.chips.extend(scope.chips_in(from, to));
         self.detections.clear();
@@ -60,6 +61,9 @@ impl Window {
         &self.samples[a..b]
     }
 }
+
+/// The longest frame of FRAME.md: 64 pattern bits at 1000 chips a second.
+const LONGEST_FRAME_S: f64 = 0.064;
 
 /// Min/max decimation of the samples between `from_s` and `to_s` into `buckets` columns: two points a
 /// column, `(t, min)` then `(t, max)`, which a line draws as the signal's envelope. With fewer samples than

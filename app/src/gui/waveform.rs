@@ -19,6 +19,8 @@ const MIN_PX_PER_BIT: f64 = 8.0;
 pub struct PlotOptions {
     /// `Some((from_s, to_s, y_half_span))`: follow the capture, no zoom or pan; `None`: free zoom and pan.
     pub follow: Option<(f64, f64, f64)>,
+    /// For a free plot: start over from this time range, forgetting any zoom and pan.
+    pub reset_to: Option<(f64, f64)>,
     pub cursors: Option<(f64, f64)>,
     pub height: f32,
 }
@@ -46,7 +48,11 @@ pub fn waveform_ui(
         plot = plot.allow_drag(false).allow_zoom(false).allow_scroll(false).allow_boxed_zoom(false);
     } else {
         plot = plot.allow_boxed_zoom(true).allow_double_click_reset(true);
-        plot = plot.default_x_bounds(window.start_s(), window.end_s().max(window.start_s() + 1e-3));
+        let (from, to) = options.reset_to.unwrap_or((window.start_s(), window.end_s()));
+        plot = plot.default_x_bounds(from, to.max(from + 1e-3));
+        if options.reset_to.is_some() {
+            plot = plot.reset();
+        }
     }
     let response = plot.show(ui, |plot_ui| {
         // Bounds set here apply after this closure, so the visible range is computed, not read back: the
@@ -54,7 +60,7 @@ pub fn waveform_ui(
         // progress then shows no gap, and the repaint below draws it exact).
         let (from_s, to_s) = if let Some((from, to, half_span)) = options.follow {
             plot_ui.set_plot_bounds_x(from..=to);
-            plot_ui.set_plot_bounds_y(-half_span * 1.45..=half_span * 1.8);
+            plot_ui.set_plot_bounds_y(-half_span * 2.1..=half_span * 1.8);
             (from, to)
         } else {
             let bounds = plot_ui.plot_bounds();
@@ -72,28 +78,29 @@ pub fn waveform_ui(
         let fs = window.sample_rate_hz.max(1.0);
         let px_per_s = width_px / (to_s - from_s).max(1e-12);
         let visible = |a: f64, b: f64| b >= from_s && a <= to_s;
-        // Chips: decision as a step line over the middle of the signal, boundaries as a ruler below it.
+        // Chips, as a logic analyser draws them: the decision as a digital trace under the signal, and the
+        // chip boundaries as a ruler under that.
         let chips: Vec<_> = window.chips.iter().filter(|c| visible(c.start_sample / fs, c.end_sample() / fs)).collect();
         if let Some(first) = chips.first() {
             if first.period_samples / fs * px_per_s >= MIN_PX_PER_CHIP {
                 let span = hi - lo;
-                let (y_hi, y_lo) = (hi - 0.15 * span, lo + 0.15 * span);
+                let (y_hi, y_lo) = (lo - 0.12 * span, lo - 0.38 * span);
+                let ruler_y = lo - 0.45 * span;
                 let mut steps = Vec::with_capacity(2 * chips.len());
                 let mut ruler = Vec::with_capacity(3 * chips.len());
-                let ruler_y = lo - 0.08 * span;
                 for c in &chips {
                     let y = if c.high { y_hi } else { y_lo };
                     steps.push([c.start_sample / fs, y]);
                     steps.push([c.end_sample() / fs, y]);
                     let x = c.start_sample / fs;
-                    ruler.extend([[x, ruler_y], [x, ruler_y - 0.06 * span], [x, ruler_y]]);
+                    ruler.extend([[x, ruler_y], [x, ruler_y - 0.05 * span], [x, ruler_y]]);
                 }
                 plot_ui.line(
-                    Line::new("decision", PlotPoints::new(steps))
-                        .color(palette.decision.gamma_multiply(0.6))
-                        .width(1.0),
+                    Line::new("decision", PlotPoints::new(steps)).color(palette.decision).width(1.5).allow_band(false),
                 );
-                plot_ui.line(Line::new("chip boundaries", PlotPoints::new(ruler)).color(palette.chip_edge));
+                plot_ui.line(
+                    Line::new("chip boundaries", PlotPoints::new(ruler)).color(palette.chip_edge).allow_band(false),
+                );
             }
         }
         // Frames: a band above the signal, green or red by the CRC, with the ID and (zoomed in) the bits.

@@ -1,0 +1,195 @@
+//! The window as a person sees it: `lumisurvey` started on a virtual X display (Xvfb, Mesa's software
+//! OpenGL), its screen captured with `xwd` and checked for drawn panels; then Space pressed (xdotool) to
+//! freeze the view, and the decode debugger captured. `make test` installs Xvfb, x11-apps, imagemagick and
+//! xdotool. With `LUMISURVEY_UPDATE_DOCS=1` (`make screenshots`) the pictures go to `docs/` for the README.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use lumisurvey_tests::{binary, scratch_dir, workspace_root};
+
+/// Kills a child process when dropped, so a failed assertion leaves no display or window behind.
+struct Killed(Child);
+
+impl Drop for Killed {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn need(tool: &str) {
+    let found =
+        Command::new("sh").args(["-c", &format!("command -v {tool}")]).output().is_ok_and(|o| o.status.success());
+    assert!(found, "{tool} is missing: `make deps` installs it (see the Makefile's DEB_PACKAGES)");
+}
+
+/// Starts Xvfb on a free display it picks itself; returns it and the display (`:N`).
+fn start_xvfb() -> (Killed, String) {
+    let mut child = Command::new("Xvfb")
+        .args(["-displayfd", "1", "-screen", "0", "1280x800x24", "-nolisten", "tcp"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("Xvfb starts");
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().expect("Xvfb's stdout")).read_line(&mut line).expect("Xvfb names its display");
+    let display = format!(":{}", line.trim());
+    (Killed(child), display)
+}
+
+/// A screenshot of the whole display as RGB rows, also saved as PNG at `png`.
+struct Shot {
+    width: usize,
+    height: usize,
+    rgb: Vec<u8>,
+}
+
+impl Shot {
+    fn take(display: &str, png: &Path) -> Self {
+        let status = Command::new("sh")
+            .args(["-c", &format!("xwd -root -silent -display {display} | convert xwd:- {}", png.display())])
+            .status()
+            .expect("xwd and convert run");
+        assert!(status.success(), "the screenshot failed");
+        let ppm = Command::new("convert").arg(png).arg("ppm:-").output().expect("convert runs").stdout;
+        parse_ppm(&ppm)
+    }
+
+    fn pixel(&self, x: usize, y: usize) -> [u8; 3] {
+        let i = 3 * (y * self.width + x);
+        [self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]]
+    }
+
+    /// The number of distinct colours in a rectangle.
+    fn colours_in(&self, x0: usize, y0: usize, x1: usize, y1: usize) -> usize {
+        let mut seen = std::collections::HashSet::new();
+        for y in y0..y1.min(self.height) {
+            for x in x0..x1.min(self.width) {
+                seen.insert(self.pixel(x, y));
+            }
+        }
+        seen.len()
+    }
+
+    /// The share of pixels in a rectangle that differ from its most common colour (its background).
+    fn ink_in(&self, x0: usize, y0: usize, x1: usize, y1: usize) -> f64 {
+        let mut counts = std::collections::HashMap::new();
+        let mut total = 0usize;
+        for y in y0..y1.min(self.height) {
+            for x in x0..x1.min(self.width) {
+                *counts.entry(self.pixel(x, y)).or_insert(0usize) += 1;
+                total += 1;
+            }
+        }
+        let background = counts.values().copied().max().unwrap_or(0);
+        1.0 - background as f64 / total.max(1) as f64
+    }
+}
+
+fn parse_ppm(bytes: &[u8]) -> Shot {
+    // "P6\n[# comment\n]<w> <h>\n255\n" then RGB bytes.
+    let mut fields = Vec::new();
+    let mut at = 0;
+    while fields.len() < 4 {
+        while bytes[at].is_ascii_whitespace() {
+            at += 1;
+        }
+        if bytes[at] == b'#' {
+            while bytes[at] != b'\n' {
+                at += 1;
+            }
+            continue;
+        }
+        let start = at;
+        while !bytes[at].is_ascii_whitespace() {
+            at += 1;
+        }
+        fields.push(String::from_utf8_lossy(&bytes[start..at]).into_owned());
+    }
+    assert_eq!(fields[0], "P6");
+    let (width, height): (usize, usize) = (fields[1].parse().unwrap(), fields[2].parse().unwrap());
+    let rgb = bytes[at + 1..].to_vec();
+    assert_eq!(rgb.len(), width * height * 3);
+    Shot { width, height, rgb }
+}
+
+fn wait_for_window(display: &str, limit: Duration) -> String {
+    let start = Instant::now();
+    loop {
+        let found = Command::new("xdotool").args(["search", "--name", "^lumisurvey$"]).env("DISPLAY", display).output();
+        if let Ok(out) = found {
+            if let Some(id) = String::from_utf8_lossy(&out.stdout).lines().next() {
+                return id.to_owned();
+            }
+        }
+        assert!(start.elapsed() < limit, "no window titled lumisurvey appeared within {limit:?}");
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+fn out_dir() -> PathBuf {
+    if std::env::var_os("LUMISURVEY_UPDATE_DOCS").is_some() {
+        workspace_root().join("docs")
+    } else {
+        scratch_dir("window")
+    }
+}
+
+#[test]
+fn the_window_draws_its_panels_and_freezes_into_the_debugger() {
+    for tool in ["Xvfb", "xwd", "convert", "xdotool"] {
+        need(tool);
+    }
+    let home = scratch_dir("window-home");
+    let (_xvfb, display) = start_xvfb();
+    let log = std::fs::File::create(home.join("app.log")).unwrap();
+    let app = Command::new(binary())
+        .args(["--source", "simulated"])
+        .env("DISPLAY", &display)
+        .env_remove("WAYLAND_DISPLAY")
+        .env("HOME", &home)
+        .env("XDG_DATA_HOME", home.join("data"))
+        .env("XDG_CONFIG_HOME", home.join("config"))
+        .env("RUST_LOG", "info")
+        .current_dir(&home)
+        .stdout(Stdio::null())
+        .stderr(log)
+        .spawn()
+        .expect("lumisurvey starts");
+    let _app = Killed(app);
+    let window = wait_for_window(&display, Duration::from_secs(30));
+    // Let the simulated beacon play and its frames decode.
+    std::thread::sleep(Duration::from_secs(6));
+    let out = out_dir();
+    let live = Shot::take(&display, &out.join("screenshot_live.png"));
+    let app_log = std::fs::read_to_string(home.join("app.log")).unwrap_or_default();
+    assert_eq!((live.width, live.height), (1280, 800));
+    // Not blank: text, plot lines and widgets in many colours, in each of the panels.
+    assert!(live.colours_in(0, 0, 1280, 800) > 200, "too few colours: a blank frame?\n{app_log}");
+    let panels = [
+        ("source panel", (0, 30, 280, 500)),
+        ("live plot", (300, 60, 1270, 650)),
+        ("beacon table", (300, 690, 1270, 760)),
+    ];
+    for (name, (x0, y0, x1, y1)) in panels {
+        let ink = live.ink_in(x0, y0, x1, y1);
+        assert!(ink > 0.02, "the {name} looks empty ({:.1} % ink)\n{app_log}", 100.0 * ink);
+    }
+
+    let focus = |args: &[&str]| {
+        let status = Command::new("xdotool").args(args).env("DISPLAY", &display).status().expect("xdotool runs");
+        assert!(status.success(), "xdotool {args:?} failed");
+    };
+    focus(&["windowfocus", "--sync", &window]);
+    focus(&["key", "--window", &window, "space"]);
+    std::thread::sleep(Duration::from_secs(2));
+    let frozen = Shot::take(&display, &out.join("screenshot_debugger.png"));
+    // The debugger's toolbar and list of frames replace the live toolbar: the picture changed, and the
+    // area under the plot (the list of frames and bits) has text in it.
+    let changed = live.rgb.iter().zip(&frozen.rgb).filter(|(a, b)| a != b).count() as f64 / live.rgb.len() as f64;
+    assert!(changed > 0.05, "Space did not change the window ({:.1} % changed)", 100.0 * changed);
+    assert!(frozen.ink_in(300, 420, 1270, 520) > 0.01, "no frames listed under the frozen plot");
+}
