@@ -110,7 +110,8 @@ fn parse_ppm(bytes: &[u8]) -> Shot {
         fields.push(String::from_utf8_lossy(&bytes[start..at]).into_owned());
     }
     assert_eq!(fields[0], "P6");
-    let (width, height): (usize, usize) = (fields[1].parse().unwrap(), fields[2].parse().unwrap());
+    let size = |f: &str| f.parse::<usize>().expect("a PPM size");
+    let (width, height) = (size(&fields[1]), size(&fields[2]));
     let rgb = bytes[at + 1..].to_vec();
     assert_eq!(rgb.len(), width * height * 3);
     Shot { width, height, rgb }
