@@ -34,6 +34,9 @@ struct WindowArgs {
     /// Open the window replaying this WAV file.
     #[arg(long, value_name = "FILE", conflicts_with = "source")]
     wav: Option<std::path::PathBuf>,
+    /// The live view's width in seconds (0.01 to 10).
+    #[arg(long, value_name = "S")]
+    window: Option<f64>,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -80,7 +83,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> ExitC
                 SourceArg::Device => SourceKind::Device,
                 SourceArg::Simulated => SourceKind::Simulated,
             });
-            crate::gui::run(Overrides { source, wav: cli.window.wav })
+            crate::gui::run(Overrides { source, wav: cli.window.wav, window_s: cli.window.window })
         }
     };
     match result {

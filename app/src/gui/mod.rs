@@ -59,6 +59,18 @@ pub enum Command {
     ExportWindowWav,
     ExportBits,
     ClearTable,
+    /// Open the file dialog for a WAV file to replay.
+    ChooseWav,
+    /// Open the folder dialog for where recordings and exports go.
+    ChooseExportFolder,
+    SetExportFolder(PathBuf),
+}
+
+/// What an open file dialog is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum DialogPurpose {
+    OpenWav,
+    ExportFolder,
 }
 
 /// How the capture is doing.
@@ -131,6 +143,9 @@ pub struct LumiApp {
     scratch: Vec<[f64; 2]>,
     repaint: Option<egui::Context>,
     show_shortcuts: bool,
+    file_dialog: Option<(DialogPurpose, egui_file::FileDialog)>,
+    /// The sample count last seen, and when it last grew: a device that stops delivering shows.
+    samples_seen: (u64, Option<Instant>),
 }
 
 impl std::fmt::Debug for LumiApp {
@@ -166,7 +181,22 @@ impl LumiApp {
             scratch: Vec::new(),
             repaint: None,
             show_shortcuts: false,
+            file_dialog: None,
+            samples_seen: (0, None),
         }
+    }
+
+    /// Seconds since the source last delivered a sample, when it should be delivering (not a paused or
+    /// finished WAV file) and has been silent for more than a second.
+    pub fn stalled_s(&self) -> Option<f64> {
+        if !matches!(self.status, Status::Running { .. }) {
+            return None;
+        }
+        let waiting = self.settings.source == SourceKind::Wav
+            && self.wav.as_ref().is_some_and(|w| w.player.is_paused() || w.player.has_ended());
+        let since = self.samples_seen.1.or(self.started_at)?;
+        let silent = since.elapsed().as_secs_f64();
+        (!waiting && silent > 1.0).then_some(silent)
     }
 
     /// The app as eframe creates it: the saved settings (less what the command line overrides), the
@@ -179,6 +209,9 @@ impl LumiApp {
         if let Some(wav) = overrides.wav {
             settings.source = SourceKind::Wav;
             settings.wav_path = Some(wav);
+        }
+        if let Some(window_s) = overrides.window_s.filter(|w| w.is_finite()) {
+            settings.window_s = window_s.clamp(settings::WINDOW_RANGE_S.0, settings::WINDOW_RANGE_S.1);
         }
         settings.theme.apply(&cc.egui_ctx);
         let mut app = Self::new(settings);
@@ -259,6 +292,7 @@ impl LumiApp {
         self.status = Status::Starting;
         self.started_at = Some(Instant::now());
         self.first_sample = false;
+        self.samples_seen = (0, None);
         self.table = BeaconTable::default();
         self.meter = Meter::default();
         self.live = Window::default();
@@ -306,10 +340,17 @@ impl LumiApp {
         }
     }
 
-    /// Where exports and recordings go: the current folder, under a name from the capture time.
+    /// A new file in the export folder, named by what it holds and the time (UTC), never an existing one.
     fn export_path(&self, what: &str, extension: &str) -> PathBuf {
-        let stamp = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
-        PathBuf::from(format!("lumisurvey-{what}-{stamp}.{extension}"))
+        let dir = self.settings.export_dir.clone().unwrap_or_default();
+        let stamp = utc_stamp(std::time::SystemTime::now());
+        let mut path = dir.join(format!("lumisurvey-{what}-{stamp}.{extension}"));
+        let mut n = 2;
+        while path.exists() || path.with_extension(format!("{extension}.partial")).exists() {
+            path = dir.join(format!("lumisurvey-{what}-{stamp}-{n}.{extension}"));
+            n += 1;
+        }
+        path
     }
 
     /// Applies a command a panel or a shortcut gave.
@@ -380,6 +421,49 @@ impl LumiApp {
             Command::ExportWindowWav => self.export_window_wav(),
             Command::ExportBits => self.export_bits(),
             Command::ClearTable => self.table = BeaconTable::default(),
+            Command::ChooseWav => {
+                let start = self.settings.wav_path.clone().or_else(|| self.settings.export_dir.clone());
+                let is_wav = |p: &Path| p.is_dir() || p.extension().is_some_and(|e| e.eq_ignore_ascii_case("wav"));
+                let mut dialog = egui_file::FileDialog::open_file();
+                if let Some(start) = start {
+                    dialog = dialog.initial_path(start);
+                }
+                let mut dialog = dialog
+                    .title("Open a WAV file")
+                    .show_files_filter(Box::new(move |p: &Path| is_wav(p)))
+                    .show_rename(false)
+                    .show_new_folder(false);
+                dialog.open();
+                self.file_dialog = Some((DialogPurpose::OpenWav, dialog));
+            }
+            Command::ChooseExportFolder => {
+                let mut dialog = egui_file::FileDialog::select_folder().title("Where recordings and exports go");
+                if let Some(dir) = self.settings.export_dir.clone() {
+                    dialog = dialog.initial_path(dir);
+                }
+                dialog.open();
+                self.file_dialog = Some((DialogPurpose::ExportFolder, dialog));
+            }
+            Command::SetExportFolder(dir) => self.settings.export_dir = Some(dir),
+        }
+    }
+
+    fn dialog_ui(&mut self, ctx: &egui::Context, commands: &mut Vec<Command>) {
+        let Some((purpose, dialog)) = &mut self.file_dialog else { return };
+        dialog.show(ctx);
+        if dialog.selected() {
+            if let Some(path) = dialog.path().map(Path::to_path_buf) {
+                commands.push(match purpose {
+                    DialogPurpose::OpenWav => {
+                        self.source_panel.set_wav_path(&path);
+                        Command::LoadWav(path)
+                    }
+                    DialogPurpose::ExportFolder => Command::SetExportFolder(path),
+                });
+            }
+            self.file_dialog = None;
+        } else if !dialog.visible() {
+            self.file_dialog = None;
         }
     }
 
@@ -460,6 +544,9 @@ impl LumiApp {
             // Never wait on the decode thread: if it holds the lock, draw last frame's copy.
             if let Ok(scope) = scope.try_lock() {
                 self.live.copy_from(&scope, self.settings.window_s);
+                if scope.written() != self.samples_seen.0 {
+                    self.samples_seen = (scope.written(), Some(Instant::now()));
+                }
             }
             if !self.live.samples.is_empty() {
                 self.first_sample = true;
@@ -506,6 +593,10 @@ impl LumiApp {
         let started = Instant::now();
         let mut commands = Vec::new();
         self.shortcuts(ui.ctx(), &mut commands);
+        let wants_devices = matches!(self.settings.source, SourceKind::Auto | SourceKind::Device);
+        if wants_devices && self.devices.is_none() {
+            commands.push(Command::RefreshDevices);
+        }
         egui::Panel::top("menu").show(ui, |ui| {
             egui::MenuBar::new().ui(ui, |ui| self.menu_ui(ui, &mut commands));
         });
@@ -555,6 +646,7 @@ impl LumiApp {
                 });
             });
         }
+        self.dialog_ui(ui.ctx(), &mut commands);
         let theme = self.settings.theme;
         for c in commands {
             self.apply(c);
@@ -581,6 +673,18 @@ impl LumiApp {
                     commands.push(Command::ExportBits);
                 }
             });
+            ui.separator();
+            if ui.add(egui::Button::new("Open WAV file...").shortcut_text("Ctrl+O")).clicked() {
+                commands.push(Command::ChooseWav);
+            }
+            let folder = self
+                .settings
+                .export_dir
+                .as_ref()
+                .map_or_else(|| "the start folder".into(), |d| d.display().to_string());
+            if ui.button("Export folder...").on_hover_text(format!("Now: {folder}")).clicked() {
+                commands.push(Command::ChooseExportFolder);
+            }
             ui.separator();
             if ui.button("Quit").clicked() {
                 ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
@@ -629,6 +733,9 @@ impl LumiApp {
             if i.consume_shortcut(&ctrl(Key::L)) {
                 commands.push(Command::ClearTable);
             }
+            if i.consume_shortcut(&ctrl(Key::O)) {
+                commands.push(Command::ChooseWav);
+            }
             if i.consume_shortcut(&plain(Key::F5)) {
                 commands.push(Command::Restart);
             }
@@ -659,6 +766,7 @@ pub const SHORTCUTS: &[(&str, &str)] = &[
     ("Ctrl+E", "export the frozen window as WAV"),
     ("Ctrl+B", "export the frozen window's bits as text"),
     ("Ctrl+L", "clear the beacon table"),
+    ("Ctrl+O", "open a WAV file to replay"),
     ("Click / Shift+click", "place cursor A / B on a frozen window"),
 ];
 
@@ -697,6 +805,23 @@ fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     result.with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// `20261214-163012`: a UTC time for file names.
+fn utc_stamp(time: std::time::SystemTime) -> String {
+    let secs = time.duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let (days, rem) = ((secs / 86_400) as i64, secs % 86_400);
+    // Howard Hinnant's days-to-civil.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!("{year:04}{month:02}{day:02}-{:02}{:02}{:02}", rem / 3600, rem % 3600 / 60, rem % 60)
+}
+
 /// The process's resident memory, from `/proc/self/statm` (Linux).
 pub fn resident_memory_bytes() -> Option<u64> {
     let statm = std::fs::read_to_string("/proc/self/statm").ok()?;
@@ -709,6 +834,7 @@ pub fn resident_memory_bytes() -> Option<u64> {
 pub struct Overrides {
     pub source: Option<SourceKind>,
     pub wav: Option<PathBuf>,
+    pub window_s: Option<f64>,
 }
 
 /// Opens the window on the saved settings (the first time: the microphone, else a simulated beacon).

@@ -108,6 +108,8 @@ pub struct Settings {
     /// The live view's width, seconds.
     pub window_s: f64,
     pub theme: Theme,
+    /// Where recordings and exports go; `None` for the folder the app was started in.
+    pub export_dir: Option<PathBuf>,
 }
 
 impl Default for Settings {
@@ -126,6 +128,7 @@ impl Default for Settings {
             inverted: false,
             window_s: 0.02,
             theme: Theme::Dark,
+            export_dir: None,
         }
     }
 }

@@ -23,6 +23,11 @@ impl SourcePanel {
         Self { wav_path: settings.wav_path.as_ref().map(|p| p.display().to_string()).unwrap_or_default() }
     }
 
+    /// Shows `path` in the path field (after the file dialog chose it).
+    pub fn set_wav_path(&mut self, path: &std::path::Path) {
+        self.wav_path = path.display().to_string();
+    }
+
     pub fn ui(
         &mut self,
         ui: &mut egui::Ui,
@@ -68,9 +73,14 @@ impl SourcePanel {
         ui.label("WAV file (16, 24 or 32-bit; the channel below):");
         let field = ui.add(egui::TextEdit::singleline(&mut self.wav_path).hint_text("/path/to/capture.wav"));
         let entered = field.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
-        if (ui.button("Load").clicked() || entered) && !self.wav_path.trim().is_empty() {
-            command = Some(Command::LoadWav(PathBuf::from(self.wav_path.trim())));
-        }
+        ui.horizontal(|ui| {
+            if (ui.button("Load").clicked() || entered) && !self.wav_path.trim().is_empty() {
+                command = Some(Command::LoadWav(PathBuf::from(self.wav_path.trim())));
+            }
+            if ui.button("Open...").on_hover_text("Ctrl+O: choose a WAV file").clicked() {
+                command = Some(Command::ChooseWav);
+            }
+        });
         ui.horizontal(|ui| {
             let label = ui.label("Channel");
             ui.add(egui::DragValue::new(&mut settings.channel).range(0..=31)).labelled_by(label.id);

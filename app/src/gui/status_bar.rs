@@ -16,6 +16,15 @@ pub fn ui(ui: &mut egui::Ui, app: &LumiApp, commands: &mut Vec<Command>) {
             }
             Status::Running { device, sample_rate_hz, channels } => {
                 ui.label(format!("{device} · {sample_rate_hz} Hz · channel {} of {channels}", app.settings.channel));
+                if let Some(silent_s) = app.stalled_s() {
+                    ui.colored_label(
+                        palette.warning,
+                        format!("no samples for {silent_s:.0} s: is the device still there?"),
+                    );
+                    if ui.button("Restart").clicked() {
+                        commands.push(Command::Restart);
+                    }
+                }
             }
             Status::Failed(message) => {
                 ui.colored_label(palette.clip, format!("Capture stopped: {message}"));

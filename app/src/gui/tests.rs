@@ -105,3 +105,83 @@ fn a_missing_wav_file_is_a_message_not_a_crash() {
     let (message, is_error) = app.notice.clone().unwrap();
     assert!(is_error && message.contains("/nonexistent/capture.wav"), "{message}");
 }
+
+#[test]
+fn file_names_carry_the_utc_time() {
+    let t = std::time::UNIX_EPOCH + Duration::from_secs(1_765_730_000); // 2025-12-14 16:33:20 UTC
+    assert_eq!(super::utc_stamp(t), "20251214-163320");
+    assert_eq!(super::utc_stamp(std::time::UNIX_EPOCH + Duration::from_secs(951_782_400)), "20000229-000000");
+}
+
+#[test]
+fn a_recording_and_the_exports_are_files_that_read_back() {
+    use lumisurvey_core::audio::wav::read_wav;
+    use lumisurvey_core::audio::{DecoderConfig, RobustDecoder};
+
+    let dir = std::env::temp_dir().join(format!("lumisurvey-gui-exports-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let settings =
+        Settings { source: SourceKind::Simulated, export_dir: Some(dir.clone()), window_s: 0.1, ..Settings::default() };
+    let mut harness = harness(settings);
+    harness.state_mut().apply(super::Command::Start);
+    run_until(&mut harness, Duration::from_secs(20), |h| !h.state().live.samples.is_empty());
+    harness.get_by_role_and_label(Role::Button, "Record").click();
+    harness.run_steps(2);
+    let from = harness.state().live.end_s();
+    run_until(&mut harness, Duration::from_secs(20), |h| h.state().live.end_s() > from + 1.0);
+    harness.get_by_role_and_label(Role::Button, "Stop recording").click();
+    harness.run_steps(2);
+    let files = |suffix: &str| -> Vec<std::path::PathBuf> {
+        let mut found: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.display().to_string().ends_with(suffix))
+            .collect();
+        found.sort();
+        found
+    };
+    let recordings = files(".wav");
+    assert_eq!(recordings.len(), 1, "{recordings:?}");
+    assert!(files(".partial").is_empty());
+    let audio = read_wav(&recordings[0], 0).unwrap();
+    assert!(audio.samples.len() >= 48_000, "{} samples recorded", audio.samples.len());
+    let config = DecoderConfig::new(48_000.0).check().unwrap();
+    let report = RobustDecoder::new(&config).decode(&audio.samples);
+    assert_eq!(report.beacons.len(), 1);
+    assert_eq!(report.beacons[0].id.to_string(), "0x1234");
+    assert!(report.beacons[0].frames_ok >= 60, "{:?}", report.beacons[0]);
+
+    run_until(&mut harness, Duration::from_secs(20), |h| h.state().live.end_s() > from + 1.6);
+    harness.get_by_role_and_label(Role::Button, "Freeze").click();
+    harness.run_steps(2);
+    harness.get_by_role_and_label(Role::Button, "Export WAV").click();
+    harness.run_steps(1);
+    harness.get_by_role_and_label(Role::Button, "Export bits").click();
+    harness.run_steps(1);
+    let window = files(".wav").into_iter().find(|p| p.display().to_string().contains("-window-"));
+    let window = read_wav(&window.unwrap(), 0).unwrap();
+    assert_eq!(window.samples.len(), 24_000, "a freeze holds 0.5 s");
+    let bits_file = files(".txt");
+    let bits = std::fs::read_to_string(&bits_file[0]).unwrap();
+    let frames: Vec<&str> = bits.lines().skip(1).collect();
+    assert!(frames.len() >= 30, "{bits}");
+    assert!(frames.iter().all(|l| l.ends_with("0x1234\tok\t00010010 00110100 11110001")), "{bits}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_missing_device_shows_why_and_offers_a_restart() {
+    let settings =
+        Settings { source: SourceKind::Device, device: Some("no such sound card".into()), ..Settings::default() };
+    let mut harness = harness(settings);
+    harness.state_mut().apply(super::Command::Start);
+    harness.run_steps(2);
+    let super::Status::Failed(message) = &harness.state().status else {
+        panic!("{:?}", harness.state().status);
+    };
+    assert!(message.contains("no such sound card"), "{message}");
+    harness.get_by_label_contains("Capture stopped:");
+    harness.get_by_role_and_label(Role::Button, "Restart");
+    assert_eq!(harness.state().dropped_samples(), 0);
+}

@@ -1,0 +1,43 @@
+//! The window's CPU time a frame: `logic` (events, the copy of the capture's last seconds, the meter) and
+//! `ui` (layout of every panel, the waveform decimated to the plot's width), plus egui's tessellation into
+//! triangles, with a live 48 kHz simulated capture running behind it. The GPU's part is not counted.
+
+use std::time::Duration;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use lumisurvey::gui::{Command, LumiApp, Settings, SourceKind};
+
+fn frame(ctx: &egui::Context, app: &mut LumiApp) -> usize {
+    let input = egui::RawInput {
+        screen_rect: Some(egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1280.0, 800.0))),
+        ..Default::default()
+    };
+    let output = ctx.run_ui(input, |ui| {
+        app.logic(ui.ctx());
+        app.show(ui);
+    });
+    ctx.tessellate(output.shapes, output.pixels_per_point).len()
+}
+
+fn ui_frame(c: &mut Criterion) {
+    let mut group = c.benchmark_group("ui frame, live 48 kHz capture");
+    for window_s in [0.02, 1.0, 10.0] {
+        let ctx = egui::Context::default();
+        let mut app = LumiApp::new(Settings { source: SourceKind::Simulated, window_s, ..Settings::default() });
+        app.apply(Command::Start);
+        // Fill the view before measuring.
+        std::thread::sleep(Duration::from_secs_f64(window_s + 0.5));
+        for _ in 0..10 {
+            frame(&ctx, &mut app);
+        }
+        group.bench_function(format!("{window_s} s window"), |b| b.iter(|| frame(&ctx, &mut app)));
+    }
+    group.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(50).measurement_time(Duration::from_secs(5));
+    targets = ui_frame
+}
+criterion_main!(benches);
