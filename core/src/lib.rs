@@ -5,8 +5,12 @@
 //! - [`sim`]: the physical simulator, deterministic from a seed: beacons, optics, sound card, noise.
 //! - [`audio`]: WAV files, the paper's decoder and the production streaming decoder.
 //! - [`ber`]: frame error rates against signal strength, and the genie-aided bound.
+//! - [`survey`]: the fingerprint map: types, RON files, validation, CSV, merge.
+//! - [`localize`]: nearest-match localization (kNN, weighted kNN) over an inverted index.
 
 pub mod audio;
 pub mod ber;
 pub mod frame;
+pub mod localize;
 pub mod sim;
+pub mod survey;

@@ -1,0 +1,470 @@
+//! Nearest-match localization (paper, Section IV's fingerprinting): a query's beacon amplitudes are matched
+//! against the map's fingerprints, and the position is taken from the nearest.
+//!
+//! Distance, in dB, over the union of the beacons of query `q` and fingerprint `f`, a beacon not heard taking
+//! the floor value `L` (default [`DEFAULT_FLOOR_DBFS`]):
+//!
+//! `d(q, f)^2 = sum_{b in Q or F} (q_b - f_b)^2`, with `q_b = L` for `b` not in `Q`, `f_b = L` for `b` not in `F`.
+//!
+//! Computed sparsely as `S_f + S_q + sum_{b in Q and F} [(q_b - f_b)^2 - (q_b - L)^2 - (f_b - L)^2]`, where
+//! `S_f = sum_{b in F} (f_b - L)^2` is stored with the fingerprint and `S_q` is the query's own.
+//!
+//! - kNN: the mean position of the `k` nearest; weighted kNN: weights `1 / (d + 0.1 dB)`. The floor is the
+//!   neighbours' (weighted) majority; the position averages the neighbours on that floor; the uncertainty is
+//!   their (weighted) RMS distance from it.
+//! - One beacon heard: its amplitude alone names a ring, not a place, so the estimate falls back to
+//!   proximity: the (amplitude-weighted) centroid of the fingerprints where that beacon is the strongest.
+//!
+//! The search is exact but does not scan the map: an inverted index lists, for each beacon, the fingerprints
+//! that heard it sorted by amplitude. Walking the list of the query's strongest beacon `b` outward from
+//! `q_b`, `d^2 >= (q_b - f_b)^2` stops the walk once that exceeds the `k`-th best distance found; a
+//! fingerprint that did not hear `b` is at least `(q_b - L)` away, so the next beacons' lists are walked
+//! only while that bound could still beat the `k`-th best (and, in the end, the fingerprints that heard none
+//! of the query's beacons, in order of `S_f`).
+
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+use crate::frame::BeaconId;
+use crate::survey::Survey;
+
+/// The amplitude a beacon not heard counts as, dBFS: below anything a decoder reports from a 16-bit
+/// sound card (its noise floor is about -100 dBFS a sample; a beacon is found from about -90).
+pub const DEFAULT_FLOOR_DBFS: f64 = -100.0;
+/// WkNN's weights are `1 / (d + WEIGHT_EPSILON_DB)`.
+const WEIGHT_EPSILON_DB: f64 = 0.1;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    Knn,
+    Wknn,
+}
+
+impl std::str::FromStr for Method {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "knn" => Ok(Self::Knn),
+            "wknn" => Ok(Self::Wknn),
+            _ => Err(format!("unknown method {s:?}: expected knn or wknn")),
+        }
+    }
+}
+
+/// How a query is answered.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Config {
+    pub method: Method,
+    pub k: usize,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self { method: Method::Wknn, k: 4 }
+    }
+}
+
+/// What the estimate was made from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Basis {
+    Nearest,
+    /// One beacon heard: the centroid of its cell.
+    Proximity,
+}
+
+/// One of the nearest fingerprints.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Neighbour {
+    /// The fingerprint's index in the map (the survey's order).
+    pub index: usize,
+    pub distance_db: f64,
+}
+
+/// Where the query was heard.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Estimate {
+    pub position_m: (f64, f64, f64),
+    pub floor: String,
+    /// Nearest first.
+    pub neighbours: Vec<Neighbour>,
+    /// The neighbours' (weighted) RMS distance from the estimate, metres.
+    pub uncertainty_m: f64,
+    pub basis: Basis,
+}
+
+/// The fingerprints, indexed for queries.
+#[derive(Debug, Clone)]
+pub struct Map {
+    floor_dbfs: f64,
+    /// Beacon IDs, sorted; entries name them by index.
+    beacons: Vec<BeaconId>,
+    /// Fingerprint `i`'s entries are `offsets[i]..offsets[i + 1]`, sorted by beacon index.
+    offsets: Vec<u32>,
+    entry_beacon: Vec<u16>,
+    entry_dbfs: Vec<f32>,
+    /// `S_f` of each fingerprint.
+    self_term: Vec<f64>,
+    positions: Vec<(f64, f64, f64)>,
+    floors: Vec<u16>,
+    floor_names: Vec<String>,
+    /// For each beacon, `(amplitude, fingerprint)` sorted by amplitude.
+    postings: Vec<Vec<(f32, u32)>>,
+    /// For each beacon, the fingerprints where it is the strongest.
+    cells: Vec<Vec<u32>>,
+    /// Fingerprints in order of `S_f`, for the last resort of a query heard by nothing nearby.
+    by_self_term: Vec<u32>,
+}
+
+/// One fingerprint as the map is built from it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Point<'a> {
+    pub position_m: (f64, f64, f64),
+    pub floor: &'a str,
+    pub heard: Vec<(BeaconId, f64)>,
+}
+
+impl Map {
+    /// A map of a survey's fingerprints, in the survey's order.
+    pub fn from_survey(survey: &Survey, floor_dbfs: f64) -> Self {
+        let points = survey.fingerprints.iter().map(|f| Point {
+            position_m: (f.x_m, f.y_m, f.z_m),
+            floor: f.floor.as_str(),
+            heard: f.heard.iter().map(|h| (h.id, h.mean_dbfs)).collect(),
+        });
+        Self::new(points, floor_dbfs)
+    }
+
+    /// A map of `points`; amplitudes below `floor_dbfs` count as the floor. At most 65,536 beacons.
+    pub fn new<'a>(points: impl IntoIterator<Item = Point<'a>>, floor_dbfs: f64) -> Self {
+        let points: Vec<Point<'a>> = points.into_iter().collect();
+        let mut beacons: Vec<BeaconId> = points.iter().flat_map(|p| p.heard.iter().map(|h| h.0)).collect();
+        beacons.sort_unstable();
+        beacons.dedup();
+        beacons.truncate(usize::from(u16::MAX) + 1);
+        let mut map = Self {
+            floor_dbfs,
+            postings: vec![Vec::new(); beacons.len()],
+            cells: vec![Vec::new(); beacons.len()],
+            beacons,
+            offsets: vec![0],
+            entry_beacon: Vec::new(),
+            entry_dbfs: Vec::new(),
+            self_term: Vec::with_capacity(points.len()),
+            positions: Vec::with_capacity(points.len()),
+            floors: Vec::with_capacity(points.len()),
+            floor_names: Vec::new(),
+            by_self_term: Vec::new(),
+        };
+        let mut entries: Vec<(u16, f32)> = Vec::new();
+        for (i, p) in points.iter().enumerate() {
+            entries.clear();
+            for &(id, dbfs) in &p.heard {
+                let Ok(b) = map.beacons.binary_search(&id) else { continue };
+                if dbfs.is_finite() && dbfs > floor_dbfs {
+                    entries.push((b as u16, dbfs as f32));
+                }
+            }
+            // A beacon listed twice counts once, at its stronger value.
+            entries.sort_unstable_by(|a, b| a.0.cmp(&b.0).then(b.1.total_cmp(&a.1)));
+            entries.dedup_by_key(|e| e.0);
+            let mut s = 0.0f64;
+            for &(b, dbfs) in &entries {
+                map.entry_beacon.push(b);
+                map.entry_dbfs.push(dbfs);
+                map.postings[usize::from(b)].push((dbfs, i as u32));
+                s += (f64::from(dbfs) - floor_dbfs).powi(2);
+            }
+            if let Some(&(b, _)) = entries.iter().max_by(|x, y| x.1.total_cmp(&y.1)) {
+                map.cells[usize::from(b)].push(i as u32);
+            }
+            map.offsets.push(map.entry_beacon.len() as u32);
+            map.self_term.push(s);
+            map.positions.push(p.position_m);
+            let floor = match map.floor_names.iter().position(|f| f == p.floor) {
+                Some(f) => f,
+                None => {
+                    map.floor_names.push(p.floor.to_owned());
+                    map.floor_names.len() - 1
+                }
+            };
+            map.floors.push(floor as u16);
+        }
+        for list in &mut map.postings {
+            list.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        }
+        map.by_self_term = (0..points.len() as u32).collect();
+        map.by_self_term.sort_unstable_by(|&a, &b| map.self_term[a as usize].total_cmp(&map.self_term[b as usize]));
+        map
+    }
+
+    pub fn len(&self) -> usize {
+        self.positions.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.positions.is_empty()
+    }
+
+    pub fn floor_dbfs(&self) -> f64 {
+        self.floor_dbfs
+    }
+
+    fn entries(&self, i: usize) -> (&[u16], &[f32]) {
+        let (a, b) = (self.offsets[i] as usize, self.offsets[i + 1] as usize);
+        (&self.entry_beacon[a..b], &self.entry_dbfs[a..b])
+    }
+
+    /// Fingerprint `i`'s amplitude of beacon `b` (an index), if heard.
+    fn amplitude(&self, i: usize, b: u16) -> Option<f32> {
+        let (beacons, dbfs) = self.entries(i);
+        beacons.binary_search(&b).ok().map(|k| dbfs[k])
+    }
+
+    /// The query with its beacons as indices (those the map knows), strongest first, and `S_q`. A beacon
+    /// listed twice counts once, at its stronger value.
+    fn prepare(&self, heard: &[(BeaconId, f64)]) -> (Vec<(u16, f64)>, f64) {
+        let mut valid: Vec<(BeaconId, f64)> =
+            heard.iter().copied().filter(|&(_, dbfs)| dbfs.is_finite() && dbfs > self.floor_dbfs).collect();
+        valid.sort_unstable_by(|a, b| a.0.cmp(&b.0).then(b.1.total_cmp(&a.1)));
+        valid.dedup_by_key(|q| q.0);
+        let s_q = valid.iter().map(|&(_, dbfs)| (dbfs - self.floor_dbfs).powi(2)).sum();
+        let mut known: Vec<(u16, f64)> = valid
+            .iter()
+            .filter_map(|&(id, dbfs)| self.beacons.binary_search(&id).ok().map(|b| (b as u16, dbfs)))
+            .collect();
+        known.sort_unstable_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+        (known, s_q)
+    }
+
+    /// `d^2` between a prepared query and fingerprint `i`.
+    fn distance_sq(&self, query_by_beacon: &[(u16, f64)], s_q: f64, i: usize) -> f64 {
+        let l = self.floor_dbfs;
+        let (beacons, dbfs) = self.entries(i);
+        let mut d = self.self_term[i] + s_q;
+        let (mut a, mut b) = (0, 0);
+        while a < query_by_beacon.len() && b < beacons.len() {
+            match query_by_beacon[a].0.cmp(&beacons[b]) {
+                Ordering::Less => a += 1,
+                Ordering::Greater => b += 1,
+                Ordering::Equal => {
+                    let (q, f) = (query_by_beacon[a].1, f64::from(dbfs[b]));
+                    d += (q - f).powi(2) - (q - l).powi(2) - (f - l).powi(2);
+                    a += 1;
+                    b += 1;
+                }
+            }
+        }
+        d.max(0.0)
+    }
+
+    /// The `k` nearest fingerprints to `heard`, nearest first, found through the index.
+    pub fn nearest(&self, heard: &[(BeaconId, f64)], k: usize) -> Vec<Neighbour> {
+        let (query, s_q) = self.prepare(heard);
+        self.nearest_prepared(&query, s_q, k)
+    }
+
+    fn nearest_prepared(&self, query: &[(u16, f64)], s_q: f64, k: usize) -> Vec<Neighbour> {
+        if k == 0 || self.is_empty() {
+            return Vec::new();
+        }
+        let mut by_beacon = query.to_vec();
+        by_beacon.sort_unstable_by_key(|q| q.0);
+        let mut best = Best::new(k);
+        let l = self.floor_dbfs;
+        // Fingerprints hearing none of the query's first `i` beacons are at least `missing` away (squared).
+        let mut missing = 0.0;
+        for (i, &(b, q)) in query.iter().enumerate() {
+            if best.is_full() && best.worst() <= missing {
+                break;
+            }
+            let earlier = &query[..i];
+            let list = &self.postings[usize::from(b)];
+            let start = list.partition_point(|e| f64::from(e.0) < q);
+            let (mut lo, mut hi) = (start, start);
+            // Walk outward from q, nearest amplitude first, until the bound exceeds the k-th best.
+            loop {
+                let down = (lo > 0).then(|| (q - f64::from(list[lo - 1].0)).powi(2));
+                let up = (hi < list.len()).then(|| (f64::from(list[hi].0) - q).powi(2));
+                let (gap, index) = match (down, up) {
+                    (Some(d), Some(u)) if d <= u => (d, {
+                        lo -= 1;
+                        lo
+                    }),
+                    (Some(d), None) => (d, {
+                        lo -= 1;
+                        lo
+                    }),
+                    (_, Some(u)) => (u, {
+                        hi += 1;
+                        hi - 1
+                    }),
+                    (None, None) => break,
+                };
+                if best.is_full() && missing + gap > best.worst() {
+                    break;
+                }
+                let f = list[index].1 as usize;
+                // Fingerprints that heard an earlier query beacon were met in its list.
+                if earlier.iter().any(|&(e, _)| self.amplitude(f, e).is_some()) {
+                    continue;
+                }
+                best.offer(f, self.distance_sq(&by_beacon, s_q, f));
+            }
+            missing += (q - l).powi(2);
+        }
+        if !(best.is_full() && best.worst() <= missing) {
+            // Last resort: fingerprints that heard none of the query's beacons, at `S_f + S_q`.
+            for &f in &self.by_self_term {
+                let f = f as usize;
+                let d = self.self_term[f] + s_q;
+                if best.is_full() && d > best.worst() {
+                    break;
+                }
+                if query.iter().all(|&(b, _)| self.amplitude(f, b).is_none()) {
+                    best.offer(f, d);
+                }
+            }
+        }
+        best.into_sorted()
+    }
+
+    /// The `k` nearest by scanning every fingerprint: the reference the index is tested against.
+    pub fn nearest_exhaustive(&self, heard: &[(BeaconId, f64)], k: usize) -> Vec<Neighbour> {
+        let (mut query, s_q) = self.prepare(heard);
+        query.sort_unstable_by_key(|q| q.0);
+        let mut best = Best::new(k);
+        for f in 0..self.len() {
+            best.offer(f, self.distance_sq(&query, s_q, f));
+        }
+        best.into_sorted()
+    }
+
+    /// Where `heard` was heard; `None` if it heard nothing the map knows, or the map is empty.
+    pub fn locate(&self, heard: &[(BeaconId, f64)], config: &Config) -> Option<Estimate> {
+        let (query, s_q) = self.prepare(heard);
+        match query.len() {
+            0 => None,
+            1 => self.proximity(query[0].0).or_else(|| self.from_neighbours(&query, s_q, config)),
+            _ => self.from_neighbours(&query, s_q, config),
+        }
+    }
+
+    fn from_neighbours(&self, query: &[(u16, f64)], s_q: f64, config: &Config) -> Option<Estimate> {
+        let neighbours = self.nearest_prepared(query, s_q, config.k.max(1));
+        let weights: Vec<f64> = neighbours
+            .iter()
+            .map(|n| match config.method {
+                Method::Knn => 1.0,
+                Method::Wknn => 1.0 / (n.distance_db + WEIGHT_EPSILON_DB),
+            })
+            .collect();
+        let members: Vec<(usize, f64)> = neighbours.iter().zip(&weights).map(|(n, &w)| (n.index, w)).collect();
+        let mut estimate = self.centroid(&members, Basis::Nearest)?;
+        estimate.neighbours = neighbours;
+        Some(estimate)
+    }
+
+    fn proximity(&self, b: u16) -> Option<Estimate> {
+        let cell = &self.cells[usize::from(b)];
+        let l = self.floor_dbfs;
+        let members: Vec<(usize, f64)> = cell
+            .iter()
+            .map(|&f| (f as usize, self.amplitude(f as usize, b).map_or(0.0, |a| f64::from(a) - l).max(1e-6)))
+            .collect();
+        self.centroid(&members, Basis::Proximity)
+    }
+
+    /// The weighted centroid of `members` on their (weighted) majority floor, with its RMS spread.
+    fn centroid(&self, members: &[(usize, f64)], basis: Basis) -> Option<Estimate> {
+        let mut floor_weight = vec![0.0; self.floor_names.len()];
+        for &(f, w) in members {
+            floor_weight[usize::from(self.floors[f])] += w;
+        }
+        let floor = floor_weight.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?.0;
+        let on_floor: Vec<(usize, f64)> =
+            members.iter().copied().filter(|&(f, _)| usize::from(self.floors[f]) == floor).collect();
+        let total: f64 = on_floor.iter().map(|m| m.1).sum();
+        if total <= 0.0 {
+            return None;
+        }
+        let mut p = (0.0, 0.0, 0.0);
+        for &(f, w) in &on_floor {
+            let (x, y, z) = self.positions[f];
+            p = (p.0 + w * x, p.1 + w * y, p.2 + w * z);
+        }
+        let p = (p.0 / total, p.1 / total, p.2 / total);
+        let spread = on_floor
+            .iter()
+            .map(|&(f, w)| {
+                let (x, y, z) = self.positions[f];
+                w * ((x - p.0).powi(2) + (y - p.1).powi(2) + (z - p.2).powi(2))
+            })
+            .sum::<f64>()
+            / total;
+        Some(Estimate {
+            position_m: p,
+            floor: self.floor_names[floor].clone(),
+            neighbours: Vec::new(),
+            uncertainty_m: spread.sqrt(),
+            basis,
+        })
+    }
+}
+
+/// The `k` best `(distance^2, index)` so far, in a max-heap on distance.
+struct Best {
+    k: usize,
+    heap: BinaryHeap<Candidate>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Candidate(f64, usize);
+
+impl Eq for Candidate {}
+
+impl PartialOrd for Candidate {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Candidate {
+    fn cmp(&self, other: &Self) -> Ordering {
+        self.0.total_cmp(&other.0).then(self.1.cmp(&other.1))
+    }
+}
+
+impl Best {
+    fn new(k: usize) -> Self {
+        Self { k, heap: BinaryHeap::with_capacity(k + 1) }
+    }
+
+    fn is_full(&self) -> bool {
+        self.heap.len() >= self.k
+    }
+
+    fn worst(&self) -> f64 {
+        self.heap.peek().map_or(f64::INFINITY, |c| c.0)
+    }
+
+    fn offer(&mut self, index: usize, distance_sq: f64) {
+        let candidate = Candidate(distance_sq, index);
+        if !self.is_full() {
+            self.heap.push(candidate);
+        } else if self.heap.peek().is_some_and(|w| candidate < *w) {
+            self.heap.pop();
+            self.heap.push(candidate);
+        }
+    }
+
+    fn into_sorted(self) -> Vec<Neighbour> {
+        self.heap
+            .into_sorted_vec()
+            .into_iter()
+            .map(|c| Neighbour { index: c.1, distance_db: c.0.sqrt() })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests;

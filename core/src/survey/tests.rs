@@ -1,0 +1,240 @@
+use super::*;
+use crate::frame::BeaconId;
+
+fn id(s: &str) -> BeaconId {
+    s.parse().unwrap()
+}
+
+/// A small survey: one floor, two beacons, three fingerprints.
+fn small() -> Survey {
+    let mut s = Survey::new("office");
+    s.created = "2026-12-14T09:00:00Z".into();
+    s.modified = s.created.clone();
+    s.floors.push(Floor {
+        id: "1".into(),
+        name: "first floor".into(),
+        height_m: 3.5,
+        plan: Some("plans/first.png".into()),
+        plan_from_floor: PlanTransform { origin_px: (10.0, 790.0), scale_px_per_m: 50.0, rotation_deg: 0.0 },
+        plan_size_px: Some((1000, 800)),
+    });
+    s.beacons = vec![SurveyBeacon::new(id("0x1234")), SurveyBeacon::new(id("0x0042"))];
+    s.receivers.push(Receiver {
+        name: "pd-a".into(),
+        photodiode: "BPW34".into(),
+        gain_v_per_a: Some(1e6),
+        sample_rate_hz: Some(48_000.0),
+    });
+    for (x, y, a, b) in [(1.0, 1.0, -30.0, -45.0), (2.0, 1.0, -33.5, -41.25), (3.0, 2.0, -38.0, -36.0)] {
+        s.fingerprints.push(Fingerprint {
+            x_m: x,
+            y_m: y,
+            z_m: 0.8,
+            floor: "1".into(),
+            heading_deg: Some(90.0),
+            time: "2026-12-14T09:05:00Z".into(),
+            receiver: "pd-a".into(),
+            dwell_s: 3.0,
+            heard: vec![
+                Heard { id: id("0x1234"), mean_dbfs: a, std_db: 0.7, frames_ok: 200, frames_bad: 1 },
+                Heard { id: id("0x0042"), mean_dbfs: b, std_db: 1.1, frames_ok: 190, frames_bad: 4 },
+            ],
+        });
+    }
+    s
+}
+
+fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("lumisurvey-survey-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn save_and_load_round_trip_keeps_every_field_and_a_backup() {
+    let dir = scratch("round-trip");
+    let path = dir.join("office.ron");
+    let survey = small();
+    save(&path, &survey).unwrap();
+    assert_eq!(load(&path).unwrap(), survey);
+    assert!(!dir.join("office.ron.bak").exists(), "nothing to back up the first time");
+    let mut changed = survey.clone();
+    changed.notes = "second visit".into();
+    save(&path, &changed).unwrap();
+    assert_eq!(load(&path).unwrap(), changed);
+    assert_eq!(load(&dir.join("office.ron.bak")).unwrap(), survey);
+    let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(leftovers.len(), 2, "{leftovers:?}");
+    // Stable and diffable: saving the same survey twice writes the same bytes, one fingerprint a line.
+    let text = to_ron(&changed).unwrap();
+    assert_eq!(text, to_ron(&load(&path).unwrap()).unwrap());
+    assert_eq!(text.lines().filter(|l| l.trim_start().starts_with("(x_m:")).count(), 3, "{text}");
+    let order: Vec<usize> = ["version:", "name:", "created:", "modified:", "notes:", "floors:", "beacons:", "receivers:", "fingerprints:"]
+        .iter()
+        .map(|k| text.find(k).unwrap())
+        .collect();
+    assert!(order.windows(2).all(|w| w[0] < w[1]), "{text}");
+}
+
+/// A writer that accepts `budget` bytes and then fails, as a full disk does.
+struct FailingWriter {
+    inner: std::fs::File,
+    budget: usize,
+}
+
+impl std::io::Write for FailingWriter {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        if self.budget == 0 {
+            return Err(std::io::Error::new(std::io::ErrorKind::StorageFull, "no space left on device"));
+        }
+        let n = buf.len().min(self.budget);
+        self.budget -= n;
+        self.inner.write(&buf[..n])
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+impl file::SyncWrite for FailingWriter {
+    fn sync(&mut self) -> std::io::Result<()> {
+        self.inner.sync_all()
+    }
+}
+
+#[test]
+fn a_save_that_fails_half_way_leaves_the_old_survey_intact() {
+    let dir = scratch("failing");
+    let path = dir.join("office.ron");
+    let old = small();
+    save(&path, &old).unwrap();
+    let before = std::fs::read(&path).unwrap();
+    let mut new = old.clone();
+    new.fingerprints.truncate(1);
+    new.notes = "this save dies half-way".into();
+    let half = to_ron(&new).unwrap().len() / 2;
+    let err = save_with(&path, &new, |tmp| Ok(FailingWriter { inner: std::fs::File::create(tmp)?, budget: half }))
+        .unwrap_err();
+    let message = err.to_string();
+    assert!(message.contains("no space left") && message.contains("untouched"), "{message}");
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+    assert_eq!(load(&path).unwrap(), old);
+    let files: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(files, vec![std::ffi::OsString::from("office.ron")], "no temporary file left");
+    // A folder that does not exist: the error says why and names the file.
+    let err = save(&dir.join("missing/office.ron"), &old).unwrap_err().to_string();
+    assert!(err.contains("missing/office.ron"), "{err}");
+}
+
+#[test]
+fn malformed_files_name_line_and_column_and_newer_versions_are_refused() {
+    let text = to_ron(&small()).unwrap();
+    let broken = text.replacen("x_m: 2.0", "x_m: two", 1);
+    let line = broken.lines().position(|l| l.contains("x_m: two")).unwrap() + 1;
+    match load_str(&broken, "broken.ron") {
+        Err(SurveyError::Parse { line: l, column, .. }) => {
+            assert_eq!(l, line);
+            assert!(column > 1);
+        }
+        other => panic!("{other:?}"),
+    }
+    let newer = text.replacen(&format!("version: {SURVEY_VERSION}"), "version: 9", 1);
+    let err = load_str(&newer, "future.ron").unwrap_err().to_string();
+    assert!(err.contains("version 9") && err.contains("update lumisurvey"), "{err}");
+    assert!(matches!(load_str("", "empty.ron"), Err(SurveyError::Parse { .. })));
+    assert!(load(std::path::Path::new("/nonexistent/s.ron")).unwrap_err().to_string().contains("/nonexistent/s.ron"));
+}
+
+#[test]
+fn a_version_1_file_is_migrated() {
+    let v1 = r#"(version: 1, name: "old", created: "2026-01-01T00:00:00Z", modified: "2026-01-01T00:00:00Z",
+        floors: [(id: "0", name: "ground", height_m: 0.0)],
+        beacons: [(id: "0x1234", mode: manchester)],
+        fingerprints: [(x_m: 1.0, y_m: 2.0, z_m: 0.0, floor: "0", heard: [(id: "0x1234", amplitude_dbfs: -31.5)])])"#;
+    let s = load_str(v1, "v1.ron").unwrap();
+    assert_eq!(s.version, SURVEY_VERSION);
+    assert_eq!(s.fingerprints[0].heard[0].mean_dbfs, -31.5);
+    assert!(to_ron(&s).unwrap().contains("mean_dbfs: -31.5"));
+}
+
+#[test]
+fn validation_finds_each_kind_of_problem() {
+    assert!(validate(&small()).is_empty(), "{:?}", validate(&small()));
+    let mut s = small();
+    s.fingerprints[0].x_m = f64::NAN;
+    s.beacons.push(SurveyBeacon::new(id("0x1234")));
+    s.beacons.push(SurveyBeacon::new(id("0x0777")));
+    s.fingerprints[1].x_m = 100.0; // 5000 px: off the 1000 px plan
+    s.fingerprints[2].floor = "9".into();
+    let issues = validate(&s);
+    let has = |severity, text: &str| issues.iter().any(|i| i.severity == severity && i.message.contains(text));
+    assert!(has(Severity::Error, "fingerprint #0 has a position that is not a finite number"), "{issues:?}");
+    assert!(has(Severity::Error, "beacon 0x1234 is listed twice"), "{issues:?}");
+    assert!(has(Severity::Error, "floor \"9\""), "{issues:?}");
+    assert!(has(Severity::Warning, "beacon 0x0777 is never heard"), "{issues:?}");
+    assert!(has(Severity::Warning, "fingerprint #1 at (100.00, 1.00) m lies outside the plan"), "{issues:?}");
+    assert!(issues.windows(2).all(|w| w[0].severity <= w[1].severity), "errors first");
+}
+
+#[test]
+fn plan_transform_round_trips() {
+    let t = PlanTransform { origin_px: (120.0, 640.0), scale_px_per_m: 37.5, rotation_deg: 12.0 };
+    for (x, y) in [(0.0, 0.0), (3.2, -1.5), (10.0, 8.0)] {
+        let (px, py) = t.plan_from_floor(x, y);
+        let (bx, by) = t.floor_from_plan(px, py);
+        assert!((bx - x).abs() < 1e-9 && (by - y).abs() < 1e-9);
+    }
+    // y up on the floor is up (smaller y) in the image.
+    let flat = PlanTransform { rotation_deg: 0.0, ..t };
+    assert!(flat.plan_from_floor(0.0, 1.0).1 < flat.plan_from_floor(0.0, 0.0).1);
+}
+
+#[test]
+fn csv_round_trips_and_names_bad_lines() {
+    let s = small();
+    let text = csv::from_survey(&s);
+    assert!(text.starts_with("x_m,y_m,z_m,floor,0x0042,0x1234\n"), "{text}");
+    let table = csv::parse(&text).unwrap();
+    let back = csv::to_survey(&table, "back").unwrap();
+    assert_eq!(back.fingerprints.len(), 3);
+    for (a, b) in s.fingerprints.iter().zip(&back.fingerprints) {
+        assert_eq!((a.x_m, a.y_m, a.z_m, &a.floor), (b.x_m, b.y_m, b.z_m, &b.floor));
+        for h in &a.heard {
+            assert_eq!(b.amplitude_dbfs(h.id), Some(h.mean_dbfs));
+        }
+    }
+    let query = csv::parse("x_m,y_m,z_m,0x1234\n,,,-30\n1,2,0,\n").unwrap();
+    assert_eq!(query.rows[0].position_m, None);
+    assert_eq!(query.rows[1].amplitudes_dbfs, vec![None]);
+    for (bad, line, what) in [
+        ("x,y,z\n", 1, "must start x_m,y_m,z_m"),
+        ("x_m,y_m,z_m,0x12\n", 1, "not a beacon ID"),
+        ("x_m,y_m,z_m,0x1234\n1,2,3,loud\n", 2, "not a finite number"),
+        ("x_m,y_m,z_m,0x1234\n1,2,3\n", 2, "3 cells"),
+        ("x_m,y_m,z_m,0x1234\n1,,3,-20\n", 2, "all given or all empty"),
+        ("x_m,y_m,z_m,0x1234,0x1234\n", 1, "two columns"),
+    ] {
+        match csv::parse(bad) {
+            Err(SurveyError::Csv { line: l, message }) => {
+                assert_eq!(l, line, "{bad:?}");
+                assert!(message.contains(what), "{bad:?}: {message}");
+            }
+            other => panic!("{bad:?}: {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn merging_two_days_keeps_everything_once() {
+    let a = small();
+    let mut b = small();
+    b.fingerprints.remove(0);
+    b.fingerprints[0].time = "2026-12-15T10:00:00Z".into(); // measured again the next day
+    b.beacons.push(SurveyBeacon::new(id("0x0999")));
+    let (m, notes) = merge(&a, &b);
+    assert_eq!(m.fingerprints.len(), 4);
+    assert_eq!(m.beacons.len(), 3);
+    assert_eq!(m.floors.len(), 1);
+    assert!(notes.iter().any(|n| n.contains("1 fingerprint(s)")), "{notes:?}");
+}
