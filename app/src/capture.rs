@@ -559,9 +559,10 @@ fn play_in_real_time(
     let mut block = vec![0.0f32; (sample_rate_hz * 0.05) as usize + 1];
     while !stop.load(Ordering::Relaxed) {
         let due = (started.elapsed().as_secs_f64() * sample_rate_hz) as u64;
-        let n = ((due - produced.min(due)) as usize).min(block.len());
-        if n > 0 {
-            let n = render(&mut block[..n]);
+        // Catch up block by block after a late wake-up (a busy machine): every due sample is played.
+        while produced < due && !stop.load(Ordering::Relaxed) {
+            let want = ((due - produced) as usize).min(block.len());
+            let n = render(&mut block[..want]);
             let take = n.min(ring.slots());
             if let Ok(mut chunk) = ring.write_chunk(take) {
                 let (first, second) = chunk.as_mut_slices();
@@ -571,8 +572,12 @@ fn play_in_real_time(
                 chunk.commit_all();
             }
             dropped.fetch_add((n - take) as u64, Ordering::Relaxed);
-            // Samples not given (a paused file) are not owed: the clock moves on without them.
-            produced = due.max(produced + n as u64);
+            if n < want {
+                // Samples not given (a paused or finished file) are not owed: the clock moves on without them.
+                produced = due;
+            } else {
+                produced += n as u64;
+            }
         }
         std::thread::sleep(Duration::from_millis(5));
     }
