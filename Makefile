@@ -8,7 +8,7 @@ DEB_PACKAGES := pkg-config libasound2-dev fonts-dejavu-core pulseaudio pulseaudi
 	libgl1-mesa-dri libegl1 libxkbcommon-x11-0 libxcursor1 libxrandr2 libxi6 libwayland-client0 \
 	xvfb x11-apps imagemagick xdotool
 
-.PHONY: run test deps lint fmt sweep bench screenshots
+.PHONY: run test deps lint fmt sweep bench screenshots demo
 
 deps:
 	@missing=""; for p in $(DEB_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
@@ -33,6 +33,10 @@ test: lint
 # The frame error rate sweep: writes docs/fer_sweep.{csv,png,txt} and docs/fer_at_20db.csv.
 sweep: deps
 	$(CARGO) test --release -p lumisurvey-tests --test sweep -- --ignored --nocapture --test-threads 1
+
+# The demo survey the app opens first and its floor plan: surveys/demo.ron, assets/demo_floor.png.
+demo: deps
+	$(CARGO) test -p lumisurvey-tests --test demo -- --ignored write_the_demo
 
 # The README's screenshots: the window under Xvfb, live and frozen, into docs/.
 screenshots: deps

@@ -4,8 +4,10 @@
 mod decode_audio;
 mod devices;
 mod listen;
+mod localize;
 mod report;
 mod simulate;
+mod survey;
 
 use std::ffi::OsString;
 use std::process::ExitCode;
@@ -60,6 +62,11 @@ enum Command {
     Listen(listen::Args),
     /// List the input devices.
     Devices,
+    /// Survey files: import and export CSV, info, validate, merge.
+    #[command(subcommand)]
+    Survey(survey::SurveyCommand),
+    /// Where each query of a CSV file was heard, from a survey.
+    Localize(localize::Args),
 }
 
 /// Runs the command line given by `args` (the program name first).
@@ -76,6 +83,8 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> ExitC
         Some(Command::DecodeAudio(args)) => decode_audio::run(&args),
         Some(Command::Listen(args)) => listen::run(&args),
         Some(Command::Devices) => devices::run(),
+        Some(Command::Survey(cmd)) => survey::run(cmd),
+        Some(Command::Localize(args)) => localize::run(&args),
         None => {
             use crate::gui::{Overrides, SourceKind};
             let source = cli.window.source.map(|s| match s {

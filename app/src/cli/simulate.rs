@@ -1,4 +1,5 @@
 //! `lumisurvey simulate audio`: a WAV of one beacon as the photodiode on a sound card would record it.
+//! `lumisurvey simulate survey`: a surveyed room with lamps on its ceiling, and query points.
 
 use std::path::PathBuf;
 
@@ -12,6 +13,38 @@ use lumisurvey_core::sim::{AudioScenario, Beacon};
 pub enum Simulate {
     /// A WAV of one beacon through the optical channel, photodiode and sound card.
     Audio(AudioArgs),
+    /// A survey of a room with lamps on its ceiling (Lambertian channel, dB noise), and query points.
+    Survey(SurveyArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct SurveyArgs {
+    /// The survey to write (RON).
+    #[arg(short = 'o', long = "output", value_name = "S.ron")]
+    output: PathBuf,
+    /// The room's width and depth, metres.
+    #[arg(long, value_name = "WxH", default_value = "10x8")]
+    room: String,
+    /// Lamps on the ceiling, on the most nearly square grid.
+    #[arg(long, value_name = "N", default_value_t = 6)]
+    beacons: usize,
+    /// Spacing of the surveyed grid, metres.
+    #[arg(long, value_name = "G", default_value_t = 0.5)]
+    grid_m: f64,
+    /// Standard deviation of the noise on each amplitude, dB.
+    #[arg(long, value_name = "D", default_value_t = 2.0)]
+    noise_db: f64,
+    /// A beacon weaker than this at a point is not heard there, dBFS.
+    #[arg(long, value_name = "DBFS", default_value_t = -70.0, allow_negative_numbers = true)]
+    detection_dbfs: f64,
+    /// Also write query points at random places, with their true positions, as wide CSV.
+    #[arg(long, value_name = "Q.csv")]
+    queries: Option<PathBuf>,
+    /// How many query points.
+    #[arg(long, value_name = "N", default_value_t = 200)]
+    query_count: usize,
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    seed: u64,
 }
 
 #[derive(Debug, Args)]
@@ -66,6 +99,7 @@ pub struct AudioArgs {
 pub fn run(cmd: Simulate) -> anyhow::Result<()> {
     match cmd {
         Simulate::Audio(args) => audio(&args),
+        Simulate::Survey(args) => survey(&args),
     }
 }
 
@@ -144,5 +178,68 @@ fn audio(args: &AudioArgs) -> anyhow::Result<()> {
         args.sample_rate,
         args.seconds
     );
+    Ok(())
+}
+
+fn survey(args: &SurveyArgs) -> anyhow::Result<()> {
+    use lumisurvey_core::sim::SurveyScene;
+    let Some((w, h)) =
+        args.room.split_once(['x', 'X']).and_then(|(w, h)| Some((w.parse::<f64>().ok()?, h.parse::<f64>().ok()?)))
+    else {
+        bail!("--room {:?} is not WIDTHxDEPTH in metres, as 10x8", args.room);
+    };
+    let positive = |v: f64| v.is_finite() && v > 0.0;
+    if !(positive(w) && positive(h) && w <= 10_000.0 && h <= 10_000.0) {
+        bail!("--room {}: both sides must be positive, at most 10 km", args.room);
+    }
+    if !(positive(args.grid_m) && (w / args.grid_m) * (h / args.grid_m) <= 5e7) {
+        bail!("--grid-m {} gives no grid or more than 50 million points over a {w} x {h} m room", args.grid_m);
+    }
+    if !(1..=10_000).contains(&args.beacons) {
+        bail!("--beacons {} is outside 1 to 10000", args.beacons);
+    }
+    if !(args.noise_db.is_finite() && args.noise_db >= 0.0) {
+        bail!("--noise-db {} is not a non-negative number", args.noise_db);
+    }
+    let scene = SurveyScene {
+        width_m: w,
+        depth_m: h,
+        beacons: args.beacons,
+        grid_m: args.grid_m,
+        noise_db: args.noise_db,
+        detection_dbfs: args.detection_dbfs,
+        seed: args.seed,
+        ..SurveyScene::default()
+    };
+    let survey = scene.survey();
+    lumisurvey_core::survey::save(&args.output, &survey)?;
+    eprintln!(
+        "wrote {}: {} fingerprints, {} beacons, a {w} x {h} m room",
+        args.output.display(),
+        survey.fingerprints.len(),
+        survey.beacons.len()
+    );
+    if let Some(path) = &args.queries {
+        let queries = scene.queries(args.query_count);
+        let ids: Vec<BeaconId> = survey.beacons.iter().map(|b| b.id).collect();
+        let mut text = String::from("x_m,y_m,z_m");
+        for id in &ids {
+            text.push_str(&format!(",{id}"));
+        }
+        text.push('\n');
+        for q in &queries {
+            let (x, y, z) = q.position_m;
+            text.push_str(&format!("{x},{y},{z}"));
+            for id in &ids {
+                text.push(',');
+                if let Some((_, a)) = q.heard.iter().find(|(h, _)| h == id) {
+                    text.push_str(&format!("{a}"));
+                }
+            }
+            text.push('\n');
+        }
+        crate::files::write_atomically(path, text.as_bytes())?;
+        eprintln!("wrote {}: {} queries with their true positions", path.display(), queries.len());
+    }
     Ok(())
 }

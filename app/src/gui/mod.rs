@@ -17,7 +17,6 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use anyhow::Context as _;
 use lumisurvey_core::audio::DecoderConfig;
 use lumisurvey_core::audio::wav::{read_wav, write_wav};
 use lumisurvey_core::frame::BeaconId;
@@ -138,8 +137,8 @@ pub struct LumiApp {
     pub notice: Option<(String, bool)>,
     recording: Option<PathBuf>,
     pub perf: Perf,
-    /// Labels of known beacons (from the open survey, once there is one).
-    labels: std::collections::BTreeMap<BeaconId, String>,
+    /// Labels of known beacons, from the open survey (for now always the embedded demo).
+    pub labels: std::collections::BTreeMap<BeaconId, String>,
     scratch: Vec<[f64; 2]>,
     repaint: Option<egui::Context>,
     show_shortcuts: bool,
@@ -177,7 +176,7 @@ impl LumiApp {
             notice: None,
             recording: None,
             perf: Perf::default(),
-            labels: std::collections::BTreeMap::new(),
+            labels: demo_labels(),
             scratch: Vec::new(),
             repaint: None,
             show_shortcuts: false,
@@ -497,7 +496,7 @@ impl LumiApp {
     fn export_bits(&mut self) {
         let Some(f) = &self.frozen else { return };
         let path = self.export_path("bits", "txt");
-        let result = write_atomically(&path, f.bits_text().as_bytes());
+        let result = crate::files::write_atomically(&path, f.bits_text().as_bytes());
         self.notice = Some(match result {
             Ok(()) => (format!("Saved the bits to {}", path.display()), false),
             Err(e) => (format!("{e:#}"), true),
@@ -789,20 +788,13 @@ impl eframe::App for LumiApp {
     }
 }
 
-/// Writes `bytes` beside `path` and renames the file into place.
-fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    use std::io::Write;
-    let partial = path.with_extension("partial");
-    let result = (|| {
-        let mut file = std::fs::File::create(&partial)?;
-        file.write_all(bytes)?;
-        file.sync_all()?;
-        std::fs::rename(&partial, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&partial);
-    }
-    result.with_context(|| format!("cannot write {}", path.display()))
+/// The embedded default survey: `surveys/demo.ron`, built into the binary so that a fresh install opens it.
+pub const DEMO_SURVEY: &str = include_str!("../../../surveys/demo.ron");
+
+/// The labels of the demo survey's beacons (none if it does not load, which its test rules out).
+fn demo_labels() -> std::collections::BTreeMap<BeaconId, String> {
+    let survey = lumisurvey_core::survey::load_str(DEMO_SURVEY, "surveys/demo.ron");
+    survey.map(|s| s.beacons.into_iter().map(|b| (b.id, b.label)).collect()).unwrap_or_default()
 }
 
 /// `20261214-163012`: a UTC time for file names.

@@ -51,7 +51,8 @@ pub struct SimSettings {
 impl Default for SimSettings {
     fn default() -> Self {
         Self {
-            ids: "0x1234".into(),
+            // Lamp 5 of the demo survey, in the middle of its office.
+            ids: "0x0105".into(),
             distance_m: 2.0,
             noise_dbfs: -60.0,
             clock_ppm: 0.0,

@@ -42,10 +42,19 @@ fn choosing_the_simulated_source_shows_its_id_in_the_table() {
     let app = harness.state();
     assert_eq!(app.settings.source, SourceKind::Simulated);
     let row = app.table.rows.values().next().unwrap();
+    assert!(app.labels.is_empty() || !app.labels.contains_key(&"0x2a5c".parse().unwrap()));
     assert!(row.frames_ok >= 2, "{row:?}");
     // -26 dBFS at the default 2 m (SWING_AT_1M_DBFS - 12 dB), within 1.5 dB.
     assert!((row.amplitude_dbfs() + 26.0).abs() < 1.5, "{row:?}");
     assert_eq!(app.dropped_samples(), 0);
+}
+
+#[test]
+fn the_default_simulated_beacon_is_a_lamp_of_the_demo_survey_and_shows_its_label() {
+    let mut harness = harness(Settings { source: SourceKind::Simulated, ..Settings::default() });
+    harness.state_mut().apply(super::Command::Start);
+    run_until(&mut harness, Duration::from_secs(20), |h| h.query_by_label("0x0105").is_some());
+    harness.get_by_label("lamp 5");
 }
 
 #[test]
@@ -121,8 +130,9 @@ fn a_recording_and_the_exports_are_files_that_read_back() {
     let dir = std::env::temp_dir().join(format!("lumisurvey-gui-exports-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let settings =
+    let mut settings =
         Settings { source: SourceKind::Simulated, export_dir: Some(dir.clone()), window_s: 0.1, ..Settings::default() };
+    settings.sim.ids = "0x1234".into();
     let mut harness = harness(settings);
     harness.state_mut().apply(super::Command::Start);
     run_until(&mut harness, Duration::from_secs(20), |h| !h.state().live.samples.is_empty());

@@ -31,7 +31,7 @@ use crate::survey::Survey;
 /// The amplitude a beacon not heard counts as, dBFS: below anything a decoder reports from a 16-bit
 /// sound card (its noise floor is about -100 dBFS a sample; a beacon is found from about -90).
 pub const DEFAULT_FLOOR_DBFS: f64 = -100.0;
-/// WkNN's weights are `1 / (d + WEIGHT_EPSILON_DB)`.
+/// Weighted kNN's weights are `1 / (d + WEIGHT_EPSILON_DB)`.
 const WEIGHT_EPSILON_DB: f64 = 0.1;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -98,21 +98,33 @@ pub struct Map {
     floor_dbfs: f64,
     /// Beacon IDs, sorted; entries name them by index.
     beacons: Vec<BeaconId>,
-    /// Fingerprint `i`'s entries are `offsets[i]..offsets[i + 1]`, sorted by beacon index.
+    /// Fingerprint `i`'s entries are `offsets[i]..offsets[i + 1]` of `entries`: `(beacon, dBFS)` sorted by
+    /// beacon index.
     offsets: Vec<u32>,
-    entry_beacon: Vec<u16>,
-    entry_dbfs: Vec<f32>,
+    entries: Vec<(u16, f32)>,
     /// `S_f` of each fingerprint.
     self_term: Vec<f64>,
     positions: Vec<(f64, f64, f64)>,
     floors: Vec<u16>,
     floor_names: Vec<String>,
-    /// For each beacon, `(amplitude, fingerprint)` sorted by amplitude.
-    postings: Vec<Vec<(f32, u32)>>,
+    /// For each beacon, the fingerprints that heard it, sorted by its amplitude there.
+    postings: Vec<Vec<Posting>>,
     /// For each beacon, the fingerprints where it is the strongest.
     cells: Vec<Vec<u32>>,
     /// Fingerprints in order of `S_f`, for the last resort of a query heard by nothing nearby.
     by_self_term: Vec<u32>,
+}
+
+/// A fingerprint in a beacon's list: the beacon's amplitude there, and what its distance needs, so that a
+/// walk along the list reads the fingerprint's entries and nothing else.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Posting {
+    dbfs: f32,
+    fingerprint: u32,
+    /// Its entries: `entries[start..start + len]`.
+    start: u32,
+    len: u32,
+    self_term: f64,
 }
 
 /// One fingerprint as the map is built from it.
@@ -147,8 +159,7 @@ impl Map {
             cells: vec![Vec::new(); beacons.len()],
             beacons,
             offsets: vec![0],
-            entry_beacon: Vec::new(),
-            entry_dbfs: Vec::new(),
+            entries: Vec::new(),
             self_term: Vec::with_capacity(points.len()),
             positions: Vec::with_capacity(points.len()),
             floors: Vec::with_capacity(points.len()),
@@ -167,17 +178,17 @@ impl Map {
             // A beacon listed twice counts once, at its stronger value.
             entries.sort_unstable_by(|a, b| a.0.cmp(&b.0).then(b.1.total_cmp(&a.1)));
             entries.dedup_by_key(|e| e.0);
-            let mut s = 0.0f64;
+            let s: f64 = entries.iter().map(|&(_, dbfs)| (f64::from(dbfs) - floor_dbfs).powi(2)).sum();
+            let start = map.entries.len() as u32;
             for &(b, dbfs) in &entries {
-                map.entry_beacon.push(b);
-                map.entry_dbfs.push(dbfs);
-                map.postings[usize::from(b)].push((dbfs, i as u32));
-                s += (f64::from(dbfs) - floor_dbfs).powi(2);
+                map.entries.push((b, dbfs));
+                let posting = Posting { dbfs, fingerprint: i as u32, start, len: entries.len() as u32, self_term: s };
+                map.postings[usize::from(b)].push(posting);
             }
             if let Some(&(b, _)) = entries.iter().max_by(|x, y| x.1.total_cmp(&y.1)) {
                 map.cells[usize::from(b)].push(i as u32);
             }
-            map.offsets.push(map.entry_beacon.len() as u32);
+            map.offsets.push(map.entries.len() as u32);
             map.self_term.push(s);
             map.positions.push(p.position_m);
             let floor = match map.floor_names.iter().position(|f| f == p.floor) {
@@ -190,7 +201,7 @@ impl Map {
             map.floors.push(floor as u16);
         }
         for list in &mut map.postings {
-            list.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+            list.sort_unstable_by(|a, b| a.dbfs.total_cmp(&b.dbfs));
         }
         map.by_self_term = (0..points.len() as u32).collect();
         map.by_self_term.sort_unstable_by(|&a, &b| map.self_term[a as usize].total_cmp(&map.self_term[b as usize]));
@@ -209,15 +220,13 @@ impl Map {
         self.floor_dbfs
     }
 
-    fn entries(&self, i: usize) -> (&[u16], &[f32]) {
-        let (a, b) = (self.offsets[i] as usize, self.offsets[i + 1] as usize);
-        (&self.entry_beacon[a..b], &self.entry_dbfs[a..b])
+    fn entries(&self, i: usize) -> &[(u16, f32)] {
+        &self.entries[self.offsets[i] as usize..self.offsets[i + 1] as usize]
     }
 
     /// Fingerprint `i`'s amplitude of beacon `b` (an index), if heard.
     fn amplitude(&self, i: usize, b: u16) -> Option<f32> {
-        let (beacons, dbfs) = self.entries(i);
-        beacons.binary_search(&b).ok().map(|k| dbfs[k])
+        heard_in(self.entries(i), b)
     }
 
     /// The query with its beacons as indices (those the map knows), strongest first, and `S_q`. A beacon
@@ -238,16 +247,20 @@ impl Map {
 
     /// `d^2` between a prepared query and fingerprint `i`.
     fn distance_sq(&self, query_by_beacon: &[(u16, f64)], s_q: f64, i: usize) -> f64 {
+        self.distance_sq_to(query_by_beacon, s_q, self.entries(i), self.self_term[i])
+    }
+
+    /// `d^2` between a prepared query and a fingerprint's entries and `S_f`.
+    fn distance_sq_to(&self, query_by_beacon: &[(u16, f64)], s_q: f64, entries: &[(u16, f32)], self_term: f64) -> f64 {
         let l = self.floor_dbfs;
-        let (beacons, dbfs) = self.entries(i);
-        let mut d = self.self_term[i] + s_q;
+        let mut d = self_term + s_q;
         let (mut a, mut b) = (0, 0);
-        while a < query_by_beacon.len() && b < beacons.len() {
-            match query_by_beacon[a].0.cmp(&beacons[b]) {
+        while a < query_by_beacon.len() && b < entries.len() {
+            match query_by_beacon[a].0.cmp(&entries[b].0) {
                 Ordering::Less => a += 1,
                 Ordering::Greater => b += 1,
                 Ordering::Equal => {
-                    let (q, f) = (query_by_beacon[a].1, f64::from(dbfs[b]));
+                    let (q, f) = (query_by_beacon[a].1, f64::from(entries[b].1));
                     d += (q - f).powi(2) - (q - l).powi(2) - (f - l).powi(2);
                     a += 1;
                     b += 1;
@@ -279,12 +292,12 @@ impl Map {
             }
             let earlier = &query[..i];
             let list = &self.postings[usize::from(b)];
-            let start = list.partition_point(|e| f64::from(e.0) < q);
+            let start = list.partition_point(|e| f64::from(e.dbfs) < q);
             let (mut lo, mut hi) = (start, start);
             // Walk outward from q, nearest amplitude first, until the bound exceeds the k-th best.
             loop {
-                let down = (lo > 0).then(|| (q - f64::from(list[lo - 1].0)).powi(2));
-                let up = (hi < list.len()).then(|| (f64::from(list[hi].0) - q).powi(2));
+                let down = (lo > 0).then(|| (q - f64::from(list[lo - 1].dbfs)).powi(2));
+                let up = (hi < list.len()).then(|| (f64::from(list[hi].dbfs) - q).powi(2));
                 let (gap, index) = match (down, up) {
                     (Some(d), Some(u)) if d <= u => (d, {
                         lo -= 1;
@@ -303,12 +316,13 @@ impl Map {
                 if best.is_full() && missing + gap > best.worst() {
                     break;
                 }
-                let f = list[index].1 as usize;
+                let p = &list[index];
+                let entries = &self.entries[p.start as usize..(p.start + p.len) as usize];
                 // Fingerprints that heard an earlier query beacon were met in its list.
-                if earlier.iter().any(|&(e, _)| self.amplitude(f, e).is_some()) {
+                if earlier.iter().any(|&(e, _)| heard_in(entries, e).is_some()) {
                     continue;
                 }
-                best.offer(f, self.distance_sq(&by_beacon, s_q, f));
+                best.offer(p.fingerprint as usize, self.distance_sq_to(&by_beacon, s_q, entries, p.self_term));
             }
             missing += (q - l).powi(2);
         }
@@ -344,12 +358,25 @@ impl Map {
         let (query, s_q) = self.prepare(heard);
         match query.len() {
             0 => None,
-            1 => self.proximity(query[0].0).or_else(|| self.from_neighbours(&query, s_q, config)),
-            _ => self.from_neighbours(&query, s_q, config),
+            1 => self.proximity(query[0].0).or_else(|| self.estimate_from_neighbours(&query, s_q, config)),
+            _ => self.estimate_from_neighbours(&query, s_q, config),
         }
     }
 
-    fn from_neighbours(&self, query: &[(u16, f64)], s_q: f64, config: &Config) -> Option<Estimate> {
+    /// [`Self::locate`] for many queries, spread over the machine's cores.
+    pub fn locate_all(&self, queries: &[Vec<(BeaconId, f64)>], config: &Config) -> Vec<Option<Estimate>> {
+        let threads = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get).clamp(1, 16);
+        let chunk = queries.len().div_ceil(threads).max(1);
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = queries
+                .chunks(chunk)
+                .map(|part| scope.spawn(move || part.iter().map(|q| self.locate(q, config)).collect::<Vec<_>>()))
+                .collect();
+            handles.into_iter().flat_map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))).collect()
+        })
+    }
+
+    fn estimate_from_neighbours(&self, query: &[(u16, f64)], s_q: f64, config: &Config) -> Option<Estimate> {
         let neighbours = self.nearest_prepared(query, s_q, config.k.max(1));
         let weights: Vec<f64> = neighbours
             .iter()
@@ -411,6 +438,11 @@ impl Map {
     }
 }
 
+/// The amplitude of beacon `b` in sorted entries, if heard.
+fn heard_in(entries: &[(u16, f32)], b: u16) -> Option<f32> {
+    entries.binary_search_by_key(&b, |e| e.0).ok().map(|k| entries[k].1)
+}
+
 /// The `k` best `(distance^2, index)` so far, in a max-heap on distance.
 struct Best {
     k: usize,
@@ -458,11 +490,7 @@ impl Best {
     }
 
     fn into_sorted(self) -> Vec<Neighbour> {
-        self.heap
-            .into_sorted_vec()
-            .into_iter()
-            .map(|c| Neighbour { index: c.1, distance_db: c.0.sqrt() })
-            .collect()
+        self.heap.into_sorted_vec().into_iter().map(|c| Neighbour { index: c.1, distance_db: c.0.sqrt() }).collect()
     }
 }
 

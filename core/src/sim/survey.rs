@@ -4,8 +4,8 @@
 //!
 //! Lamp `k` of `N` hangs at the centre of cell `k` of the most nearly square `cols x rows >= N` grid over the
 //! room, pointing down (60 degrees half-power, 1 W); the photodiode faces up at `receiver_z_m`. Each value is
-//! `20 log10(swing / full scale)` plus Gaussian noise of `noise_db`; a beacon whose value falls below
-//! `detection_dbfs` is not heard.
+//! `20 log10(swing / full scale)` plus Gaussian noise of `noise_db`, to 0.01 dB; a beacon whose value falls
+//! below `detection_dbfs` is not heard.
 
 use super::optics::{Led, Photodiode, Pose, received_swing_v};
 use super::rng::Rng;
@@ -76,7 +76,8 @@ impl SurveyScene {
             .filter_map(|(id, led)| {
                 let swing = received_swing_v(led, &pd, &pose, 1.0) / self.full_scale_v;
                 let dbfs = 20.0 * swing.max(1e-12).log10() + self.noise_db * rng.gaussian();
-                (dbfs >= self.detection_dbfs).then_some((*id, dbfs))
+                // To 0.01 dB, as a decoder's mean over a dwell is worth.
+                (dbfs >= self.detection_dbfs).then_some((*id, (dbfs * 100.0).round() / 100.0))
             })
             .collect()
     }
@@ -90,7 +91,14 @@ impl SurveyScene {
         survey.modified = survey.created.clone();
         survey.notes = format!(
             "Simulated by lumisurvey: a {} x {} m room, {} lamps on a {} m ceiling, receiver at {} m, a {} m grid, {} dB noise, seed {}.",
-            self.width_m, self.depth_m, self.beacons, self.ceiling_m, self.receiver_z_m, self.grid_m, self.noise_db, self.seed
+            self.width_m,
+            self.depth_m,
+            self.beacons,
+            self.ceiling_m,
+            self.receiver_z_m,
+            self.grid_m,
+            self.noise_db,
+            self.seed
         );
         let scale = 50.0;
         survey.floors.push(Floor {
@@ -98,7 +106,11 @@ impl SurveyScene {
             name: "ground floor".into(),
             height_m: 0.0,
             plan: None,
-            plan_from_floor: PlanTransform { origin_px: (40.0, 40.0 + scale * self.depth_m), scale_px_per_m: scale, rotation_deg: 0.0 },
+            plan_from_floor: PlanTransform {
+                origin_px: (40.0, 40.0 + scale * self.depth_m),
+                scale_px_per_m: scale,
+                rotation_deg: 0.0,
+            },
             plan_size_px: Some(((scale * self.width_m + 80.0) as u32, (scale * self.depth_m + 80.0) as u32)),
         });
         survey.beacons = lamps
@@ -136,7 +148,13 @@ impl SurveyScene {
                     dwell_s: 2.0,
                     heard: heard
                         .into_iter()
-                        .map(|(id, mean_dbfs)| Heard { id, mean_dbfs, std_db: self.noise_db, frames_ok: 148, frames_bad: 0 })
+                        .map(|(id, mean_dbfs)| Heard {
+                            id,
+                            mean_dbfs,
+                            std_db: self.noise_db,
+                            frames_ok: 148,
+                            frames_bad: 0,
+                        })
                         .collect(),
                 });
             }

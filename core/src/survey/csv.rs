@@ -32,8 +32,8 @@ pub struct WideTable {
 
 /// Reads a wide CSV file.
 pub fn read(path: &Path) -> Result<WideTable, SurveyError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|cause| SurveyError::Read { path: path.display().to_string(), cause })?;
+    let text =
+        std::fs::read_to_string(path).map_err(|cause| SurveyError::Read { path: path.display().to_string(), cause })?;
     parse(&text)
 }
 

@@ -10,9 +10,7 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use serde::Deserialize;
-
-use super::{SURVEY_VERSION, Survey, SurveyError};
+use super::{Fingerprint, SURVEY_VERSION, Survey, SurveyError};
 
 /// Something a survey can be written to and then made durable: a file, or a test's failing writer.
 pub trait SyncWrite: Write {
@@ -29,11 +27,12 @@ impl SyncWrite for std::fs::File {
 pub fn to_ron(survey: &Survey) -> Result<String, SurveyError> {
     let config = ron::ser::PrettyConfig::new().depth_limit(2).struct_names(false);
     let survey = Survey { version: SURVEY_VERSION, ..survey.clone() };
-    ron::ser::to_string_pretty(&survey, config).map(|mut s| {
-        s.push('\n');
-        s
-    })
-    .map_err(|e| SurveyError::Encode(e.to_string()))
+    ron::ser::to_string_pretty(&survey, config)
+        .map(|mut s| {
+            s.push('\n');
+            s
+        })
+        .map_err(|e| SurveyError::Encode(e.to_string()))
 }
 
 /// Saves `survey` at `path` atomically, keeping the file it replaces as `NAME.ron.bak`.
@@ -86,30 +85,108 @@ fn sibling(path: &Path, suffix: &str) -> PathBuf {
 
 /// Loads the survey at `path`.
 pub fn load(path: &Path) -> Result<Survey, SurveyError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|cause| SurveyError::Read { path: path.display().to_string(), cause })?;
+    let text =
+        std::fs::read_to_string(path).map_err(|cause| SurveyError::Read { path: path.display().to_string(), cause })?;
     load_str(&text, &path.display().to_string())
 }
 
 /// Loads a survey from its RON text; `path` names it in errors.
+///
+/// The version is read first (a newer file may not parse as this version, and should say so rather than
+/// fail). A file laid out as [`to_ron`] writes it, one fingerprint a line, has its fingerprints parsed line by
+/// line on every core; any other layout (a hand-edited file) goes through the plain RON parser. Both give the
+/// same survey and the same line and column for an error.
 pub fn load_str(text: &str, path: &str) -> Result<Survey, SurveyError> {
-    #[derive(Deserialize)]
-    struct Versioned {
-        version: u32,
-    }
-    let parse_error = |e: ron::error::SpannedError| SurveyError::Parse {
-        path: path.to_owned(),
-        line: e.span.start.line,
-        column: e.span.start.col,
-        message: e.code.to_string(),
-    };
-    // The version first: a newer file may not parse as this version, and should say so rather than fail.
-    if let Ok(Versioned { version }) = ron::from_str::<Versioned>(text) {
+    if let Some(version) = declared_version(text) {
         if version > SURVEY_VERSION {
             return Err(SurveyError::NewerVersion { path: path.to_owned(), found: version, supported: SURVEY_VERSION });
         }
     }
-    let mut survey: Survey = ron::from_str(text).map_err(parse_error)?;
+    let mut survey = match split_fingerprints(text) {
+        Some(parts) => load_split(&parts, path)?,
+        None => ron::from_str(text).map_err(|e| parse_error(&e, path, 0, 0))?,
+    };
     survey.version = SURVEY_VERSION;
+    Ok(survey)
+}
+
+fn parse_error(e: &ron::error::SpannedError, path: &str, line_offset: usize, column_offset: usize) -> SurveyError {
+    SurveyError::Parse {
+        path: path.to_owned(),
+        line: e.span.start.line + line_offset,
+        column: e.span.start.col + if e.span.start.line == 1 { column_offset } else { 0 },
+        message: e.code.to_string(),
+    }
+}
+
+/// The `version: N` among the first lines of a survey, if there.
+fn declared_version(text: &str) -> Option<u32> {
+    let head = &text[..text.len().min(4096)];
+    let at = head.find("version:")? + "version:".len();
+    let digits: String = head[at..].trim_start().chars().take_while(char::is_ascii_digit).collect();
+    digits.parse().ok()
+}
+
+/// A survey's text cut around its fingerprints: the text before the list, the fingerprint lines (with their
+/// line numbers), and the text after.
+struct Parts<'a> {
+    head: &'a str,
+    lines: Vec<(usize, &'a str)>,
+    tail: &'a str,
+}
+
+const LIST_OPEN: &str = "\n    fingerprints: [\n";
+const LIST_CLOSE: &str = "\n    ],";
+
+fn split_fingerprints(text: &str) -> Option<Parts<'_>> {
+    let open = text.find(LIST_OPEN)?;
+    let body_start = open + LIST_OPEN.len();
+    let close = body_start + text[body_start..].find(LIST_CLOSE)?;
+    let first_line = text[..body_start].matches('\n').count() + 1;
+    let lines: Vec<(usize, &str)> = text[body_start..close]
+        .split('\n')
+        .enumerate()
+        .map(|(i, l)| (first_line + i, l))
+        .filter(|(_, l)| !l.trim().is_empty())
+        .collect();
+    // Every fingerprint on a line of its own: `        (x_m: ..., heard: [...]),`.
+    if !lines.iter().all(|(_, l)| l.starts_with("        (") && l.ends_with("),")) {
+        return None;
+    }
+    Some(Parts { head: &text[..open], lines, tail: &text[close + LIST_CLOSE.len()..] })
+}
+
+fn load_split(parts: &Parts<'_>, path: &str) -> Result<Survey, SurveyError> {
+    // The rest of the survey, with an empty list where the fingerprints were (same line numbers before it).
+    let rest = format!("{}\n    fingerprints: [],{}", parts.head, parts.tail);
+    let mut survey: Survey = ron::from_str(&rest).map_err(|e| {
+        // An error after the list sits as many lines further down as the list has.
+        let shift = if e.span.start.line > parts.head.matches('\n').count() + 1 { parts.lines.len() + 1 } else { 0 };
+        parse_error(&e, path, shift, 0)
+    })?;
+    let threads = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get).clamp(1, 8);
+    let chunk = parts.lines.len().div_ceil(threads).max(1);
+    let parsed: Vec<Result<Vec<Fingerprint>, SurveyError>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = parts
+            .lines
+            .chunks(chunk)
+            .map(|lines| {
+                scope.spawn(move || {
+                    lines
+                        .iter()
+                        .map(|&(n, line)| {
+                            let item = &line[8..line.len() - 1];
+                            ron::from_str::<Fingerprint>(item).map_err(|e| parse_error(&e, path, n - 1, 8))
+                        })
+                        .collect::<Result<Vec<_>, _>>()
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))).collect()
+    });
+    survey.fingerprints = Vec::with_capacity(parts.lines.len());
+    for part in parsed {
+        survey.fingerprints.extend(part?);
+    }
     Ok(survey)
 }

@@ -10,7 +10,9 @@ pub fn merge(a: &Survey, b: &Survey) -> (Survey, Vec<String>) {
     for f in &b.floors {
         match out.floors.iter().find(|g| g.id == f.id) {
             None => out.floors.push(f.clone()),
-            Some(g) if g != f => notes.push(format!("floor {:?} differs between the surveys; the first's is kept", f.id)),
+            Some(g) if g != f => {
+                notes.push(format!("floor {:?} differs between the surveys; the first's is kept", f.id));
+            }
             Some(_) => {}
         }
     }
@@ -26,7 +28,9 @@ pub fn merge(a: &Survey, b: &Survey) -> (Survey, Vec<String>) {
     for r in &b.receivers {
         match out.receivers.iter().find(|s| s.name == r.name) {
             None => out.receivers.push(r.clone()),
-            Some(s) if s != r => notes.push(format!("receiver {:?} differs between the surveys; the first's is kept", r.name)),
+            Some(s) if s != r => {
+                notes.push(format!("receiver {:?} differs between the surveys; the first's is kept", r.name));
+            }
             Some(_) => {}
         }
     }

@@ -171,7 +171,7 @@ pub struct Fingerprint {
     pub y_m: f64,
     pub z_m: f64,
     pub floor: String,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub heading_deg: Option<f64>,
     /// RFC 3339, UTC.
     #[serde(default)]

@@ -70,10 +70,11 @@ fn save_and_load_round_trip_keeps_every_field_and_a_backup() {
     let text = to_ron(&changed).unwrap();
     assert_eq!(text, to_ron(&load(&path).unwrap()).unwrap());
     assert_eq!(text.lines().filter(|l| l.trim_start().starts_with("(x_m:")).count(), 3, "{text}");
-    let order: Vec<usize> = ["version:", "name:", "created:", "modified:", "notes:", "floors:", "beacons:", "receivers:", "fingerprints:"]
-        .iter()
-        .map(|k| text.find(k).unwrap())
-        .collect();
+    let order: Vec<usize> =
+        ["version:", "name:", "created:", "modified:", "notes:", "floors:", "beacons:", "receivers:", "fingerprints:"]
+            .iter()
+            .map(|k| text.find(k).unwrap())
+            .collect();
     assert!(order.windows(2).all(|w| w[0] < w[1]), "{text}");
 }
 
@@ -237,4 +238,35 @@ fn merging_two_days_keeps_everything_once() {
     assert_eq!(m.beacons.len(), 3);
     assert_eq!(m.floors.len(), 1);
     assert!(notes.iter().any(|n| n.contains("1 fingerprint(s)")), "{notes:?}");
+}
+
+#[test]
+fn the_line_by_line_loader_and_the_plain_parser_agree_even_on_errors() {
+    let mut s = small();
+    for i in 0..50 {
+        let mut f = s.fingerprints[i % 3].clone();
+        f.x_m += i as f64;
+        f.heading_deg = None;
+        s.fingerprints.push(f);
+    }
+    let text = to_ron(&s).unwrap();
+    // Re-indenting defeats the fast path; both read the same survey.
+    let plain = text.replace("\n        (", "\n       (");
+    assert_eq!(load_str(&text, "a").unwrap(), s);
+    assert_eq!(load_str(&plain, "b").unwrap(), s);
+    // A bad value in a fingerprint, and one after the list: the same line and column either way.
+    for (from, to) in [("y_m: 1.0", "y_m: one"), ("mode: manchester,", "mode: morse,")] {
+        let line_of = |t: &str| t.lines().position(|l| l.contains(to)).unwrap() + 1;
+        let (fast, slow) = (text.replacen(from, to, 1), plain.replacen(from, to, 1));
+        let position = |t: &str| match load_str(t, "x") {
+            Err(SurveyError::Parse { line, column, .. }) => (line, column),
+            other => panic!("{other:?}"),
+        };
+        let (lf, cf) = position(&fast);
+        let (ls, cs) = position(&slow);
+        assert_eq!(lf, line_of(&fast), "{from}");
+        assert_eq!(ls, line_of(&slow), "{from}");
+        assert_eq!(lf, ls, "{from}");
+        assert!(cf.abs_diff(cs) <= 1, "{from}: column {cf} vs {cs}");
+    }
 }

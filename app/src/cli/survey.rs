@@ -1,0 +1,120 @@
+//! `lumisurvey survey import|export|info|validate|merge`: survey files from and to CSV, what they hold, what
+//! is wrong with them, and two of them as one.
+
+use std::path::PathBuf;
+
+use anyhow::bail;
+use clap::Subcommand;
+use lumisurvey_core::survey::{self, Severity, Survey, csv, validate};
+
+#[derive(Debug, Subcommand)]
+pub enum SurveyCommand {
+    /// A survey from wide CSV (position, optional floor, then one column a beacon ID, in dBFS).
+    Import {
+        /// The CSV file.
+        csv: PathBuf,
+        #[arg(short = 'o', long = "output", value_name = "S.ron")]
+        output: PathBuf,
+        /// The survey's name (the CSV file's name if absent).
+        #[arg(long)]
+        name: Option<String>,
+    },
+    /// A survey's fingerprints as wide CSV.
+    Export {
+        survey: PathBuf,
+        #[arg(short = 'o', long = "output", value_name = "FILE.csv")]
+        output: PathBuf,
+    },
+    /// What a survey holds: counts, extent, beacons, warnings.
+    Info { survey: PathBuf },
+    /// Every error and warning; the exit status is 1 if there is an error.
+    Validate { survey: PathBuf },
+    /// Two surveys of one building as one.
+    Merge {
+        first: PathBuf,
+        second: PathBuf,
+        #[arg(short = 'o', long = "output", value_name = "C.ron")]
+        output: PathBuf,
+    },
+}
+
+pub fn run(cmd: SurveyCommand) -> anyhow::Result<()> {
+    match cmd {
+        SurveyCommand::Import { csv: path, output, name } => {
+            let table = csv::read(&path)?;
+            let name =
+                name.unwrap_or_else(|| path.file_stem().map_or_else(String::new, |s| s.to_string_lossy().into_owned()));
+            let survey = csv::to_survey(&table, &name)?;
+            survey::save(&output, &survey)?;
+            eprintln!(
+                "wrote {}: {} fingerprints, {} beacons",
+                output.display(),
+                survey.fingerprints.len(),
+                survey.beacons.len()
+            );
+            Ok(())
+        }
+        SurveyCommand::Export { survey: path, output } => {
+            let survey = survey::load(&path)?;
+            crate::files::write_atomically(&output, csv::from_survey(&survey).as_bytes())?;
+            eprintln!("wrote {}: {} fingerprints", output.display(), survey.fingerprints.len());
+            Ok(())
+        }
+        SurveyCommand::Info { survey: path } => {
+            let survey = survey::load(&path)?;
+            print!("{}", info(&survey));
+            Ok(())
+        }
+        SurveyCommand::Validate { survey: path } => {
+            let survey = survey::load(&path)?;
+            let issues = validate(&survey);
+            for issue in &issues {
+                println!("{issue}");
+            }
+            let errors = issues.iter().filter(|i| i.severity == Severity::Error).count();
+            let warnings = issues.len() - errors;
+            println!("{errors} error(s), {warnings} warning(s)");
+            if errors > 0 {
+                bail!("{} has {errors} error(s)", path.display());
+            }
+            Ok(())
+        }
+        SurveyCommand::Merge { first, second, output } => {
+            let (a, b) = (survey::load(&first)?, survey::load(&second)?);
+            let (merged, notes) = survey::merge(&a, &b);
+            for note in &notes {
+                eprintln!("note: {note}");
+            }
+            survey::save(&output, &merged)?;
+            eprintln!("wrote {}: {} fingerprints", output.display(), merged.fingerprints.len());
+            Ok(())
+        }
+    }
+}
+
+/// The summary `survey info` prints.
+pub fn info(survey: &Survey) -> String {
+    let mut out = format!("{} (version {})\n", survey.name, survey.version);
+    out.push_str(&format!("created {}, modified {}\n", survey.created, survey.modified));
+    out.push_str(&format!("{} fingerprints\n", survey.fingerprints.len()));
+    out.push_str(&format!(
+        "{} floors: {}\n",
+        survey.floors.len(),
+        survey.floors.iter().map(|f| format!("{} ({})", f.id, f.name)).collect::<Vec<_>>().join(", ")
+    ));
+    if let Some((x0, y0, x1, y1)) = survey.extent_m() {
+        out.push_str(&format!("extent x {x0:.2} to {x1:.2} m, y {y0:.2} to {y1:.2} m\n"));
+    }
+    out.push_str(&format!("{} beacons\n", survey.beacons.len()));
+    for b in &survey.beacons {
+        let heard = survey.fingerprints.iter().filter(|f| f.amplitude_dbfs(b.id).is_some()).count();
+        let label = if b.label.is_empty() { String::new() } else { format!(" \"{}\"", b.label) };
+        out.push_str(&format!("  {:<12} {}{label}, heard at {heard} fingerprints\n", b.id.to_string(), b.mode));
+    }
+    out.push_str(&format!("{} receivers\n", survey.receivers.len()));
+    let issues = validate(survey);
+    for issue in &issues {
+        out.push_str(&format!("{issue}\n"));
+    }
+    out
+}
