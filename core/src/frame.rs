@@ -246,8 +246,18 @@ impl Serialize for BeaconId {
 
 impl<'de> Deserialize<'de> for BeaconId {
     fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
-        let s = String::deserialize(deserializer)?;
-        s.parse().map_err(serde::de::Error::custom)
+        /// Parses the written form where it lies, without copying it (a survey holds millions).
+        struct Written;
+        impl serde::de::Visitor<'_> for Written {
+            type Value = BeaconId;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a beacon ID such as \"0x1234\", \"p:0f3a9c55\" or \"f:2500\"")
+            }
+            fn visit_str<E: serde::de::Error>(self, s: &str) -> Result<BeaconId, E> {
+                s.parse().map_err(E::custom)
+            }
+        }
+        deserializer.deserialize_str(Written)
     }
 }
 

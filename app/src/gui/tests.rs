@@ -195,3 +195,37 @@ fn a_missing_device_shows_why_and_offers_a_restart() {
     harness.get_by_role_and_label(Role::Button, "Restart");
     assert_eq!(harness.state().dropped_samples(), 0);
 }
+
+#[test]
+fn a_wav_file_replays_in_real_time_with_pause_and_seek() {
+    use lumisurvey_core::audio::wav::{SampleFormat, write_wav};
+    use lumisurvey_core::sim::{AudioScenario, Beacon};
+
+    let dir = std::env::temp_dir().join(format!("lumisurvey-gui-wav-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("capture.wav");
+    let scenario = AudioScenario { seconds: 3.0, ..AudioScenario::new(Beacon::new("0x0042".parse().unwrap())) };
+    write_wav(&path, &scenario.render(), 48_000, SampleFormat::Int(16)).unwrap();
+    let mut harness = harness(Settings { source: SourceKind::Wav, ..Settings::default() });
+    harness.state_mut().apply(super::Command::LoadWav(path.clone()));
+    run_until(&mut harness, Duration::from_secs(20), |h| h.query_by_label("0x0042").is_some());
+    harness.get_by_label_contains("capture.wav · 48000 Hz · 3.00 s");
+
+    // Pause: the position holds still while time passes.
+    harness.get_by_role_and_label(Role::Button, "Pause").click();
+    harness.run_steps(2);
+    let player = harness.state().wav.as_ref().unwrap().player.clone();
+    let held = player.position();
+    std::thread::sleep(Duration::from_millis(300));
+    harness.run_steps(2);
+    assert_eq!(player.position(), held);
+    // Seek to 2.5 s and play: it runs on from there, in real time (0.3 s later, about 0.3 s further).
+    harness.state_mut().apply(super::Command::WavSeek(2.5));
+    harness.get_by_role_and_label(Role::Button, "Play").click();
+    harness.run_steps(1);
+    std::thread::sleep(Duration::from_millis(300));
+    harness.run_steps(1);
+    let at_s = player.position() as f64 / 48_000.0;
+    assert!((2.6..=2.95).contains(&at_s), "at {at_s} s");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
