@@ -27,7 +27,7 @@ lint: deps
 	$(CARGO) clippy --workspace --all-targets -- -D warnings
 
 test: lint
-	$(CARGO) build --workspace
+	$(CARGO) build --workspace --all-targets
 	$(CARGO) test --workspace
 
 # The frame error rate sweep: writes docs/fer_sweep.{csv,png,txt} and docs/fer_at_20db.csv.

@@ -270,3 +270,26 @@ fn the_line_by_line_loader_and_the_plain_parser_agree_even_on_errors() {
         assert!(cf.abs_diff(cs) <= 1, "{from}: column {cf} vs {cs}");
     }
 }
+
+#[test]
+fn the_fast_line_reader_reads_what_ron_reads_and_declines_the_rest() {
+    let mut s = small();
+    s.fingerprints[1].heading_deg = None;
+    s.fingerprints[2].heard.clear();
+    s.fingerprints[2].x_m = -1.5e-7;
+    s.fingerprints[0].floor = "ground \"east\"".into(); // escaped: the RON parser's
+    let text = to_ron(&s).unwrap();
+    let lines: Vec<&str> = text.lines().filter(|l| l.starts_with("        (x_m:")).collect();
+    assert_eq!(lines.len(), 3);
+    for (line, expected) in lines.iter().zip(&s.fingerprints) {
+        let item = &line[8..line.len() - 1];
+        let plain: Fingerprint = ron::from_str(item).unwrap();
+        assert_eq!(&plain, expected);
+        match file::fast_fingerprint_for_tests(item) {
+            Some(fast) => assert_eq!(&fast, expected),
+            None => assert!(item.contains("\\\""), "declined only the escaped one: {item}"),
+        }
+    }
+    assert_eq!(load_str(&text, "s").unwrap(), s);
+    assert!(file::fast_fingerprint_for_tests("(y_m: 1.0, x_m: 2.0)").is_none());
+}
