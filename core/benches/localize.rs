@@ -55,19 +55,23 @@ fn query_time(c: &mut Criterion) {
 }
 
 fn whole_job(c: &mut Criterion) {
-    // scikit-learn's KNeighborsRegressor (k = 5, uniform) takes 235 ms here to fit 1e5 and predict 10,000.
-    let scene = campus(100_000);
-    let survey = scene.survey();
-    let qs: Vec<_> = queries(&scene, 10_000).into_iter().map(|q| q.heard).collect();
-    let config = Config { method: Method::Knn, k: 5 };
+    // Compared with scikit-learn's KNeighborsRegressor (k = 5, uniform) on the same data: docs/sklearn_knn.py.
+    // The campus (200 beacons, 5.5 heard a point) and the office of the accuracy target (6 beacons, all
+    // heard everywhere) on a grid fine enough for 1e5 fingerprints.
+    let office = SurveyScene { grid_m: (80.0f64 / 100_000.0).sqrt(), ..SurveyScene::default() };
     let mut group = c.benchmark_group("localize: build 1e5 + 10,000 queries, knn k=5");
     group.sample_size(10);
-    group.bench_function("whole job", |b| {
-        b.iter(|| {
-            let map = Map::from_survey(&survey, DEFAULT_FLOOR_DBFS);
-            map.locate_all(&qs, &config).len()
+    for (name, scene) in [("campus", campus(100_000)), ("office", office)] {
+        let survey = scene.survey();
+        let qs: Vec<_> = queries(&scene, 10_000).into_iter().map(|q| q.heard).collect();
+        let config = Config { method: Method::Knn, k: 5 };
+        group.bench_function(format!("whole job, {name}"), |b| {
+            b.iter(|| {
+                let map = Map::from_survey(&survey, DEFAULT_FLOOR_DBFS);
+                map.locate_all(&qs, &config).len()
+            });
         });
-    });
+    }
     group.finish();
 }
 
@@ -81,6 +85,7 @@ fn ron_files(c: &mut Criterion) {
         let dir = std::env::temp_dir().join(format!("lumisurvey-bench-ron-{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("a folder");
         let path = dir.join("campus.ron");
+        survey::save(&path, &survey).expect("saved");
         group.bench_function(format!("save {points}"), |b| {
             b.iter(|| survey::save(&path, &survey).expect("saved"));
         });

@@ -42,3 +42,14 @@ pub fn shared_data(name: &str) -> Option<PathBuf> {
 pub fn workspace_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
+
+/// Registers the font in `assets/fonts` as plotters' "sans-serif", for the figures the tests draw.
+pub fn register_plot_font() {
+    plotters::style::register_font(
+        "sans-serif",
+        plotters::style::FontStyle::Normal,
+        include_bytes!("../../assets/fonts/DejaVuSans.ttf"),
+    )
+    .map_err(|_| "the font")
+    .expect("DejaVu Sans loads");
+}

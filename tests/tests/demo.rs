@@ -5,7 +5,6 @@ use lumisurvey_core::sim::SurveyScene;
 use lumisurvey_core::survey;
 use lumisurvey_tests::workspace_root;
 use plotters::prelude::*;
-use plotters::style::FontStyle;
 
 /// The demo: the default scene (10 x 8 m office, 6 lamps, 0.5 m grid, 2 dB noise), with its plan.
 fn demo() -> survey::Survey {
@@ -35,13 +34,7 @@ fn write_the_demo() {
 
 /// A plain office plan: walls with a door, desks, and the lamps overhead as circles.
 fn draw_plan(s: &survey::Survey, path: &std::path::Path) {
-    plotters::style::register_font(
-        "sans-serif",
-        FontStyle::Normal,
-        include_bytes!("../../assets/fonts/DejaVuSans.ttf"),
-    )
-    .map_err(|_| "the font")
-    .expect("DejaVu Sans loads");
+    lumisurvey_tests::register_plot_font();
     let floor = &s.floors[0];
     let (w, h) = floor.plan_size_px.expect("the plan's size");
     let t = floor.plan_from_floor;

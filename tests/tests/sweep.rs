@@ -99,13 +99,7 @@ fn frame_error_rate_sweep() {
 }
 
 fn plot(curves: &[Vec<Vec<(f64, f64)>>], path: &std::path::Path) {
-    plotters::style::register_font(
-        "sans-serif",
-        FontStyle::Normal,
-        include_bytes!("../../assets/fonts/DejaVuSans.ttf"),
-    )
-    .map_err(|_| "the font")
-    .expect("DejaVu Sans loads");
+    lumisurvey_tests::register_plot_font();
     let root = BitMapBackend::new(path, (1200, 500)).into_drawing_area();
     root.fill(&WHITE).expect("draw");
     let panels = root.split_evenly((1, 2));

@@ -22,6 +22,9 @@
 //! only while that bound could still beat the `k`-th best (and, in the end, the fingerprints that heard none
 //! of the query's beacons, in order of `S_f`).
 
+mod kdtree;
+
+use std::cell::Cell;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
@@ -113,6 +116,8 @@ pub struct Map {
     cells: Vec<Vec<u32>>,
     /// Fingerprints in order of `S_f`, for the last resort of a query heard by nothing nearby.
     by_self_term: Vec<u32>,
+    /// For maps of few beacons: a k-d tree of the dense vectors (floor where not heard).
+    tree: Option<kdtree::KdTree>,
 }
 
 /// A fingerprint in a beacon's list: the beacon's amplitude there, and what its distance needs, so that a
@@ -165,7 +170,9 @@ impl Map {
             floors: Vec::with_capacity(points.len()),
             floor_names: Vec::new(),
             by_self_term: Vec::new(),
+            tree: None,
         };
+        let use_tree = (1..=kdtree::MAX_DIMENSIONS).contains(&map.beacons.len());
         let mut entries: Vec<(u16, f32)> = Vec::new();
         for (i, p) in points.iter().enumerate() {
             entries.clear();
@@ -183,7 +190,9 @@ impl Map {
             for &(b, dbfs) in &entries {
                 map.entries.push((b, dbfs));
                 let posting = Posting { dbfs, fingerprint: i as u32, start, len: entries.len() as u32, self_term: s };
-                map.postings[usize::from(b)].push(posting);
+                if !use_tree {
+                    map.postings[usize::from(b)].push(posting);
+                }
             }
             if let Some(&(b, _)) = entries.iter().max_by(|x, y| x.1.total_cmp(&y.1)) {
                 map.cells[usize::from(b)].push(i as u32);
@@ -199,6 +208,18 @@ impl Map {
                 }
             };
             map.floors.push(floor as u16);
+        }
+        if use_tree {
+            let dims = map.beacons.len();
+            let mut dense = vec![floor_dbfs as f32; points.len() * dims];
+            for i in 0..points.len() {
+                for &(b, dbfs) in map.entries(i) {
+                    dense[i * dims + usize::from(b)] = dbfs;
+                }
+            }
+            map.tree = Some(kdtree::KdTree::new(dims, &dense));
+            // The tree answers every query: the inverted index is not built.
+            return map;
         }
         for list in &mut map.postings {
             list.sort_unstable_by(|a, b| a.dbfs.total_cmp(&b.dbfs));
@@ -280,6 +301,9 @@ impl Map {
         if k == 0 || self.is_empty() {
             return Vec::new();
         }
+        if let Some(tree) = &self.tree {
+            return self.nearest_in_tree(tree, query, s_q, k);
+        }
         let mut by_beacon = query.to_vec();
         by_beacon.sort_unstable_by_key(|q| q.0);
         let mut best = Best::new(k);
@@ -340,6 +364,33 @@ impl Map {
             }
         }
         best.into_sorted()
+    }
+
+    /// The `k` nearest through the k-d tree: the dense query (the floor where not heard) over the map's
+    /// beacons, plus the constant of the query's beacons the map does not know.
+    fn nearest_in_tree(&self, tree: &kdtree::KdTree, query: &[(u16, f64)], s_q: f64, k: usize) -> Vec<Neighbour> {
+        let l = self.floor_dbfs;
+        let mut dense = vec![l; self.beacons.len()];
+        let mut known = 0.0;
+        for &(b, q) in query {
+            dense[usize::from(b)] = q;
+            known += (q - l).powi(2);
+        }
+        let unknown = (s_q - known).max(0.0);
+        let best = std::cell::RefCell::new(Best::new(k));
+        let worst = Cell::new(f64::INFINITY);
+        tree.search(
+            &dense,
+            &mut |f, d| {
+                let mut b = best.borrow_mut();
+                b.offer(f, d + unknown);
+                if b.is_full() {
+                    worst.set(b.worst() - unknown);
+                }
+            },
+            &|| worst.get(),
+        );
+        best.into_inner().into_sorted()
     }
 
     /// The `k` nearest by scanning every fingerprint: the reference the index is tested against.

@@ -114,3 +114,25 @@ fn the_floor_is_the_neighbours_majority() {
         assert!(est.neighbours[0].distance_db < 1e-2, "{:?}", est.neighbours[0]);
     }
 }
+
+#[test]
+fn a_map_of_few_beacons_searches_its_tree_exactly() {
+    // 12 beacons: the k-d tree answers; it must agree with a full scan, with unknown and missing beacons.
+    let (map, _) = random_map(4000, 12, 5, 11);
+    assert!(map.tree.is_some());
+    let mut rng = Rng::new(5);
+    for trial in 0..300 {
+        let n = 1 + trial % 5;
+        let query: Vec<(BeaconId, f64)> = (0..n)
+            .map(|_| (BeaconId::Manchester(1 + (rng.uniform() * 14.0) as u16), -15.0 - 60.0 * rng.uniform()))
+            .collect();
+        for k in [1, 4, 9] {
+            let fast = map.nearest(&query, k);
+            let slow = map.nearest_exhaustive(&query, k);
+            assert_eq!(fast.len(), slow.len());
+            for (a, b) in fast.iter().zip(&slow) {
+                assert!((a.distance_db - b.distance_db).abs() < 1e-3, "trial {trial}, k {k}: {fast:?} vs {slow:?}");
+            }
+        }
+    }
+}

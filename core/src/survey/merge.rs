@@ -7,33 +7,9 @@ use super::{Survey, utc_rfc3339};
 pub fn merge(a: &Survey, b: &Survey) -> (Survey, Vec<String>) {
     let mut out = a.clone();
     let mut notes = Vec::new();
-    for f in &b.floors {
-        match out.floors.iter().find(|g| g.id == f.id) {
-            None => out.floors.push(f.clone()),
-            Some(g) if g != f => {
-                notes.push(format!("floor {:?} differs between the surveys; the first's is kept", f.id));
-            }
-            Some(_) => {}
-        }
-    }
-    for beacon in &b.beacons {
-        match out.beacons.iter().find(|c| c.id == beacon.id) {
-            None => out.beacons.push(beacon.clone()),
-            Some(c) if c != beacon => {
-                notes.push(format!("beacon {} differs between the surveys; the first's is kept", beacon.id));
-            }
-            Some(_) => {}
-        }
-    }
-    for r in &b.receivers {
-        match out.receivers.iter().find(|s| s.name == r.name) {
-            None => out.receivers.push(r.clone()),
-            Some(s) if s != r => {
-                notes.push(format!("receiver {:?} differs between the surveys; the first's is kept", r.name));
-            }
-            Some(_) => {}
-        }
-    }
+    add_missing(&mut out.floors, &b.floors, |f| f.id.clone(), |id| format!("floor {id:?}"), &mut notes);
+    add_missing(&mut out.beacons, &b.beacons, |b| b.id, |id| format!("beacon {id}"), &mut notes);
+    add_missing(&mut out.receivers, &b.receivers, |r| r.name.clone(), |n| format!("receiver {n:?}"), &mut notes);
     let before = out.fingerprints.len();
     for f in &b.fingerprints {
         if !a.fingerprints.contains(f) {
@@ -50,4 +26,25 @@ pub fn merge(a: &Survey, b: &Survey) -> (Survey, Vec<String>) {
     out.created = a.created.clone().min(b.created.clone());
     out.modified = utc_rfc3339(std::time::SystemTime::now());
     (out, notes)
+}
+
+/// Appends the items of `theirs` whose key `ours` lacks; where both have one and they differ, keeps ours and
+/// notes it.
+fn add_missing<T: Clone + PartialEq, K: PartialEq>(
+    ours: &mut Vec<T>,
+    theirs: &[T],
+    key: impl Fn(&T) -> K,
+    name: impl Fn(&K) -> String,
+    notes: &mut Vec<String>,
+) {
+    for item in theirs {
+        let k = key(item);
+        match ours.iter().find(|o| key(o) == k) {
+            None => ours.push(item.clone()),
+            Some(o) if o != item => {
+                notes.push(format!("{} differs between the surveys; the first's is kept", name(&k)));
+            }
+            Some(_) => {}
+        }
+    }
 }
