@@ -143,20 +143,33 @@ pub struct Point<'a> {
 impl Map {
     /// A map of a survey's fingerprints, in the survey's order.
     pub fn from_survey(survey: &Survey, floor_dbfs: f64) -> Self {
-        let points = survey.fingerprints.iter().map(|f| Point {
-            position_m: (f.x_m, f.y_m, f.z_m),
-            floor: f.floor.as_str(),
-            heard: f.heard.iter().map(|h| (h.id, h.mean_dbfs)).collect(),
-        });
-        Self::new(points, floor_dbfs)
+        let points = survey
+            .fingerprints
+            .iter()
+            .map(|f| ((f.x_m, f.y_m, f.z_m), f.floor.as_str(), f.heard.iter().map(|h| (h.id, h.mean_dbfs))));
+        Self::build(points, floor_dbfs)
     }
 
     /// A map of `points`; amplitudes below `floor_dbfs` count as the floor. At most 65,536 beacons.
     pub fn new<'a>(points: impl IntoIterator<Item = Point<'a>>, floor_dbfs: f64) -> Self {
         let points: Vec<Point<'a>> = points.into_iter().collect();
-        let mut beacons: Vec<BeaconId> = points.iter().flat_map(|p| p.heard.iter().map(|h| h.0)).collect();
-        beacons.sort_unstable();
-        beacons.dedup();
+        Self::build(points.iter().map(|p| (p.position_m, p.floor, p.heard.iter().copied())), floor_dbfs)
+    }
+
+    /// The map of `points` (position, floor, what was heard), read twice: once for the beacons, once for the
+    /// fingerprints.
+    fn build<'a, H: Iterator<Item = (BeaconId, f64)>>(
+        points: impl Iterator<Item = ((f64, f64, f64), &'a str, H)> + Clone,
+        floor_dbfs: f64,
+    ) -> Self {
+        let count = points.clone().count();
+        // Few beacons, many fingerprints: insert into the sorted list, rather than sort every mention.
+        let mut beacons: Vec<BeaconId> = Vec::new();
+        for (id, _) in points.clone().flat_map(|p| p.2) {
+            if let Err(at) = beacons.binary_search(&id) {
+                beacons.insert(at, id);
+            }
+        }
         beacons.truncate(usize::from(u16::MAX) + 1);
         let mut map = Self {
             floor_dbfs,
@@ -165,18 +178,18 @@ impl Map {
             beacons,
             offsets: vec![0],
             entries: Vec::new(),
-            self_term: Vec::with_capacity(points.len()),
-            positions: Vec::with_capacity(points.len()),
-            floors: Vec::with_capacity(points.len()),
+            self_term: Vec::with_capacity(count),
+            positions: Vec::with_capacity(count),
+            floors: Vec::with_capacity(count),
             floor_names: Vec::new(),
             by_self_term: Vec::new(),
             tree: None,
         };
         let use_tree = (1..=kdtree::MAX_DIMENSIONS).contains(&map.beacons.len());
         let mut entries: Vec<(u16, f32)> = Vec::new();
-        for (i, p) in points.iter().enumerate() {
+        for (i, (position_m, floor_name, heard)) in points.enumerate() {
             entries.clear();
-            for &(id, dbfs) in &p.heard {
+            for (id, dbfs) in heard {
                 let Ok(b) = map.beacons.binary_search(&id) else { continue };
                 if dbfs.is_finite() && dbfs > floor_dbfs {
                     entries.push((b as u16, dbfs as f32));
@@ -199,11 +212,11 @@ impl Map {
             }
             map.offsets.push(map.entries.len() as u32);
             map.self_term.push(s);
-            map.positions.push(p.position_m);
-            let floor = match map.floor_names.iter().position(|f| f == p.floor) {
+            map.positions.push(position_m);
+            let floor = match map.floor_names.iter().position(|f| f == floor_name) {
                 Some(f) => f,
                 None => {
-                    map.floor_names.push(p.floor.to_owned());
+                    map.floor_names.push(floor_name.to_owned());
                     map.floor_names.len() - 1
                 }
             };
@@ -211,8 +224,8 @@ impl Map {
         }
         if use_tree {
             let dims = map.beacons.len();
-            let mut dense = vec![floor_dbfs as f32; points.len() * dims];
-            for i in 0..points.len() {
+            let mut dense = vec![floor_dbfs as f32; count * dims];
+            for i in 0..count {
                 for &(b, dbfs) in map.entries(i) {
                     dense[i * dims + usize::from(b)] = dbfs;
                 }
@@ -224,7 +237,7 @@ impl Map {
         for list in &mut map.postings {
             list.sort_unstable_by(|a, b| a.dbfs.total_cmp(&b.dbfs));
         }
-        map.by_self_term = (0..points.len() as u32).collect();
+        map.by_self_term = (0..count as u32).collect();
         map.by_self_term.sort_unstable_by(|&a, &b| map.self_term[a as usize].total_cmp(&map.self_term[b as usize]));
         map
     }
@@ -429,14 +442,16 @@ impl Map {
 
     fn estimate_from_neighbours(&self, query: &[(u16, f64)], s_q: f64, config: &Config) -> Option<Estimate> {
         let neighbours = self.nearest_prepared(query, s_q, config.k.max(1));
-        let weights: Vec<f64> = neighbours
+        let members: Vec<(usize, f64)> = neighbours
             .iter()
-            .map(|n| match config.method {
-                Method::Knn => 1.0,
-                Method::Wknn => 1.0 / (n.distance_db + WEIGHT_EPSILON_DB),
+            .map(|n| {
+                let w = match config.method {
+                    Method::Knn => 1.0,
+                    Method::Wknn => 1.0 / (n.distance_db + WEIGHT_EPSILON_DB),
+                };
+                (n.index, w)
             })
             .collect();
-        let members: Vec<(usize, f64)> = neighbours.iter().zip(&weights).map(|(n, &w)| (n.index, w)).collect();
         let mut estimate = self.centroid(&members, Basis::Nearest)?;
         estimate.neighbours = neighbours;
         Some(estimate)
@@ -454,26 +469,28 @@ impl Map {
 
     /// The weighted centroid of `members` on their (weighted) majority floor, with its RMS spread.
     fn centroid(&self, members: &[(usize, f64)], basis: Basis) -> Option<Estimate> {
-        let mut floor_weight = vec![0.0; self.floor_names.len()];
-        for &(f, w) in members {
-            floor_weight[usize::from(self.floors[f])] += w;
-        }
-        let floor = floor_weight.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?.0;
-        let on_floor: Vec<(usize, f64)> =
-            members.iter().copied().filter(|&(f, _)| usize::from(self.floors[f]) == floor).collect();
-        let total: f64 = on_floor.iter().map(|m| m.1).sum();
-        if total <= 0.0 {
+        let floor = if self.floor_names.len() == 1 {
+            0
+        } else {
+            let mut floor_weight = vec![0.0; self.floor_names.len()];
+            for &(f, w) in members {
+                floor_weight[usize::from(self.floors[f])] += w;
+            }
+            floor_weight.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?.0
+        };
+        let on_floor = || members.iter().copied().filter(move |&(f, _)| usize::from(self.floors[f]) == floor);
+        let total: f64 = on_floor().map(|m| m.1).sum();
+        if total.is_nan() || total <= 0.0 {
             return None;
         }
         let mut p = (0.0, 0.0, 0.0);
-        for &(f, w) in &on_floor {
+        for (f, w) in on_floor() {
             let (x, y, z) = self.positions[f];
             p = (p.0 + w * x, p.1 + w * y, p.2 + w * z);
         }
         let p = (p.0 / total, p.1 / total, p.2 / total);
-        let spread = on_floor
-            .iter()
-            .map(|&(f, w)| {
+        let spread = on_floor()
+            .map(|(f, w)| {
                 let (x, y, z) = self.positions[f];
                 w * ((x - p.0).powi(2) + (y - p.1).powi(2) + (z - p.2).powi(2))
             })
