@@ -47,25 +47,31 @@ fn random_map(n: usize, beacons: u16, per: usize, seed: u64) -> (Map, Vec<Vec<(B
     (Map::new(points, DEFAULT_FLOOR_DBFS), all)
 }
 
-#[test]
-fn the_index_finds_exactly_what_a_full_scan_finds() {
-    let (map, _) = random_map(3000, 40, 5, 7);
-    let mut rng = Rng::new(99);
+/// Random queries of up to `max_heard` beacons drawn from `1..=id_range` (some the map never heard) get the
+/// same nearest distances from `map.nearest` as from a full scan (ties may pick another fingerprint).
+fn assert_matches_full_scan(map: &Map, id_range: f64, max_heard: usize, seed: u64) {
+    let mut rng = Rng::new(seed);
     for trial in 0..300 {
-        let n = 1 + trial % 6;
+        let n = 1 + trial % max_heard;
         let query: Vec<(BeaconId, f64)> = (0..n)
-            .map(|_| (BeaconId::Manchester(1 + (rng.uniform() * 45.0) as u16), -15.0 - 60.0 * rng.uniform()))
+            .map(|_| (BeaconId::Manchester(1 + (rng.uniform() * id_range) as u16), -15.0 - 60.0 * rng.uniform()))
             .collect();
         for k in [1, 4, 9] {
             let fast = map.nearest(&query, k);
             let slow = map.nearest_exhaustive(&query, k);
             assert_eq!(fast.len(), slow.len());
             for (a, b) in fast.iter().zip(&slow) {
-                // Ties may pick a different fingerprint at the same distance.
                 assert!((a.distance_db - b.distance_db).abs() < 1e-3, "trial {trial}, k {k}: {fast:?} vs {slow:?}");
             }
         }
     }
+}
+
+#[test]
+fn the_index_finds_exactly_what_a_full_scan_finds() {
+    let (map, _) = random_map(3000, 40, 5, 7);
+    assert!(map.tree.is_none());
+    assert_matches_full_scan(&map, 45.0, 6, 99);
 }
 
 #[test]
@@ -120,19 +126,5 @@ fn a_map_of_few_beacons_searches_its_tree_exactly() {
     // 12 beacons: the k-d tree answers; it must agree with a full scan, with unknown and missing beacons.
     let (map, _) = random_map(4000, 12, 5, 11);
     assert!(map.tree.is_some());
-    let mut rng = Rng::new(5);
-    for trial in 0..300 {
-        let n = 1 + trial % 5;
-        let query: Vec<(BeaconId, f64)> = (0..n)
-            .map(|_| (BeaconId::Manchester(1 + (rng.uniform() * 14.0) as u16), -15.0 - 60.0 * rng.uniform()))
-            .collect();
-        for k in [1, 4, 9] {
-            let fast = map.nearest(&query, k);
-            let slow = map.nearest_exhaustive(&query, k);
-            assert_eq!(fast.len(), slow.len());
-            for (a, b) in fast.iter().zip(&slow) {
-                assert!((a.distance_db - b.distance_db).abs() < 1e-3, "trial {trial}, k {k}: {fast:?} vs {slow:?}");
-            }
-        }
-    }
+    assert_matches_full_scan(&map, 14.0, 5, 5);
 }
