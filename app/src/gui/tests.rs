@@ -204,12 +204,12 @@ fn a_wav_file_replays_in_real_time_with_pause_and_seek() {
     let dir = std::env::temp_dir().join(format!("lumisurvey-gui-wav-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("capture.wav");
-    let scenario = AudioScenario { seconds: 3.0, ..AudioScenario::new(Beacon::new("0x0042".parse().unwrap())) };
+    let scenario = AudioScenario { seconds: 6.0, ..AudioScenario::new(Beacon::new("0x0042".parse().unwrap())) };
     write_wav(&path, &scenario.render(), 48_000, SampleFormat::Int(16)).unwrap();
     let mut harness = harness(Settings { source: SourceKind::Wav, ..Settings::default() });
     harness.state_mut().apply(super::Command::LoadWav(path.clone()));
     run_until(&mut harness, Duration::from_secs(20), |h| h.query_by_label("0x0042").is_some());
-    harness.get_by_label_contains("capture.wav · 48000 Hz · 3.00 s");
+    harness.get_by_label_contains("capture.wav · 48000 Hz · 6.00 s");
 
     // Pause: the position holds still while time passes.
     harness.get_by_role_and_label(Role::Button, "Pause").click();
@@ -219,13 +219,15 @@ fn a_wav_file_replays_in_real_time_with_pause_and_seek() {
     std::thread::sleep(Duration::from_millis(300));
     harness.run_steps(2);
     assert_eq!(player.position(), held);
-    // Seek to 2.5 s and play: it runs on from there, in real time (0.3 s later, about 0.3 s further).
+    // Seek to 2.5 s and play: it runs on from there in real time, as far as the time that passed.
     harness.state_mut().apply(super::Command::WavSeek(2.5));
+    let played = Instant::now();
     harness.get_by_role_and_label(Role::Button, "Play").click();
     harness.run_steps(1);
     std::thread::sleep(Duration::from_millis(300));
     harness.run_steps(1);
-    let at_s = player.position() as f64 / 48_000.0;
-    assert!((2.6..=2.95).contains(&at_s), "at {at_s} s");
+    let (at_s, elapsed_s) = (player.position() as f64 / 48_000.0, played.elapsed().as_secs_f64());
+    // The player wakes every 5 ms and may be a block (50 ms) behind.
+    assert!(at_s > 2.5 + 0.2 && at_s <= 2.5 + elapsed_s + 0.06, "at {at_s} s after {elapsed_s} s");
     std::fs::remove_dir_all(&dir).unwrap();
 }
