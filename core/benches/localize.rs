@@ -71,6 +71,12 @@ fn whole_job(c: &mut Criterion) {
                 map.locate_all(&qs, &config).len()
             });
         });
+        // Its two parts: the map (one core) and the queries (all cores).
+        group.bench_function(format!("build, {name}"), |b| {
+            b.iter(|| Map::from_survey(&survey, DEFAULT_FLOOR_DBFS).len());
+        });
+        let map = Map::from_survey(&survey, DEFAULT_FLOOR_DBFS);
+        group.bench_function(format!("queries, {name}"), |b| b.iter(|| map.locate_all(&qs, &config).len()));
     }
     group.finish();
 }

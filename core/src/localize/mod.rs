@@ -24,9 +24,7 @@
 
 mod kdtree;
 
-use std::cell::Cell;
 use std::cmp::Ordering;
-use std::collections::BinaryHeap;
 
 use crate::frame::BeaconId;
 use crate::survey::Survey;
@@ -390,20 +388,9 @@ impl Map {
             known += (q - l).powi(2);
         }
         let unknown = (s_q - known).max(0.0);
-        let best = std::cell::RefCell::new(Best::new(k));
-        let worst = Cell::new(f64::INFINITY);
-        tree.search(
-            &dense,
-            &mut |f, d| {
-                let mut b = best.borrow_mut();
-                b.offer(f, d + unknown);
-                if b.is_full() {
-                    worst.set(b.worst() - unknown);
-                }
-            },
-            &|| worst.get(),
-        );
-        best.into_inner().into_sorted()
+        let mut best = Best::new(k);
+        tree.search(&dense, &mut best);
+        best.into_sorted_plus(unknown)
     }
 
     /// The `k` nearest by scanning every fingerprint: the reference the index is tested against.
@@ -511,54 +498,60 @@ fn heard_in(entries: &[(u16, f32)], b: u16) -> Option<f32> {
     entries.binary_search_by_key(&b, |e| e.0).ok().map(|k| entries[k].1)
 }
 
-/// The `k` best `(distance^2, index)` so far, in a max-heap on distance.
+/// The `k` best `(distance^2, index)` so far, sorted nearest first: `k` is small, so an insertion into a
+/// short array beats a heap.
 struct Best {
     k: usize,
-    heap: BinaryHeap<Candidate>,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Candidate(f64, usize);
-
-impl Eq for Candidate {}
-
-impl PartialOrd for Candidate {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-
-impl Ord for Candidate {
-    fn cmp(&self, other: &Self) -> Ordering {
-        self.0.total_cmp(&other.0).then(self.1.cmp(&other.1))
-    }
+    sorted: Vec<(f64, usize)>,
 }
 
 impl Best {
     fn new(k: usize) -> Self {
-        Self { k, heap: BinaryHeap::with_capacity(k + 1) }
+        Self { k, sorted: Vec::with_capacity(k + 1) }
     }
 
     fn is_full(&self) -> bool {
-        self.heap.len() >= self.k
+        self.sorted.len() >= self.k
     }
 
     fn worst(&self) -> f64 {
-        self.heap.peek().map_or(f64::INFINITY, |c| c.0)
+        if self.is_full() { self.sorted.last().map_or(f64::INFINITY, |c| c.0) } else { f64::INFINITY }
     }
 
     fn offer(&mut self, index: usize, distance_sq: f64) {
-        let candidate = Candidate(distance_sq, index);
-        if !self.is_full() {
-            self.heap.push(candidate);
-        } else if self.heap.peek().is_some_and(|w| candidate < *w) {
-            self.heap.pop();
-            self.heap.push(candidate);
+        let after = |c: &(f64, usize)| c.0 > distance_sq || (c.0 == distance_sq && c.1 > index);
+        if self.is_full() {
+            match self.sorted.last() {
+                Some(w) if after(w) => {
+                    self.sorted.pop();
+                }
+                _ => return,
+            }
         }
+        let mut at = self.sorted.len();
+        while at > 0 && after(&self.sorted[at - 1]) {
+            at -= 1;
+        }
+        self.sorted.insert(at, (distance_sq, index));
     }
 
     fn into_sorted(self) -> Vec<Neighbour> {
-        self.heap.into_sorted_vec().into_iter().map(|c| Neighbour { index: c.1, distance_db: c.0.sqrt() }).collect()
+        self.into_sorted_plus(0.0)
+    }
+
+    /// The neighbours, `extra` added to every squared distance.
+    fn into_sorted_plus(self, extra: f64) -> Vec<Neighbour> {
+        self.sorted.into_iter().map(|c| Neighbour { index: c.1, distance_db: (c.0 + extra).sqrt() }).collect()
+    }
+}
+
+impl kdtree::Collector for Best {
+    fn offer(&mut self, fingerprint: usize, distance_sq: f64) {
+        Best::offer(self, fingerprint, distance_sq);
+    }
+
+    fn worst(&self) -> f64 {
+        Best::worst(self)
     }
 }
 
