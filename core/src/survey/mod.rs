@@ -7,15 +7,23 @@
 //!   load that names the line and column of a malformed file, refuses a newer `version` and migrates older.
 //! - [`validate`]: NaN values, duplicate beacons, fingerprints off their floor plan, beacons never heard.
 //! - [`csv`]: the wide CSV layout of DESIGN.md, in and out. [`merge`]: two surveys of one building.
+//! - [`edit`]: undoable edits; [`journal`]: the edits on disk as they happen, replayed after a crash.
+//! - [`tally`]: detections into a fingerprint's readings (and a walk into many); [`coverage`]: a beacon's
+//!   strength over the floor and where the map is sparse.
 //!
 //! Amplitudes are the decoder's on-minus-off level in dBFS (`20 log10` of full-scale units).
 
+pub mod coverage;
 pub mod csv;
+pub mod edit;
 pub mod file;
+pub mod journal;
 mod merge;
+pub mod tally;
 mod time;
 pub mod validate;
 
+pub use edit::{Change, Edit, History};
 pub use file::{load, load_str, save, save_with, to_ron};
 pub use merge::merge;
 pub use time::utc_rfc3339;
