@@ -23,7 +23,8 @@ fn ui_frame(c: &mut Criterion) {
     let mut group = c.benchmark_group("ui frame, live 48 kHz capture");
     for window_s in [0.02, 1.0, 10.0] {
         let ctx = egui::Context::default();
-        let mut app = LumiApp::new(Settings { source: SourceKind::Simulated, window_s, ..Settings::default() });
+        let settings = Settings { source: SourceKind::Simulated, window_s, ..Settings::default() };
+        let mut app = LumiApp::with_data_dir(settings, std::env::temp_dir().join("lumisurvey-bench-ui"));
         app.apply(Command::Start);
         // Fill the view before measuring.
         std::thread::sleep(Duration::from_secs_f64(window_s + 0.5));

@@ -1,13 +1,21 @@
 //! The window: one eframe `App` over one file a panel. Panels draw and return a [`Command`]; the app applies
 //! the commands after drawing. Saved settings ([`Settings`]) live apart from the runtime state (the capture,
-//! its copies, the frozen window), which is never saved.
+//! its copies, the frozen window, the open survey), which is never saved.
+//!
+//! Two views share the window: Live (the signal, or frozen, the debugger) and Survey (the floor plan and
+//! the surveying panel); the source panel and the table of beacons heard stay with both.
 
 mod beacons_panel;
 mod debugger_panel;
+pub mod document;
 mod live_panel;
+pub mod plan_panel;
 mod settings;
 mod source_panel;
 mod status_bar;
+mod survey_panel;
+mod surveying;
+mod tagging;
 mod theme;
 mod view;
 mod waveform;
@@ -19,10 +27,13 @@ use std::time::{Duration, Instant};
 
 use lumisurvey_core::audio::DecoderConfig;
 use lumisurvey_core::audio::wav::{read_wav, write_wav};
-use lumisurvey_core::frame::BeaconId;
+use lumisurvey_core::survey::journal::Recovered;
+use lumisurvey_core::survey::{Edit, Survey};
 
 use crate::capture::{Capture, CaptureConfig, CaptureEvent, DeviceInfo, Source, WavSource, input_devices};
-pub use settings::{Settings, SimSettings, SourceKind};
+use document::Document;
+pub use settings::{Settings, SimSettings, SourceKind, View};
+use tagging::Tagging;
 pub use theme::Theme;
 use view::{BeaconTable, Frozen, Meter, Window};
 
@@ -63,6 +74,47 @@ pub enum Command {
     /// Open the folder dialog for where recordings and exports go.
     ChooseExportFolder,
     SetExportFolder(PathBuf),
+    ShowView(View),
+    /// Survey files; the unsaved-changes prompt comes first where work would be lost.
+    NewSurvey,
+    ChooseOpenSurvey,
+    OpenSurvey(PathBuf),
+    SaveSurvey,
+    ChooseSaveSurveyAs,
+    SaveSurveyAs(PathBuf),
+    /// An edit of the open survey, journaled and undoable.
+    Edit(Edit),
+    Undo,
+    Redo,
+    DeleteSelected,
+    SetTagSpot(f64, f64),
+    StartTag,
+    StartWalk,
+    EndWalk(f64, f64),
+    AcceptTag,
+    DiscardTag,
+    ChooseFloorPlan,
+    AddFloor(PathBuf),
+    /// The answer to the recovery prompt.
+    Recover(bool),
+    /// The answer to the unsaved-changes prompt.
+    Unsaved(UnsavedAnswer),
+}
+
+/// What the unsaved-changes prompt was asked before.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Then {
+    Quit,
+    New,
+    Open(PathBuf),
+    ChooseOpen,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum UnsavedAnswer {
+    Save,
+    Discard,
+    Cancel,
 }
 
 /// What an open file dialog is for.
@@ -70,6 +122,9 @@ pub enum Command {
 enum DialogPurpose {
     OpenWav,
     ExportFolder,
+    OpenSurvey,
+    SaveSurveyAs,
+    FloorPlan,
 }
 
 /// How the capture is doing.
@@ -137,8 +192,21 @@ pub struct LumiApp {
     pub notice: Option<(String, bool)>,
     recording: Option<PathBuf>,
     pub perf: Perf,
-    /// Labels of known beacons, from the open survey (for now always the embedded demo).
-    pub labels: std::collections::BTreeMap<BeaconId, String>,
+    /// The open survey, its plan view and surveying panel, and the tag in progress.
+    pub doc: Document,
+    pub plan: plan_panel::PlanPanel,
+    survey_panel: survey_panel::SurveyPanel,
+    pub tag_spot: Option<(f64, f64)>,
+    pub tagging: Option<Tagging>,
+    /// A journal found at start, waiting for the user's answer.
+    pub recovery: Option<(PathBuf, anyhow::Result<Recovered>)>,
+    /// Unsaved changes would be lost by this: the prompt is showing.
+    pub unsaved_prompt: Option<Then>,
+    /// What to do once a "Save as" started by the prompt has saved.
+    after_save: Option<Then>,
+    /// The user chose to quit: the next close request is let through.
+    allow_close: bool,
+    data_dir: PathBuf,
     scratch: Vec<[f64; 2]>,
     repaint: Option<egui::Context>,
     show_shortcuts: bool,
@@ -159,6 +227,24 @@ impl std::fmt::Debug for LumiApp {
 impl LumiApp {
     /// The app with these settings; nothing runs until [`Self::apply`]`(Command::Start)` or the first frame.
     pub fn new(settings: Settings) -> Self {
+        Self::with_data_dir(settings, document::default_data_dir())
+    }
+
+    /// The app keeping its journal of unsaved surveys in `data_dir`. Opens the last survey (the first time,
+    /// the embedded demo) and offers to recover a journal left behind.
+    pub fn with_data_dir(settings: Settings, data_dir: PathBuf) -> Self {
+        let mut notice = None;
+        let doc = match &settings.survey_path {
+            Some(path) => Document::open(path, data_dir.clone()).unwrap_or_else(|e| {
+                notice = Some((format!("{e:#}: opened the demo survey instead"), true));
+                demo_document(data_dir.clone())
+            }),
+            None => demo_document(data_dir.clone()),
+        };
+        let recovery = document::pending_recovery(doc.path.as_deref(), &data_dir);
+        let mut plan = plan_panel::PlanPanel::new();
+        plan.reset(&doc);
+        plan.heat_beacon = doc.survey.beacons.first().map(|b| b.id);
         Self {
             source_panel: source_panel::SourcePanel::new(&settings),
             settings,
@@ -173,10 +259,19 @@ impl LumiApp {
             table: BeaconTable::default(),
             frozen: None,
             debugger: debugger_panel::DebuggerPanel::default(),
-            notice: None,
+            notice,
             recording: None,
             perf: Perf::default(),
-            labels: demo_labels(),
+            doc,
+            plan,
+            survey_panel: survey_panel::SurveyPanel::default(),
+            tag_spot: None,
+            tagging: None,
+            recovery,
+            unsaved_prompt: None,
+            after_save: None,
+            allow_close: false,
+            data_dir,
             scratch: Vec::new(),
             repaint: None,
             show_shortcuts: false,
@@ -444,6 +539,8 @@ impl LumiApp {
                 self.file_dialog = Some((DialogPurpose::ExportFolder, dialog));
             }
             Command::SetExportFolder(dir) => self.settings.export_dir = Some(dir),
+            Command::ShowView(view) => self.settings.view = view,
+            survey => self.apply_survey(survey),
         }
     }
 
@@ -458,10 +555,16 @@ impl LumiApp {
                         Command::LoadWav(path)
                     }
                     DialogPurpose::ExportFolder => Command::SetExportFolder(path),
+                    DialogPurpose::OpenSurvey => Command::OpenSurvey(path),
+                    DialogPurpose::SaveSurveyAs => Command::SaveSurveyAs(path),
+                    DialogPurpose::FloorPlan => Command::AddFloor(path),
                 });
             }
             self.file_dialog = None;
         } else if !dialog.visible() {
+            if *purpose == DialogPurpose::SaveSurveyAs {
+                self.after_save = None;
+            }
             self.file_dialog = None;
         }
     }
@@ -516,6 +619,9 @@ impl LumiApp {
                     self.status = Status::Running { device, sample_rate_hz, channels };
                 }
                 CaptureEvent::Detections(found) => {
+                    if let Some(t) = &mut self.tagging {
+                        t.add(&found);
+                    }
                     let now = Instant::now();
                     for d in &found {
                         self.table.add(d);
@@ -551,6 +657,9 @@ impl LumiApp {
                 self.first_sample = true;
                 self.meter.update(&self.live);
             }
+        }
+        if let Some(t) = &mut self.tagging {
+            t.advance(self.live.end_s());
         }
         let waiting = self.settings.source == SourceKind::Auto && !self.first_sample && self.capture.is_some();
         if waiting && self.started_at.is_some_and(|t| t.elapsed() > AUTO_FIRST_SAMPLE) {
@@ -612,11 +721,43 @@ impl LumiApp {
                 }
             });
         });
+        let labels = self.labels();
         egui::Panel::bottom("beacons").resizable(true).default_size(170.0).show(ui, |ui| {
-            if let Some(c) = beacons_panel::ui(ui, &self.table, &self.labels, self.live.end_s()) {
+            if let Some(c) = beacons_panel::ui(ui, &self.table, &labels, self.live.end_s()) {
                 commands.push(c);
             }
         });
+        if self.settings.view == View::Survey {
+            self.survey_view_ui(ui, &mut commands);
+        } else {
+            self.live_view_ui(ui, &mut commands);
+        }
+        if self.show_shortcuts {
+            egui::Window::new("Shortcuts").open(&mut self.show_shortcuts).show(ui.ctx(), |ui| {
+                egui::Grid::new("shortcuts").show(ui, |ui| {
+                    for (keys, what) in SHORTCUTS {
+                        ui.monospace(*keys);
+                        ui.label(*what);
+                        ui.end_row();
+                    }
+                });
+            });
+        }
+        self.prompts_ui(ui.ctx(), &mut commands);
+        self.dialog_ui(ui.ctx(), &mut commands);
+        let theme = self.settings.theme;
+        for c in commands {
+            self.apply(c);
+        }
+        if theme != self.settings.theme {
+            self.settings.theme.apply(ui.ctx());
+        }
+        if let Some(last) = self.perf.frame_ms.back_mut() {
+            *last += started.elapsed().as_secs_f64() * 1e3;
+        }
+    }
+
+    fn live_view_ui(&mut self, ui: &mut egui::Ui, commands: &mut Vec<Command>) {
         egui::CentralPanel::default().show(ui, |ui| {
             let command = match &mut self.frozen {
                 Some(frozen) => self.debugger.ui(ui, frozen, &mut self.scratch),
@@ -634,32 +775,33 @@ impl LumiApp {
                 commands.push(c);
             }
         });
-        if self.show_shortcuts {
-            egui::Window::new("Shortcuts").open(&mut self.show_shortcuts).show(ui.ctx(), |ui| {
-                egui::Grid::new("shortcuts").show(ui, |ui| {
-                    for (keys, what) in SHORTCUTS {
-                        ui.monospace(*keys);
-                        ui.label(*what);
-                        ui.end_row();
-                    }
-                });
-            });
-        }
-        self.dialog_ui(ui.ctx(), &mut commands);
-        let theme = self.settings.theme;
-        for c in commands {
-            self.apply(c);
-        }
-        if theme != self.settings.theme {
-            self.settings.theme.apply(ui.ctx());
-        }
-        if let Some(last) = self.perf.frame_ms.back_mut() {
-            *last += started.elapsed().as_secs_f64() * 1e3;
-        }
     }
 
     fn menu_ui(&mut self, ui: &mut egui::Ui, commands: &mut Vec<Command>) {
         ui.menu_button("File", |ui| {
+            if ui.add(egui::Button::new("New survey").shortcut_text("Ctrl+N")).clicked() {
+                commands.push(Command::NewSurvey);
+            }
+            if ui.add(egui::Button::new("Open survey...").shortcut_text("Ctrl+Shift+O")).clicked() {
+                commands.push(Command::ChooseOpenSurvey);
+            }
+            ui.menu_button("Open recent", |ui| {
+                if self.settings.recent_surveys.is_empty() {
+                    ui.label("None yet.");
+                }
+                for path in &self.settings.recent_surveys {
+                    if ui.button(path.display().to_string()).clicked() {
+                        commands.push(Command::OpenSurvey(path.clone()));
+                    }
+                }
+            });
+            if ui.add(egui::Button::new("Save survey").shortcut_text("Ctrl+S")).clicked() {
+                commands.push(Command::SaveSurvey);
+            }
+            if ui.add(egui::Button::new("Save survey as...").shortcut_text("Ctrl+Shift+S")).clicked() {
+                commands.push(Command::ChooseSaveSurveyAs);
+            }
+            ui.separator();
             let recording = if self.recording.is_some() { "Stop recording" } else { "Record to WAV" };
             if ui.add(egui::Button::new(recording).shortcut_text("Ctrl+R")).clicked() {
                 commands.push(Command::ToggleRecording);
@@ -689,7 +831,29 @@ impl LumiApp {
                 ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
             }
         });
+        ui.menu_button("Edit", |ui| {
+            let undo = self.doc.history.next_undo().map_or_else(|| "Undo".to_owned(), |w| format!("Undo {w}"));
+            if ui
+                .add_enabled(self.doc.history.next_undo().is_some(), egui::Button::new(undo).shortcut_text("Ctrl+Z"))
+                .clicked()
+            {
+                commands.push(Command::Undo);
+            }
+            let redo = self.doc.history.next_redo().map_or_else(|| "Redo".to_owned(), |w| format!("Redo {w}"));
+            if ui
+                .add_enabled(
+                    self.doc.history.next_redo().is_some(),
+                    egui::Button::new(redo).shortcut_text("Ctrl+Shift+Z"),
+                )
+                .clicked()
+            {
+                commands.push(Command::Redo);
+            }
+        });
         ui.menu_button("View", |ui| {
+            ui.radio_value(&mut self.settings.view, View::Live, "Live signal (F2)");
+            ui.radio_value(&mut self.settings.view, View::Survey, "Survey plan (F3)");
+            ui.separator();
             let freeze = if self.frozen.is_some() { "Resume" } else { "Freeze" };
             if ui.add(egui::Button::new(freeze).shortcut_text("Space")).clicked() {
                 commands.push(if self.frozen.is_some() { Command::Resume } else { Command::Freeze });
@@ -708,6 +872,9 @@ impl LumiApp {
             }
             ui.label(concat!("lumisurvey ", env!("CARGO_PKG_VERSION")));
         });
+        ui.separator();
+        ui.selectable_value(&mut self.settings.view, View::Live, "Live");
+        ui.selectable_value(&mut self.settings.view, View::Survey, "Survey");
     }
 
     fn shortcuts(&mut self, ctx: &egui::Context, commands: &mut Vec<Command>) {
@@ -717,6 +884,32 @@ impl LumiApp {
         let ctrl = |key| KeyboardShortcut::new(Modifiers::COMMAND, key);
         let plain = |key| KeyboardShortcut::new(Modifiers::NONE, key);
         ctx.input_mut(|i| {
+            let ctrl_shift = |key| KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, key);
+            // The shifted ones first: consume_shortcut ignores extra modifiers.
+            if i.consume_shortcut(&ctrl_shift(Key::Z)) || i.consume_shortcut(&ctrl(Key::Y)) {
+                commands.push(Command::Redo);
+            }
+            if i.consume_shortcut(&ctrl(Key::Z)) {
+                commands.push(Command::Undo);
+            }
+            if i.consume_shortcut(&ctrl_shift(Key::S)) {
+                commands.push(Command::ChooseSaveSurveyAs);
+            }
+            if i.consume_shortcut(&ctrl(Key::S)) {
+                commands.push(Command::SaveSurvey);
+            }
+            if i.consume_shortcut(&ctrl_shift(Key::O)) {
+                commands.push(Command::ChooseOpenSurvey);
+            }
+            if i.consume_shortcut(&ctrl(Key::N)) {
+                commands.push(Command::NewSurvey);
+            }
+            if i.consume_shortcut(&plain(Key::F2)) {
+                commands.push(Command::ShowView(View::Live));
+            }
+            if i.consume_shortcut(&plain(Key::F3)) {
+                commands.push(Command::ShowView(View::Survey));
+            }
             if i.consume_shortcut(&ctrl(Key::R)) {
                 commands.push(Command::ToggleRecording);
             }
@@ -741,6 +934,9 @@ impl LumiApp {
             if typing {
                 return;
             }
+            if self.settings.view == View::Survey && i.consume_shortcut(&plain(Key::Delete)) {
+                commands.push(Command::DeleteSelected);
+            }
             if i.consume_shortcut(&plain(Key::Space)) {
                 commands.push(if self.frozen.is_some() { Command::Resume } else { Command::Freeze });
             }
@@ -757,6 +953,12 @@ impl LumiApp {
 
 /// The keyboard shortcuts, as the Help menu lists them.
 pub const SHORTCUTS: &[(&str, &str)] = &[
+    ("F2 / F3", "the live signal / the survey plan"),
+    ("Ctrl+N", "new survey"),
+    ("Ctrl+Shift+O", "open a survey"),
+    ("Ctrl+S / Ctrl+Shift+S", "save the survey / save it as"),
+    ("Ctrl+Z / Ctrl+Shift+Z", "undo / redo an edit of the survey"),
+    ("Delete", "delete the selected fingerprint"),
     ("Space", "freeze the view / resume"),
     ("+ / -", "longer / shorter window"),
     ("F5", "restart the capture"),
@@ -791,10 +993,11 @@ impl eframe::App for LumiApp {
 /// The embedded default survey: `surveys/demo.ron`, built into the binary so that a fresh install opens it.
 pub const DEMO_SURVEY: &str = include_str!("../../../surveys/demo.ron");
 
-/// The labels of the demo survey's beacons (none if it does not load, which its test rules out).
-fn demo_labels() -> std::collections::BTreeMap<BeaconId, String> {
-    let survey = lumisurvey_core::survey::load_str(DEMO_SURVEY, "surveys/demo.ron");
-    survey.map(|s| s.beacons.into_iter().map(|b| (b.id, b.label)).collect()).unwrap_or_default()
+/// The embedded demo survey, with no file: "Save as" gives it one.
+fn demo_document(data_dir: PathBuf) -> Document {
+    let survey =
+        lumisurvey_core::survey::load_str(DEMO_SURVEY, "surveys/demo.ron").unwrap_or_else(|_| Survey::new("demo"));
+    Document::new(survey, None, data_dir)
 }
 
 /// `20261214-163012`: a UTC time for file names.
@@ -833,5 +1036,7 @@ pub fn run(overrides: Overrides) -> anyhow::Result<()> {
         .map_err(|e| anyhow::anyhow!("cannot open the window: {e}"))
 }
 
+#[cfg(test)]
+mod survey_tests;
 #[cfg(test)]
 mod tests;

@@ -33,6 +33,19 @@ impl SourceKind {
     }
 }
 
+/// What the middle of the window shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum View {
+    /// The live signal (or, frozen, the debugger).
+    #[default]
+    Live,
+    /// The floor plan, for surveying.
+    Survey,
+}
+
+/// How many recent surveys the File menu lists.
+pub const RECENT_SURVEYS: usize = 8;
+
 /// The simulated beacon's sliders.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -111,6 +124,17 @@ pub struct Settings {
     pub theme: Theme,
     /// Where recordings and exports go; `None` for the folder the app was started in.
     pub export_dir: Option<PathBuf>,
+    pub view: View,
+    /// The survey open last; `None` for the embedded demo.
+    pub survey_path: Option<PathBuf>,
+    /// Most recent first.
+    pub recent_surveys: Vec<PathBuf>,
+    /// How long a tag listens, seconds.
+    pub dwell_s: f64,
+    /// A walk makes a fingerprint every this many metres.
+    pub walk_step_m: f64,
+    /// The receiver's height above its floor, metres (a fingerprint's `z_m`).
+    pub receiver_height_m: f64,
 }
 
 impl Default for Settings {
@@ -130,7 +154,23 @@ impl Default for Settings {
             window_s: 0.02,
             theme: Theme::Dark,
             export_dir: None,
+            view: View::Live,
+            survey_path: None,
+            recent_surveys: Vec::new(),
+            dwell_s: 2.0,
+            walk_step_m: 0.5,
+            receiver_height_m: 0.8,
         }
+    }
+}
+
+impl Settings {
+    /// Puts `path` first in the recent surveys.
+    pub fn remember_survey(&mut self, path: &std::path::Path) {
+        self.recent_surveys.retain(|p| p != path);
+        self.recent_surveys.insert(0, path.to_owned());
+        self.recent_surveys.truncate(RECENT_SURVEYS);
+        self.survey_path = Some(path.to_owned());
     }
 }
 

@@ -15,7 +15,11 @@ fn harness(settings: Settings) -> Harness<'static, LumiApp> {
             app.logic(ui.ctx());
             app.show(ui);
         },
-        LumiApp::new(settings),
+        // A data folder of its own: no journal of the user's is offered for recovery here.
+        LumiApp::with_data_dir(
+            settings,
+            std::env::temp_dir().join(format!("lumisurvey-gui-tests-{}", std::process::id())),
+        ),
     )
 }
 
@@ -42,7 +46,7 @@ fn choosing_the_simulated_source_shows_its_id_in_the_table() {
     let app = harness.state();
     assert_eq!(app.settings.source, SourceKind::Simulated);
     let row = app.table.rows.values().next().unwrap();
-    assert!(app.labels.is_empty() || !app.labels.contains_key(&"0x2a5c".parse().unwrap()));
+    assert!(!app.labels().contains_key(&"0x2a5c".parse().unwrap()));
     assert!(row.frames_ok >= 2, "{row:?}");
     // -26 dBFS at the default 2 m (SWING_AT_1M_DBFS - 12 dB), within 1.5 dB.
     assert!((row.amplitude_dbfs() + 26.0).abs() < 1.5, "{row:?}");

@@ -48,6 +48,11 @@ pub struct Palette {
     pub clip: Color32,
     pub warning: Color32,
     pub dim: Color32,
+    /// The survey plan: fingerprints, the selected one, beacons, the spot being tagged.
+    pub fingerprint: Color32,
+    pub selected: Color32,
+    pub beacon: Color32,
+    pub tag_spot: Color32,
 }
 
 impl Palette {
@@ -68,6 +73,10 @@ impl Palette {
         clip: Color32::from_rgb(240, 50, 40),
         warning: Color32::from_rgb(250, 170, 60),
         dim: Color32::from_gray(140),
+        fingerprint: Color32::from_rgb(235, 235, 235),
+        selected: Color32::from_rgb(255, 90, 200),
+        beacon: Color32::from_rgb(255, 210, 60),
+        tag_spot: Color32::from_rgb(80, 230, 230),
     };
 
     const LIGHT: Self = Self {
@@ -83,5 +92,21 @@ impl Palette {
         clip: Color32::from_rgb(210, 30, 20),
         warning: Color32::from_rgb(190, 100, 0),
         dim: Color32::from_gray(110),
+        fingerprint: Color32::from_rgb(30, 30, 30),
+        selected: Color32::from_rgb(200, 0, 140),
+        beacon: Color32::from_rgb(200, 120, 0),
+        tag_spot: Color32::from_rgb(0, 140, 140),
     };
+}
+
+/// The heatmap's colour for `t` in 0 (weak) to 1 (strong): a viridis-like ramp, readable on a plan in both
+/// themes and by the colour-blind.
+pub fn heat(t: f32) -> Color32 {
+    const STOPS: [(u8, u8, u8); 5] = [(68, 1, 84), (59, 82, 139), (33, 145, 140), (94, 201, 98), (253, 231, 37)];
+    let t = t.clamp(0.0, 1.0) * (STOPS.len() - 1) as f32;
+    let i = (t.floor() as usize).min(STOPS.len() - 2);
+    let f = t - i as f32;
+    let mix = |a: u8, b: u8| (f32::from(a) + (f32::from(b) - f32::from(a)) * f).round() as u8;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    Color32::from_rgb(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
 }

@@ -6,7 +6,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{Fingerprint, Floor, Survey, SurveyBeacon};
+use super::{Fingerprint, Floor, Receiver, Survey, SurveyBeacon};
 
 /// One item of a survey at an index, before and after.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -14,6 +14,7 @@ pub enum Change {
     Fingerprint { index: usize, before: Option<Fingerprint>, after: Option<Fingerprint> },
     Beacon { index: usize, before: Option<SurveyBeacon>, after: Option<SurveyBeacon> },
     Floor { index: usize, before: Option<Floor>, after: Option<Floor> },
+    Receiver { index: usize, before: Option<Receiver>, after: Option<Receiver> },
 }
 
 /// What one user action did, named for the undo menu.
@@ -87,6 +88,7 @@ impl Edit {
                 }
                 Change::Beacon { index, before, after } => Change::Beacon { index, before: after, after: before },
                 Change::Floor { index, before, after } => Change::Floor { index, before: after, after: before },
+                Change::Receiver { index, before, after } => Change::Receiver { index, before: after, after: before },
             })
             .collect();
         Self { what: self.what.clone(), changes }
@@ -106,6 +108,9 @@ impl Edit {
                 }
                 Change::Floor { index, before, after } => {
                     apply_one(&mut trial.floors, *index, before.as_ref(), after.as_ref())
+                }
+                Change::Receiver { index, before, after } => {
+                    apply_one(&mut trial.receivers, *index, before.as_ref(), after.as_ref())
                 }
             };
             fits.map_err(|why| EditError { what: self.what.clone(), why })?;
@@ -141,12 +146,12 @@ pub struct History {
 }
 
 impl History {
-    /// Applies `edit` and records it; the redo list is cleared.
-    pub fn apply(&mut self, survey: &mut Survey, edit: Edit) -> Result<(), EditError> {
+    /// Applies `edit` and records it (the redo list is cleared); returns it as recorded.
+    pub fn apply(&mut self, survey: &mut Survey, edit: Edit) -> Result<&Edit, EditError> {
         edit.apply(survey)?;
-        self.done.push(edit);
         self.undone.clear();
-        Ok(())
+        self.done.push(edit);
+        Ok(&self.done[self.done.len() - 1])
     }
 
     /// Undoes the last edit; returns the edit that was applied to do so (its inverse), for the journal.

@@ -1,0 +1,251 @@
+//! The open survey: the survey itself, where it is saved, its undo history and its journal.
+//!
+//! Every edit goes through [`Document::apply`]: the journal (beside the file, or in the data folder for a
+//! survey with no file yet) gets the edit synced to disk before it counts, so a crash loses nothing accepted.
+//! Saving is core's atomic save; after it the journal is removed. On opening, a journal left behind is
+//! offered for recovery ([`pending_recovery`]).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context as _;
+use lumisurvey_core::survey::journal::{self, Base, Journal, Recovered};
+use lumisurvey_core::survey::{self, Edit, History, Survey};
+
+/// The plan of the embedded demo survey, for when it is opened from the binary rather than from a file.
+const DEMO_PLAN_PATH: &str = "../assets/demo_floor.png";
+const DEMO_PLAN_PNG: &[u8] = include_bytes!("../../../assets/demo_floor.png");
+
+#[derive(Debug)]
+pub struct Document {
+    pub survey: Survey,
+    /// Where it is saved; `None` until the first "Save as" (the embedded demo, a new survey).
+    pub path: Option<PathBuf>,
+    pub history: History,
+    journal: Option<Journal>,
+    data_dir: PathBuf,
+    /// Changed since the last save.
+    pub dirty: bool,
+    /// Grows with every change, for caches of what is drawn from the survey.
+    pub generation: u64,
+}
+
+/// The folder for what belongs to no survey file (the journal of an unsaved survey): `$LUMISURVEY_DATA_DIR`,
+/// else `$XDG_DATA_HOME/lumisurvey`, else `~/.local/share/lumisurvey`.
+pub fn default_data_dir() -> PathBuf {
+    if let Some(dir) = std::env::var_os("LUMISURVEY_DATA_DIR") {
+        return dir.into();
+    }
+    let base = std::env::var_os("XDG_DATA_HOME")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".local").join("share")));
+    base.unwrap_or_else(std::env::temp_dir).join("lumisurvey")
+}
+
+/// Where the journal of the survey at `path` (or of an unsaved one) goes.
+pub fn journal_location(path: Option<&Path>, data_dir: &Path) -> PathBuf {
+    match path {
+        Some(p) => journal::journal_path(p),
+        None => data_dir.join("untitled.ron.journal"),
+    }
+}
+
+/// A journal left by a session that did not save: where it is and what it holds (at least one edit).
+pub fn pending_recovery(path: Option<&Path>, data_dir: &Path) -> Option<(PathBuf, anyhow::Result<Recovered>)> {
+    let at = journal_location(path, data_dir);
+    if !at.exists() {
+        return None;
+    }
+    match journal::read(&at) {
+        Ok(r) if r.edits.is_empty() => {
+            let _ = std::fs::remove_file(&at);
+            None
+        }
+        Ok(r) => Some((at, Ok(r))),
+        Err(e) => Some((at, Err(e.into()))),
+    }
+}
+
+impl Document {
+    pub fn new(survey: Survey, path: Option<PathBuf>, data_dir: PathBuf) -> Self {
+        Self { survey, path, history: History::default(), journal: None, data_dir, dirty: false, generation: 0 }
+    }
+
+    /// The survey at `path`.
+    pub fn open(path: &Path, data_dir: PathBuf) -> anyhow::Result<Self> {
+        let survey = survey::load(path)?;
+        Ok(Self::new(survey, Some(path.to_owned()), data_dir))
+    }
+
+    /// The survey a journal rebuilds (for a file base, onto the file at `path` as it is now), with its edits
+    /// in the undo history and the journal rewritten without a torn tail. Returns how many edits applied.
+    pub fn recover(recovered: &Recovered, path: Option<&Path>, data_dir: PathBuf) -> anyhow::Result<(Self, usize)> {
+        let file = match (&recovered.base, path) {
+            (Base::File { .. }, Some(p)) => Some(survey::load(p)?),
+            (Base::File { path: base, .. }, None) => anyhow::bail!("the journal belongs to a survey file: {base}"),
+            (Base::Untitled(_), _) => None,
+        };
+        let mut doc = Self::new(Survey::new(""), path.map(Path::to_owned), data_dir);
+        let start = match &recovered.base {
+            Base::Untitled(s) => s.clone(),
+            Base::File { .. } => file.context("the survey file is gone")?,
+        };
+        doc.survey = start;
+        let mut applied = 0;
+        for edit in &recovered.edits {
+            if doc.history.apply(&mut doc.survey, edit.clone()).is_err() {
+                break;
+            }
+            applied += 1;
+        }
+        let at = journal_location(doc.path.as_deref(), &doc.data_dir);
+        let mut fresh = Journal::create(&at, &recovered.base)?;
+        for edit in &recovered.edits[..applied] {
+            fresh.append(edit)?;
+        }
+        doc.journal = Some(fresh);
+        doc.dirty = applied > 0;
+        doc.generation = 1;
+        Ok((doc, applied))
+    }
+
+    /// The name for the title bar: the file's, or the survey's with "(not saved)".
+    pub fn title(&self) -> String {
+        let name = match &self.path {
+            Some(p) => p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned()),
+            None => format!("{} (no file)", self.survey.name),
+        };
+        if self.dirty { format!("{name} *") } else { name }
+    }
+
+    fn journal(&mut self) -> anyhow::Result<&mut Journal> {
+        if self.journal.is_none() {
+            let at = journal_location(self.path.as_deref(), &self.data_dir);
+            if let Some(dir) = at.parent() {
+                std::fs::create_dir_all(dir).with_context(|| format!("cannot make the folder {}", dir.display()))?;
+            }
+            let base = match &self.path {
+                Some(p) => Base::File { path: p.display().to_string(), modified: self.survey.modified.clone() },
+                None => Base::Untitled(self.survey.clone()),
+            };
+            self.journal = Some(Journal::create(&at, &base)?);
+        }
+        self.journal.as_mut().context("no journal")
+    }
+
+    fn changed(&mut self, applied: &Edit) -> anyhow::Result<()> {
+        self.dirty = true;
+        self.generation += 1;
+        self.journal()?.append(applied).context("the edit is made but not journaled: save soon")
+    }
+
+    /// Applies `edit`, journaled before it returns.
+    pub fn apply(&mut self, edit: Edit) -> anyhow::Result<()> {
+        // The journal's base is the survey before its first edit.
+        let journal_ready = self.journal().map(|_| ());
+        let applied = self.history.apply(&mut self.survey, edit)?.clone();
+        journal_ready?;
+        self.changed(&applied)
+    }
+
+    pub fn undo(&mut self) -> anyhow::Result<()> {
+        let _ = self.journal()?;
+        match self.history.undo(&mut self.survey) {
+            Some(Ok(inverse)) => self.changed(&inverse),
+            Some(Err(e)) => Err(e.into()),
+            None => Ok(()),
+        }
+    }
+
+    pub fn redo(&mut self) -> anyhow::Result<()> {
+        let _ = self.journal()?;
+        match self.history.redo(&mut self.survey) {
+            Some(Ok(edit)) => self.changed(&edit),
+            Some(Err(e)) => Err(e.into()),
+            None => Ok(()),
+        }
+    }
+
+    /// Saves at `path` (atomically, the old file kept as `.bak`), plan paths made relative to its folder;
+    /// then the journal is removed.
+    pub fn save(&mut self, path: &Path) -> anyhow::Result<()> {
+        let mut out = self.survey.clone();
+        out.modified = survey::utc_rfc3339(std::time::SystemTime::now());
+        for floor in &mut out.floors {
+            if let Some(plan) = &floor.plan {
+                if let Some(absolute) = self.plan_file(plan) {
+                    floor.plan = Some(relative_to(&absolute, path.parent().unwrap_or(Path::new("."))));
+                }
+            }
+        }
+        survey::save(path, &out)?;
+        let old_journal = self.journal.take().map(|j| j.path().to_owned());
+        self.survey = out;
+        self.path = Some(path.to_owned());
+        self.dirty = false;
+        self.generation += 1;
+        if let Some(old) = old_journal {
+            let _ = std::fs::remove_file(old);
+        }
+        Ok(())
+    }
+
+    /// Forgets the unsaved work: the journal is removed (when the user chose not to save).
+    pub fn discard_journal(&mut self) {
+        if let Some(j) = self.journal.take() {
+            let _ = std::fs::remove_file(j.path());
+        }
+    }
+
+    /// The file a plan path names: relative to the survey's folder, or absolute. `None` for the embedded
+    /// demo's plan, which has no file.
+    pub fn plan_file(&self, plan: &str) -> Option<PathBuf> {
+        let p = Path::new(plan);
+        if p.is_absolute() {
+            return Some(p.to_owned());
+        }
+        let dir = self.path.as_ref()?.parent()?;
+        Some(dir.join(p))
+    }
+
+    /// The bytes of a floor's plan image.
+    pub fn plan_bytes(&self, plan: &str) -> anyhow::Result<Vec<u8>> {
+        match self.plan_file(plan) {
+            Some(file) => {
+                std::fs::read(&file).with_context(|| format!("cannot read the floor plan {}", file.display()))
+            }
+            None if plan == DEMO_PLAN_PATH => Ok(DEMO_PLAN_PNG.to_vec()),
+            None => anyhow::bail!("the plan {plan} is relative to a survey file: save the survey first"),
+        }
+    }
+}
+
+/// `target` relative to `dir` when they share a root (`../assets/plan.png`), else `target` whole.
+pub fn relative_to(target: &Path, dir: &Path) -> String {
+    let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_owned());
+    let (target_abs, dir_abs) = (absolute(target), absolute(dir));
+    let t: Vec<_> = target_abs.components().collect();
+    let d: Vec<_> = dir_abs.components().collect();
+    let common = t.iter().zip(&d).take_while(|(a, b)| a == b).count();
+    if common == 0 {
+        return target.display().to_string();
+    }
+    let mut out = PathBuf::new();
+    for _ in common..d.len() {
+        out.push("..");
+    }
+    for c in &t[common..] {
+        out.push(c);
+    }
+    out.to_string_lossy().replace('\\', "/")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plan_paths_are_written_relative_to_the_survey() {
+        assert_eq!(relative_to(Path::new("/a/assets/p.png"), Path::new("/a/surveys")), "../assets/p.png");
+        assert_eq!(relative_to(Path::new("/a/s/p.png"), Path::new("/a/s")), "p.png");
+    }
+}

@@ -1,0 +1,260 @@
+//! Surveying driven as a user would, through `egui_kittest`, with the simulated beacon playing in real time:
+//! tag spots picked on the plan or typed, accept, undo, calibrate, save and reopen; and a process killed
+//! after accepting a fingerprint, whose journal the next start recovers.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use egui::accesskit::Role;
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use lumisurvey_core::frame::BeaconId;
+
+use super::{Command, LumiApp, Settings, SourceKind, View};
+
+const LAMP_5: BeaconId = BeaconId::Manchester(0x0105);
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("lumisurvey-gui-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn survey_settings() -> Settings {
+    let mut settings =
+        Settings { source: SourceKind::Simulated, view: View::Survey, dwell_s: 1.0, ..Settings::default() };
+    settings.sim.ids = "0x0105".into();
+    settings
+}
+
+fn harness(settings: Settings, data_dir: &Path) -> Harness<'static, LumiApp> {
+    Harness::builder().with_size(egui::vec2(1280.0, 800.0)).build_ui_state(
+        |ui, app: &mut LumiApp| {
+            app.logic(ui.ctx());
+            app.show(ui);
+        },
+        LumiApp::with_data_dir(settings, data_dir.to_owned()),
+    )
+}
+
+fn run_until(harness: &mut Harness<'_, LumiApp>, limit: Duration, done: impl Fn(&LumiApp) -> bool) {
+    let start = Instant::now();
+    while !done(harness.state()) {
+        assert!(start.elapsed() < limit, "not done after {limit:?}; notice {:?}", harness.state().notice);
+        harness.step();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Starts the simulated beacon and waits for its first frames.
+fn start_listening(harness: &mut Harness<'_, LumiApp>) {
+    harness.state_mut().apply(Command::Start);
+    run_until(harness, Duration::from_secs(20), |app| app.table.rows.contains_key(&LAMP_5));
+}
+
+/// A click on the plan at floor point `at_m`, through the plot's own transform.
+fn click_plan(harness: &mut Harness<'_, LumiApp>, at_m: (f64, f64)) {
+    let transform = harness.state().plan.transform.expect("the plan was drawn");
+    let pos = transform.position_from_point(&egui_plot::PlotPoint::new(at_m.0, at_m.1));
+    harness.hover_at(pos);
+    harness.run_steps(1);
+    harness.drag_at(pos);
+    harness.run_steps(1);
+    harness.drop_at(pos);
+    harness.run_steps(2);
+}
+
+/// Types the spot, tags it for the dwell and accepts the fingerprint.
+fn tag_typed_spot(harness: &mut Harness<'_, LumiApp>, at_m: (f64, f64)) {
+    harness.get_by_role_and_label(Role::SpinButton, "Spot x").set_value_accesskit(at_m.0);
+    harness.run_steps(2);
+    harness.get_by_role_and_label(Role::SpinButton, "Spot y").set_value_accesskit(at_m.1);
+    harness.run_steps(2);
+    tag_and_accept(harness);
+}
+
+fn tag_and_accept(harness: &mut Harness<'_, LumiApp>) {
+    let before = harness.state().doc.survey.fingerprints.len();
+    harness.get_by_role_and_label(Role::Button, "Tag here").click();
+    harness.run_steps(2);
+    assert!(harness.state().tagging.is_some(), "tagging started");
+    run_until(harness, Duration::from_secs(20), |app| {
+        app.tagging.as_ref().is_some_and(super::tagging::Tagging::is_done)
+    });
+    harness.run_steps(2);
+    harness.get_by_label_contains("Accept (1)").click();
+    harness.run_steps(2);
+    assert_eq!(harness.state().doc.survey.fingerprints.len(), before + 1);
+}
+
+#[test]
+fn two_tagged_spots_are_saved_and_reopen_with_their_beacons_and_strengths() {
+    let dir = scratch("tag-save");
+    let mut h = harness(survey_settings(), &dir);
+    h.run_steps(3);
+    start_listening(&mut h);
+    let demo = h.state().doc.survey.fingerprints.len();
+
+    // The first spot picked on the plan, the beacon 2 m away.
+    h.get_by_role_and_label(Role::Button, "Pick on plan").click();
+    h.run_steps(2);
+    click_plan(&mut h, (2.0, 3.0));
+    let spot = h.state().tag_spot.expect("the click set the spot");
+    assert!((spot.0 - 2.0).abs() < 0.05 && (spot.1 - 3.0).abs() < 0.05, "{spot:?}");
+    tag_and_accept(&mut h);
+
+    // The second spot typed, the beacon moved to 4 m: 12 dB weaker (the light, and so the photocurrent,
+    // falls as 1 / d^2).
+    h.state_mut().settings.sim.distance_m = 4.0;
+    h.state_mut().apply(Command::UpdateSimulation);
+    tag_typed_spot(&mut h, (6.5, 5.0));
+    assert!(h.state().doc.dirty);
+
+    let path = dir.join("day 1.ron");
+    h.state_mut().apply(Command::SaveSurveyAs(path.clone()));
+    h.run_steps(2);
+    assert!(!h.state().doc.dirty, "{:?}", h.state().notice);
+    assert!(!dir.join("untitled.ron.journal").exists(), "a save removes the journal");
+    drop(h);
+
+    let reopened = harness(Settings { survey_path: Some(path.clone()), ..survey_settings() }, &dir);
+    let app = reopened.state();
+    assert!(app.recovery.is_none());
+    let fps = &app.doc.survey.fingerprints;
+    assert_eq!(fps.len(), demo + 2);
+    let expected = [((2.0, 3.0), -26.0), ((6.5, 5.0), -38.0)];
+    for (f, ((x, y), dbfs)) in fps[demo..].iter().zip(expected) {
+        assert!((f.x_m - x).abs() < 0.05 && (f.y_m - y).abs() < 0.05, "{f:?}");
+        assert_eq!(f.heard.len(), 1, "only lamp 5 plays: {f:?}");
+        let heard = &f.heard[0];
+        assert_eq!(heard.id, LAMP_5);
+        // Within 1.5 dB of the simulated level; a 1 s dwell holds about 74 frames of 13.5 ms.
+        assert!((heard.mean_dbfs - dbfs).abs() < 1.5, "{heard:?}");
+        assert!(heard.frames_ok >= 50 && heard.frames_bad == 0, "{heard:?}");
+        assert_eq!(f.receiver, "simulated");
+        assert!((f.dwell_s - 1.0).abs() < 1e-9 && (f.z_m - 0.8).abs() < 1e-9);
+    }
+    assert!(app.doc.survey.receivers.iter().any(|r| r.name == "simulated"));
+}
+
+#[test]
+fn undo_removes_the_last_fingerprint_and_redo_brings_it_back() {
+    let dir = scratch("undo");
+    let mut h = harness(survey_settings(), &dir);
+    h.run_steps(3);
+    start_listening(&mut h);
+    let demo = h.state().doc.survey.fingerprints.len();
+    tag_typed_spot(&mut h, (3.0, 3.0));
+    tag_typed_spot(&mut h, (4.0, 3.0));
+    assert_eq!(h.state().doc.survey.fingerprints.len(), demo + 2);
+
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run_steps(2);
+    let fps = &h.state().doc.survey.fingerprints;
+    assert_eq!(fps.len(), demo + 1);
+    assert!((fps[demo].x_m - 3.0).abs() < 1e-9, "the last one went");
+
+    h.key_press_modifiers(egui::Modifiers::COMMAND | egui::Modifiers::SHIFT, egui::Key::Z);
+    h.run_steps(2);
+    assert_eq!(h.state().doc.survey.fingerprints.len(), demo + 2);
+
+    // Select the new fingerprint by clicking it, delete it with the Delete key, undo brings it back.
+    click_plan(&mut h, (4.0, 3.0));
+    assert_eq!(h.state().plan.selected, Some(demo + 1));
+    h.key_press(egui::Key::Delete);
+    h.run_steps(2);
+    assert_eq!(h.state().doc.survey.fingerprints.len(), demo + 1);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run_steps(2);
+    assert_eq!(h.state().doc.survey.fingerprints.len(), demo + 2);
+}
+
+#[test]
+fn calibrating_the_scale_gives_the_typed_distance_back() {
+    let dir = scratch("calibrate");
+    let mut h = harness(Settings { view: View::Survey, ..Settings::default() }, &dir);
+    h.run_steps(3);
+    h.get_by_role_and_label(Role::Button, "Calibrate scale").click();
+    h.run_steps(2);
+    let (a, b): ((f64, f64), (f64, f64)) = ((1.0, 1.0), (7.0, 5.0));
+    click_plan(&mut h, a);
+    click_plan(&mut h, b);
+    let c = h.state().plan.calibration.clone();
+    let (a_px, b_px) = (c.a_px.expect("A picked"), c.b_px.expect("B picked"));
+    h.get_by_role_and_label(Role::SpinButton, "A to B is").set_value_accesskit(12.5);
+    h.run_steps(2);
+    h.get_by_role_and_label(Role::Button, "Apply").click();
+    h.run_steps(2);
+
+    let floor = &h.state().doc.survey.floors[0];
+    let t = floor.plan_from_floor;
+    let (pa, pb) = (t.floor_from_plan(a_px.0, a_px.1), t.floor_from_plan(b_px.0, b_px.1));
+    let measured = (pb.0 - pa.0).hypot(pb.1 - pa.1);
+    assert!((measured - 12.5).abs() < 1e-6, "A to B now measures {measured} m");
+    // Under the old scale (50 px/m) the clicks were 7.2 m apart: the scale grew by 12.5 / 7.2.
+    let old: f64 = (b.0 - a.0).hypot(b.1 - a.1);
+    assert!((t.scale_px_per_m - 50.0 * old / 12.5).abs() < 0.5, "scale {}", t.scale_px_per_m);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run_steps(2);
+    assert_eq!(h.state().doc.survey.floors[0].plan_from_floor.scale_px_per_m, 50.0);
+}
+
+/// Set by the kill test for the child process it starts (this test binary again, running only
+/// [`child_accepts_a_fingerprint_and_waits_to_be_killed`]).
+const CHILD_DIR_VAR: &str = "LUMISURVEY_TEST_CHILD_DIR";
+
+#[test]
+#[ignore = "the kill test's child process: run by a_killed_app_recovers_its_accepted_fingerprint"]
+fn child_accepts_a_fingerprint_and_waits_to_be_killed() {
+    let Some(dir) = std::env::var_os(CHILD_DIR_VAR).map(PathBuf::from) else { return };
+    let mut h = harness(survey_settings(), &dir);
+    h.run_steps(3);
+    start_listening(&mut h);
+    tag_typed_spot(&mut h, (2.5, 4.5));
+    std::fs::write(dir.join("accepted"), "").unwrap();
+    loop {
+        h.step();
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+#[test]
+fn a_killed_app_recovers_its_accepted_fingerprint() {
+    let dir = scratch("kill");
+    let mut child = std::process::Command::new(std::env::current_exe().unwrap())
+        .args(["--exact", "gui::survey_tests::child_accepts_a_fingerprint_and_waits_to_be_killed", "--ignored"])
+        .env(CHILD_DIR_VAR, &dir)
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while !dir.join("accepted").exists() {
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("the child ended before accepting: {status}");
+        }
+        assert!(start.elapsed() < Duration::from_secs(90), "the child did not accept a fingerprint");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    child.kill().unwrap(); // SIGKILL: no chance to save
+    child.wait().unwrap();
+
+    let mut h = harness(survey_settings(), &dir);
+    h.run_steps(3);
+    assert!(h.state().recovery.is_some(), "the next start offers the journal");
+    let demo = h.state().doc.survey.fingerprints.len();
+    h.get_by_role_and_label(Role::Button, "Recover").click();
+    h.run_steps(2);
+    let app = h.state();
+    assert!(app.recovery.is_none());
+    assert_eq!(app.doc.survey.fingerprints.len(), demo + 1);
+    let f = app.doc.survey.fingerprints.last().unwrap();
+    assert!((f.x_m - 2.5).abs() < 1e-9 && (f.y_m - 4.5).abs() < 1e-9);
+    assert_eq!(f.heard[0].id, LAMP_5);
+    assert!(f.heard[0].frames_ok >= 50, "{f:?}");
+    assert!(app.doc.dirty, "recovered work is unsaved until saved");
+    // Undo reaches back across the crash.
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run_steps(2);
+    assert_eq!(h.state().doc.survey.fingerprints.len(), demo);
+}
