@@ -258,3 +258,115 @@ fn a_killed_app_recovers_its_accepted_fingerprint() {
     h.run_steps(2);
     assert_eq!(h.state().doc.survey.fingerprints.len(), demo);
 }
+
+#[test]
+fn a_walk_spreads_its_fingerprints_between_start_and_end() {
+    let dir = scratch("walk");
+    let mut h = harness(survey_settings(), &dir);
+    h.run_steps(3);
+    start_listening(&mut h);
+    let demo = h.state().doc.survey.fingerprints.len();
+    h.get_by_role_and_label(Role::SpinButton, "Spot x").set_value_accesskit(1.0);
+    h.get_by_role_and_label(Role::SpinButton, "Spot y").set_value_accesskit(1.0);
+    h.run_steps(2);
+    h.get_by_role_and_label(Role::Button, "Start walk here").click();
+    h.run_steps(2);
+    let start_s = h.state().tagging.as_ref().expect("walking").start_s;
+    // Walk 4 m in 2 s of samples, then end at the typed spot.
+    run_until(&mut h, Duration::from_secs(20), |app| app.live.end_s() > start_s + 2.0);
+    h.get_by_role_and_label(Role::SpinButton, "Spot x").set_value_accesskit(5.0);
+    h.run_steps(2);
+    h.get_by_role_and_label(Role::Button, "End walk at the spot").click();
+    h.run_steps(2);
+    // A fingerprint every 0.5 m: 8 of them, at 1.25, 1.75, ... 4.75 m.
+    h.get_by_label_contains("Accept (8)").click();
+    h.run_steps(2);
+    let fps = &h.state().doc.survey.fingerprints[demo..];
+    assert_eq!(fps.len(), 8);
+    for (i, f) in fps.iter().enumerate() {
+        let x = 1.25 + 0.5 * i as f64;
+        assert!((f.x_m - x).abs() < 1e-9 && (f.y_m - 1.0).abs() < 1e-9, "{f:?}");
+        assert_eq!(f.heard[0].id, LAMP_5);
+        // About 0.25 s each: 18 frames of 13.5 ms, give or take the walk's ends.
+        assert!(f.heard[0].frames_ok >= 10, "{f:?}");
+    }
+    // One undo takes the whole walk back.
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run_steps(2);
+    assert_eq!(h.state().doc.survey.fingerprints.len(), demo);
+}
+
+#[test]
+fn unsaved_changes_are_asked_about_before_a_new_survey() {
+    let dir = scratch("unsaved");
+    let mut h = harness(Settings { view: View::Survey, ..Settings::default() }, &dir);
+    h.run_steps(3);
+    h.state_mut().apply(Command::DeleteSelected); // nothing selected: no change
+    h.state_mut().plan.selected = Some(0);
+    h.state_mut().apply(Command::DeleteSelected);
+    h.run_steps(2);
+    assert!(h.state().doc.dirty);
+    let left = h.state().doc.survey.fingerprints.len();
+
+    h.get_by_role_and_label(Role::Button, "New").click();
+    // A new window is laid out unseen on its first frame.
+    h.run_steps(4);
+    assert_eq!(h.state().unsaved_prompt, Some(super::Then::New));
+    h.get_by_role_and_label(Role::Button, "Don't save");
+    h.get_by_role_and_label(Role::Button, "Cancel").click();
+    h.run_steps(2);
+    assert_eq!(h.state().doc.survey.fingerprints.len(), left, "Cancel keeps the survey");
+
+    h.get_by_role_and_label(Role::Button, "New").click();
+    h.run_steps(4);
+    h.get_by_role_and_label(Role::Button, "Don't save").click();
+    h.run_steps(2);
+    let app = h.state();
+    assert!(app.doc.survey.fingerprints.is_empty() && !app.doc.dirty);
+    assert!(!dir.join("untitled.ron.journal").exists(), "the discarded work's journal is gone");
+}
+
+#[test]
+fn a_floor_is_added_from_a_plan_and_a_broken_image_is_a_message() {
+    let dir = scratch("floor");
+    let png = dir.join("level 2.png");
+    let image = image::RgbaImage::from_pixel(400, 300, image::Rgba([200, 220, 240, 255]));
+    image.save(&png).unwrap();
+    let broken = dir.join("broken.png");
+    std::fs::write(&broken, b"\x89PNG\r\n\x1a\n not really").unwrap();
+
+    let mut h = harness(Settings { view: View::Survey, ..Settings::default() }, &dir);
+    h.run_steps(3);
+    h.state_mut().apply(Command::AddFloor(broken));
+    h.run_steps(2);
+    let app = h.state();
+    assert_eq!(app.doc.survey.floors.len(), 1);
+    let (message, is_error) = app.notice.clone().expect("a message");
+    assert!(is_error && message.contains("PNG"), "{message}");
+
+    h.state_mut().apply(Command::AddFloor(png));
+    h.run_steps(3);
+    let app = h.state();
+    assert_eq!(app.doc.survey.floors.len(), 2);
+    let floor = &app.doc.survey.floors[1];
+    assert_eq!((floor.name.as_str(), floor.plan_size_px), ("level 2", Some((400, 300))));
+    assert_eq!(app.plan.floor, floor.id, "the new floor is shown");
+    assert!(app.plan.plan_error(floor).is_none());
+}
+
+#[test]
+fn closing_the_window_with_unsaved_changes_asks_first() {
+    let dir = scratch("quit");
+    let mut h = harness(Settings { view: View::Survey, ..Settings::default() }, &dir);
+    h.run_steps(3);
+    h.state_mut().plan.selected = Some(0);
+    h.state_mut().apply(Command::DeleteSelected);
+    h.input_mut().viewports.entry(egui::ViewportId::ROOT).or_default().events.push(egui::ViewportEvent::Close);
+    h.run_steps(4);
+    assert_eq!(h.state().unsaved_prompt, Some(super::Then::Quit));
+    h.get_by_role_and_label(Role::Button, "Cancel").click();
+    h.run_steps(2);
+    let app = h.state();
+    assert!(app.unsaved_prompt.is_none() && app.doc.dirty, "Cancel stays, the work kept");
+    assert!(dir.join("untitled.ron.journal").exists(), "and journaled");
+}
