@@ -38,7 +38,7 @@ sweep: deps
 demo: deps
 	$(CARGO) test -p lumisurvey-tests --test demo -- --ignored write_the_demo
 
-# The README's screenshots: the window under Xvfb, live and frozen, into docs/.
+# The README's screenshots: the window under Xvfb, live, frozen and surveying, into docs/.
 screenshots: deps
 	$(CARGO) build -p lumisurvey
 	LUMISURVEY_UPDATE_DOCS=1 $(CARGO) test -p lumisurvey-tests --test window

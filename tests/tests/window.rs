@@ -1,7 +1,8 @@
 //! The window as a person sees it: `lumisurvey` started on a virtual X display (Xvfb, Mesa's software
 //! OpenGL), its screen captured with `xwd` and checked for drawn panels; then Space pressed (xdotool) to
-//! freeze the view, and the decode debugger captured. `make test` installs Xvfb, x11-apps, imagemagick and
-//! xdotool. With `LUMISURVEY_UPDATE_DOCS=1` (`make screenshots`) the pictures go to `docs/` for the README.
+//! freeze the view, and the decode debugger captured; then F3 for the survey plan with its heatmap. `make test`
+//! installs Xvfb, x11-apps, imagemagick and xdotool. With `LUMISURVEY_UPDATE_DOCS=1` (`make screenshots`) the
+//! pictures go to `docs/` for the README.
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -193,4 +194,17 @@ fn the_window_draws_its_panels_and_freezes_into_the_debugger() {
     let changed = live.rgb.iter().zip(&frozen.rgb).filter(|(a, b)| a != b).count() as f64 / live.rgb.len() as f64;
     assert!(changed > 0.05, "Space did not change the window ({:.1} % changed)", 100.0 * changed);
     assert!(frozen.ink_in(300, 420, 1270, 520) > 0.01, "no frames listed under the frozen plot");
+
+    // F3: the survey view, the demo survey's plan with its fingerprints and lamp 1's heatmap.
+    focus(&["key", "--window", &window, "space"]);
+    focus(&["key", "--window", &window, "F3"]);
+    std::thread::sleep(Duration::from_secs(2));
+    let survey = Shot::take(&display, &out.join("screenshot_survey.png"));
+    let panels = [("plan", (300, 60, 890, 690)), ("survey panel", (905, 30, 1275, 690))];
+    for (name, (x0, y0, x1, y1)) in panels {
+        let ink = survey.ink_in(x0, y0, x1, y1);
+        assert!(ink > 0.02, "the {name} looks empty ({:.1} % ink)", 100.0 * ink);
+    }
+    // The heatmap's ramp: many colours over the plan.
+    assert!(survey.colours_in(300, 60, 890, 690) > 300, "no heatmap over the plan?");
 }

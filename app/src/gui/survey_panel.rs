@@ -312,18 +312,18 @@ impl SurveyPanel {
         egui::Grid::new("survey beacons").striped(true).show(ui, |ui| {
             ui.strong("ID");
             ui.strong("label");
-            ui.strong("mode");
             ui.strong("position");
             ui.end_row();
             for (i, b) in doc.survey.beacons.iter().enumerate() {
-                let id_label = ui.label(b.id.to_string());
+                let rate = b.rate_hz.map_or_else(String::new, |r| format!(", {r:.0} Hz"));
+                let id_label = ui.label(b.id.to_string()).on_hover_text(format!("{}{rate}", b.mode));
                 let editing = self.label_edit.as_ref().is_some_and(|(j, _)| *j == i);
                 let mut text = if editing {
                     self.label_edit.as_ref().map(|e| e.1.clone()).unwrap_or_default()
                 } else {
                     b.label.clone()
                 };
-                let edit = ui.add(egui::TextEdit::singleline(&mut text).desired_width(90.0).id_salt(("label", i)));
+                let edit = ui.add(egui::TextEdit::singleline(&mut text).desired_width(110.0).id_salt(("label", i)));
                 let edit = edit.labelled_by(id_label.id);
                 if edit.changed() || (edit.has_focus() && !editing) {
                     self.label_edit = Some((i, text.clone()));
@@ -340,7 +340,6 @@ impl SurveyPanel {
                         )));
                     }
                 }
-                ui.label(b.mode.to_string());
                 let position = b
                     .position_m
                     .map_or_else(|| "not placed".to_owned(), |(x, y, z)| format!("({x:.1}, {y:.1}, {z:.1})"));
