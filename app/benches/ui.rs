@@ -1,11 +1,14 @@
 //! The window's CPU time a frame: `logic` (events, the copy of the capture's last seconds, the meter) and
 //! `ui` (layout of every panel, the waveform decimated to the plot's width), plus egui's tessellation into
-//! triangles, with a live 48 kHz simulated capture running behind it. The GPU's part is not counted.
+//! triangles, with a live 48 kHz simulated capture running behind it. The GPU's part is not counted. The
+//! survey view is measured on the demo survey and on a survey of 10,000 fingerprints, a heatmap drawn.
 
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use lumisurvey::gui::{Command, LumiApp, Settings, SourceKind};
+use lumisurvey::gui::document::Document;
+use lumisurvey::gui::{Command, LumiApp, Settings, SourceKind, View};
+use lumisurvey_core::sim::SurveyScene;
 
 fn frame(ctx: &egui::Context, app: &mut LumiApp) -> usize {
     let input = egui::RawInput {
@@ -36,9 +39,34 @@ fn ui_frame(c: &mut Criterion) {
     group.finish();
 }
 
+fn survey_frame(c: &mut Criterion) {
+    let mut group = c.benchmark_group("ui frame, survey view, live 48 kHz capture");
+    let dir = std::env::temp_dir().join("lumisurvey-bench-ui");
+    let large = SurveyScene { grid_m: (80.0f64 / 10_000.0).sqrt(), ..SurveyScene::default() }.survey();
+    for (name, survey) in [("demo, 320 fingerprints", None), ("10,000 fingerprints", Some(large))] {
+        let ctx = egui::Context::default();
+        let settings = Settings { source: SourceKind::Simulated, view: View::Survey, ..Settings::default() };
+        let mut app = LumiApp::with_data_dir(settings, dir.clone());
+        if let Some(mut survey) = survey {
+            // The demo's floor and plan, the larger survey's fingerprints.
+            survey.floors.clone_from(&app.doc.survey.floors);
+            app.doc = Document::new(survey, None, dir.clone());
+            app.plan.reset(&app.doc);
+            app.plan.heat_beacon = app.doc.survey.beacons.first().map(|b| b.id);
+        }
+        app.apply(Command::Start);
+        std::thread::sleep(Duration::from_millis(500));
+        for _ in 0..10 {
+            frame(&ctx, &mut app);
+        }
+        group.bench_function(name, |b| b.iter(|| frame(&ctx, &mut app)));
+    }
+    group.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(50).measurement_time(Duration::from_secs(5));
-    targets = ui_frame
+    targets = ui_frame, survey_frame
 }
 criterion_main!(benches);

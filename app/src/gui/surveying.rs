@@ -311,8 +311,10 @@ impl LumiApp {
             let index = self.doc.survey.receivers.len();
             edit.changes.insert(0, Change::Receiver { index, before: None, after: Some(receiver) });
         }
-        self.edit(edit);
-        self.plan.selected = Some(self.doc.survey.fingerprints.len() - 1);
+        match self.doc.apply(edit) {
+            Ok(()) => self.plan.selected = self.doc.survey.fingerprints.len().checked_sub(1),
+            Err(e) => self.fail(&e),
+        }
     }
 
     fn add_floor(&mut self, path: &Path) {
