@@ -323,7 +323,9 @@ impl SurveyPanel {
                 } else {
                     b.label.clone()
                 };
-                let edit = ui.add(egui::TextEdit::singleline(&mut text).desired_width(110.0).id_salt(("label", i)));
+                // A grid cell offers a text field only last frame's column width: size it outright.
+                let field = egui::TextEdit::singleline(&mut text).id_salt(("label", i));
+                let edit = ui.add_sized([110.0, ui.spacing().interact_size.y], field);
                 let edit = edit.labelled_by(id_label.id);
                 if edit.changed() || (edit.has_focus() && !editing) {
                     self.label_edit = Some((i, text.clone()));
