@@ -27,6 +27,8 @@ pub struct Document {
     pub dirty: bool,
     /// Grows with every change, for caches of what is drawn from the survey.
     pub generation: u64,
+    /// The journal failed: the next one starts from the survey as it is, whole, not from its file.
+    rebase: bool,
 }
 
 /// The folder for what belongs to no survey file (the journal of an unsaved survey): `$LUMISURVEY_DATA_DIR`,
@@ -67,7 +69,16 @@ pub fn pending_recovery(path: Option<&Path>, data_dir: &Path) -> Option<(PathBuf
 
 impl Document {
     pub fn new(survey: Survey, path: Option<PathBuf>, data_dir: PathBuf) -> Self {
-        Self { survey, path, history: History::default(), journal: None, data_dir, dirty: false, generation: 0 }
+        Self {
+            survey,
+            path,
+            history: History::default(),
+            journal: None,
+            data_dir,
+            dirty: false,
+            generation: 0,
+            rebase: false,
+        }
     }
 
     /// The survey at `path`.
@@ -80,7 +91,18 @@ impl Document {
     /// in the undo history and the journal rewritten without a torn tail. Returns how many edits applied.
     pub fn recover(recovered: &Recovered, path: Option<&Path>, data_dir: PathBuf) -> anyhow::Result<(Self, usize)> {
         let file = match (&recovered.base, path) {
-            (Base::File { .. }, Some(p)) => Some(survey::load(p)?),
+            (Base::File { modified, .. }, Some(p)) => {
+                let file = survey::load(p)?;
+                // Saved since the journal began (and its removal failed): its edits are in the file already.
+                if &file.modified != modified {
+                    anyhow::bail!(
+                        "the survey was saved at {} after this journal began at {modified}: its edits are likely in the file; the journal is left as it is: {}",
+                        file.modified,
+                        journal_location(Some(p), &data_dir).display()
+                    );
+                }
+                Some(file)
+            }
             (Base::File { path: base, .. }, None) => anyhow::bail!("the journal belongs to a survey file: {base}"),
             (Base::Untitled(_), _) => None,
         };
@@ -97,11 +119,13 @@ impl Document {
             }
             applied += 1;
         }
+        // Rewritten beside it and renamed over it: a failure half-way leaves the old journal whole.
         let at = journal_location(doc.path.as_deref(), &doc.data_dir);
-        let mut fresh = Journal::create(&at, &recovered.base)?;
+        let mut fresh = Journal::create(&at.with_extension("journal.tmp"), &recovered.base)?;
         for edit in &recovered.edits[..applied] {
             fresh.append(edit)?;
         }
+        fresh.persist_as(&at)?;
         doc.journal = Some(fresh);
         doc.dirty = applied > 0;
         doc.generation = 1;
@@ -124,42 +148,67 @@ impl Document {
                 std::fs::create_dir_all(dir).with_context(|| format!("cannot make the folder {}", dir.display()))?;
             }
             let base = match &self.path {
-                Some(p) => Base::File { path: p.display().to_string(), modified: self.survey.modified.clone() },
-                None => Base::Untitled(self.survey.clone()),
+                Some(p) if !self.rebase => {
+                    Base::File { path: p.display().to_string(), modified: self.survey.modified.clone() }
+                }
+                _ => Base::Untitled(self.survey.clone()),
             };
+            // A journal this document did not write (a crash's, not recovered) is kept aside, not overwritten.
+            if at.exists() {
+                let aside = at.with_extension("journal.old");
+                std::fs::rename(&at, &aside)
+                    .with_context(|| format!("cannot move the old journal aside: {}", at.display()))?;
+                log::warn!("an old journal was kept as {}", aside.display());
+            }
             self.journal = Some(Journal::create(&at, &base)?);
+            self.rebase = false;
         }
         self.journal.as_mut().context("no journal")
     }
 
-    fn changed(&mut self, applied: &Edit) -> anyhow::Result<()> {
+    /// Records that `applied` was made: unsaved, and journaled (if the journal was ready for it).
+    fn changed(&mut self, applied: &Edit, journal_ready: anyhow::Result<()>) -> anyhow::Result<()> {
         self.dirty = true;
         self.generation += 1;
-        self.journal()?.append(applied).context("the edit is made but not journaled: save soon")
+        let journaled = journal_ready.and_then(|()| self.journal()?.append(applied).map_err(anyhow::Error::from));
+        if journaled.is_err() {
+            // The journal no longer matches: the next one starts from the survey as it is now.
+            self.journal = None;
+            self.rebase = true;
+        }
+        journaled.context("the edit is made but not journaled: save soon")
     }
 
-    /// Applies `edit`, journaled before it returns.
+    /// Applies `edit`, journaled before it returns. An edit of no changes is not made.
     pub fn apply(&mut self, edit: Edit) -> anyhow::Result<()> {
+        if edit.changes.is_empty() {
+            return Ok(());
+        }
         // The journal's base is the survey before its first edit.
         let journal_ready = self.journal().map(|_| ());
         let applied = self.history.apply(&mut self.survey, edit)?.clone();
-        journal_ready?;
-        self.changed(&applied)
+        self.changed(&applied, journal_ready)
     }
 
     pub fn undo(&mut self) -> anyhow::Result<()> {
-        let _ = self.journal()?;
+        if self.history.next_undo().is_none() {
+            return Ok(());
+        }
+        let journal_ready = self.journal().map(|_| ());
         match self.history.undo(&mut self.survey) {
-            Some(Ok(inverse)) => self.changed(&inverse),
+            Some(Ok(inverse)) => self.changed(&inverse, journal_ready),
             Some(Err(e)) => Err(e.into()),
             None => Ok(()),
         }
     }
 
     pub fn redo(&mut self) -> anyhow::Result<()> {
-        let _ = self.journal()?;
+        if self.history.next_redo().is_none() {
+            return Ok(());
+        }
+        let journal_ready = self.journal().map(|_| ());
         match self.history.redo(&mut self.survey) {
-            Some(Ok(edit)) => self.changed(&edit),
+            Some(Ok(edit)) => self.changed(&edit, journal_ready),
             Some(Err(e)) => Err(e.into()),
             None => Ok(()),
         }
@@ -169,22 +218,37 @@ impl Document {
     /// then the journal is removed.
     pub fn save(&mut self, path: &Path) -> anyhow::Result<()> {
         let mut out = self.survey.clone();
-        out.modified = survey::utc_rfc3339(std::time::SystemTime::now());
+        out.modified = modified_stamp(std::time::SystemTime::now());
+        let dir = path.parent().unwrap_or(Path::new("."));
         for floor in &mut out.floors {
-            if let Some(plan) = &floor.plan {
-                if let Some(absolute) = self.plan_file(plan) {
-                    floor.plan = Some(relative_to(&absolute, path.parent().unwrap_or(Path::new("."))));
+            let Some(plan) = &floor.plan else { continue };
+            if let Some(absolute) = self.plan_file(plan) {
+                floor.plan = Some(relative_to(&absolute, dir));
+            } else if plan == DEMO_PLAN_PATH {
+                // The embedded demo's plan has no file: it goes beside the survey.
+                let file = dir.join("demo_floor.png");
+                if !file.exists() {
+                    crate::files::write_atomically(&file, DEMO_PLAN_PNG)?;
                 }
+                floor.plan = Some("demo_floor.png".into());
             }
         }
         survey::save(path, &out)?;
+        if out.floors != self.survey.floors {
+            // Plan paths changed: the undo history's floor edits name the old ones and would no longer fit.
+            self.history = History::default();
+        }
         let old_journal = self.journal.take().map(|j| j.path().to_owned());
         self.survey = out;
         self.path = Some(path.to_owned());
         self.dirty = false;
         self.generation += 1;
         if let Some(old) = old_journal {
-            let _ = std::fs::remove_file(old);
+            if let Err(e) = std::fs::remove_file(&old) {
+                // Left behind, it would be offered for recovery; its base names the old `modified`, so the
+                // offer is refused rather than replayed twice.
+                log::warn!("cannot remove the journal ({e}): {}", old.display());
+            }
         }
         Ok(())
     }
@@ -219,6 +283,14 @@ impl Document {
     }
 }
 
+/// `2026-12-14T20:11:11.123Z`: a save's `modified`, to the millisecond, so that a journal begun on the file
+/// before a save never matches the file after it.
+fn modified_stamp(now: std::time::SystemTime) -> String {
+    let seconds = survey::utc_rfc3339(now);
+    let millis = now.duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.subsec_millis());
+    format!("{}.{millis:03}Z", seconds.trim_end_matches('Z'))
+}
+
 /// `target` relative to `dir` when they share a root (`../assets/plan.png`), else `target` whole.
 pub fn relative_to(target: &Path, dir: &Path) -> String {
     let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_owned());
@@ -242,6 +314,75 @@ pub fn relative_to(target: &Path, dir: &Path) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    use lumisurvey_core::frame::BeaconId;
+    use lumisurvey_core::survey::{Fingerprint, Heard};
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("lumisurvey-doc-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    fn tag(doc: &Document, x_m: f64) -> Edit {
+        let heard =
+            vec![Heard { id: BeaconId::Manchester(5), mean_dbfs: -30.0, std_db: 0.5, frames_ok: 20, frames_bad: 0 }];
+        let f = Fingerprint {
+            x_m,
+            y_m: 1.0,
+            z_m: 0.8,
+            floor: "0".into(),
+            heading_deg: None,
+            time: String::new(),
+            receiver: String::new(),
+            dwell_s: 1.0,
+            heard,
+        };
+        Edit::add_fingerprints(&doc.survey, "tag", vec![f])
+    }
+
+    #[test]
+    fn a_journal_that_cannot_be_written_still_leaves_the_work_unsaved_and_the_next_one_whole() {
+        let dir = scratch("broken-journal");
+        // The data folder is a file: no journal can be made in it.
+        let blocked = dir.join("data");
+        std::fs::write(&blocked, "").unwrap();
+        let mut doc = Document::new(Survey::new("s"), None, blocked.clone());
+        let first = tag(&doc, 1.0);
+        let error = doc.apply(first).unwrap_err();
+        assert!(format!("{error:#}").contains("not journaled"), "{error:#}");
+        assert!(doc.dirty, "quitting must still ask");
+        // The folder is back: the next journal starts from the survey as it is, the first tag included.
+        std::fs::remove_file(&blocked).unwrap();
+        let second = tag(&doc, 2.0);
+        doc.apply(second).unwrap();
+        let (at, recovered) = pending_recovery(None, &blocked).unwrap();
+        let (rebuilt, applied) = Document::recover(&recovered.unwrap(), None, blocked.clone()).unwrap();
+        assert_eq!((applied, rebuilt.survey.fingerprints.len()), (1, 2));
+        assert_eq!(rebuilt.survey, doc.survey);
+        assert!(at.exists(), "the recovered journal goes on");
+    }
+
+    #[test]
+    fn a_journal_older_than_the_saved_file_is_not_replayed_twice() {
+        let dir = scratch("stale-journal");
+        let path = dir.join("s.ron");
+        survey::save(&path, &Survey::new("s")).unwrap();
+        let mut doc = Document::open(&path, dir.clone()).unwrap();
+        let edit = tag(&doc, 1.0);
+        doc.apply(edit).unwrap();
+        let journal = journal_location(Some(&path), &dir);
+        let kept = std::fs::read(&journal).unwrap();
+        doc.save(&path).unwrap();
+        assert!(!journal.exists());
+        // As if removing it had failed: the journal is back beside the saved file.
+        std::fs::write(&journal, kept).unwrap();
+        let (_, recovered) = pending_recovery(Some(&path), &dir).unwrap();
+        let error = Document::recover(&recovered.unwrap(), Some(&path), dir.clone()).unwrap_err();
+        assert!(format!("{error:#}").contains("after this journal began"), "{error:#}");
+        assert!(journal.exists(), "the journal is left as it is");
+    }
 
     #[test]
     fn plan_paths_are_written_relative_to_the_survey() {

@@ -879,6 +879,10 @@ impl LumiApp {
 
     fn shortcuts(&mut self, ctx: &egui::Context, commands: &mut Vec<Command>) {
         use egui::{Key, KeyboardShortcut, Modifiers};
+        if self.recovery.is_some() || self.unsaved_prompt.is_some() {
+            // A prompt is waiting for its answer: no edit may change what it is about.
+            return;
+        }
         // Plain keys act only when no text field has the keyboard.
         let typing = ctx.memory(|m| m.focused().is_some());
         let ctrl = |key| KeyboardShortcut::new(Modifiers::COMMAND, key);

@@ -143,6 +143,14 @@ impl PlanPanel {
         self.fit = true;
     }
 
+    /// Forgets the selection and a pending pick of an item by index (after an undo or redo).
+    pub fn forget_picks(&mut self) {
+        self.selected = None;
+        if matches!(self.mode, ClickMode::PlaceBeacon(_) | ClickMode::MoveSelected) {
+            self.mode = ClickMode::Select;
+        }
+    }
+
     /// Forgets what was drawn from the previous survey.
     pub fn reset(&mut self, doc: &Document) {
         self.plans.clear();

@@ -37,6 +37,12 @@ pub struct Context<'a> {
 }
 
 impl SurveyPanel {
+    /// Drops text typed for an item by index (after an undo or redo).
+    pub fn forget(&mut self) {
+        self.label_edit = None;
+        self.move_for = None;
+    }
+
     pub fn ui(&mut self, ui: &mut egui::Ui, cx: Context<'_>, commands: &mut Vec<Command>) {
         let Context { doc, plan, settings, tag_spot, tagging, table, now_s, capturing } = cx;
         let palette = Palette::of(ui);

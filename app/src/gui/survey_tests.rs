@@ -65,6 +65,12 @@ fn click_plan(harness: &mut Harness<'_, LumiApp>, at_m: (f64, f64)) {
     harness.run_steps(2);
 }
 
+/// Ctrl+Z.
+fn undo(harness: &mut Harness<'_, LumiApp>) {
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    harness.run_steps(2);
+}
+
 /// Types the spot, tags it for the dwell and accepts the fingerprint.
 fn tag_typed_spot(harness: &mut Harness<'_, LumiApp>, at_m: (f64, f64)) {
     harness.get_by_role_and_label(Role::SpinButton, "Spot x").set_value_accesskit(at_m.0);
@@ -136,6 +142,10 @@ fn two_tagged_spots_are_saved_and_reopen_with_their_beacons_and_strengths() {
         assert!((f.dwell_s - 1.0).abs() < 1e-9 && (f.z_m - 0.8).abs() < 1e-9);
     }
     assert!(app.doc.survey.receivers.iter().any(|r| r.name == "simulated"));
+    // The embedded demo's plan went beside the saved survey, and opens from there.
+    assert_eq!(app.doc.survey.floors[0].plan.as_deref(), Some("demo_floor.png"));
+    assert!(dir.join("demo_floor.png").exists());
+    assert!(app.doc.plan_bytes("demo_floor.png").is_ok());
 }
 
 #[test]
@@ -149,8 +159,7 @@ fn undo_removes_the_last_fingerprint_and_redo_brings_it_back() {
     tag_typed_spot(&mut h, (4.0, 3.0));
     assert_eq!(h.state().doc.survey.fingerprints.len(), demo + 2);
 
-    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
-    h.run_steps(2);
+    undo(&mut h);
     let fps = &h.state().doc.survey.fingerprints;
     assert_eq!(fps.len(), demo + 1);
     assert!((fps[demo].x_m - 3.0).abs() < 1e-9, "the last one went");
@@ -165,8 +174,7 @@ fn undo_removes_the_last_fingerprint_and_redo_brings_it_back() {
     h.key_press(egui::Key::Delete);
     h.run_steps(2);
     assert_eq!(h.state().doc.survey.fingerprints.len(), demo + 1);
-    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
-    h.run_steps(2);
+    undo(&mut h);
     assert_eq!(h.state().doc.survey.fingerprints.len(), demo + 2);
 }
 
@@ -195,8 +203,7 @@ fn calibrating_the_scale_gives_the_typed_distance_back() {
     // Under the old scale (50 px/m) the clicks were 7.2 m apart: the scale grew by 12.5 / 7.2.
     let old: f64 = (b.0 - a.0).hypot(b.1 - a.1);
     assert!((t.scale_px_per_m - 50.0 * old / 12.5).abs() < 0.5, "scale {}", t.scale_px_per_m);
-    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
-    h.run_steps(2);
+    undo(&mut h);
     assert_eq!(h.state().doc.survey.floors[0].plan_from_floor.scale_px_per_m, 50.0);
 }
 
@@ -243,6 +250,9 @@ fn a_killed_app_recovers_its_accepted_fingerprint() {
     h.run_steps(3);
     assert!(h.state().recovery.is_some(), "the next start offers the journal");
     let demo = h.state().doc.survey.fingerprints.len();
+    // Ctrl+Z while the offer waits changes nothing (and does not touch the journal).
+    undo(&mut h);
+    assert!(h.state().recovery.is_some());
     h.get_by_role_and_label(Role::Button, "Recover").click();
     h.run_steps(2);
     let app = h.state();
@@ -254,8 +264,7 @@ fn a_killed_app_recovers_its_accepted_fingerprint() {
     assert!(f.heard[0].frames_ok >= 50, "{f:?}");
     assert!(app.doc.dirty, "recovered work is unsaved until saved");
     // Undo reaches back across the crash.
-    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
-    h.run_steps(2);
+    undo(&mut h);
     assert_eq!(h.state().doc.survey.fingerprints.len(), demo);
 }
 
@@ -291,8 +300,7 @@ fn a_walk_spreads_its_fingerprints_between_start_and_end() {
         assert!(f.heard[0].frames_ok >= 10, "{f:?}");
     }
     // One undo takes the whole walk back.
-    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
-    h.run_steps(2);
+    undo(&mut h);
     assert_eq!(h.state().doc.survey.fingerprints.len(), demo);
 }
 

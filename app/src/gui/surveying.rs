@@ -126,9 +126,12 @@ impl LumiApp {
         }
     }
 
+    /// Does what the prompt was asked before; unsaved work is dropped only once it is replaced.
     fn run(&mut self, then: Then) {
         match then {
             Then::Quit => {
+                // Saved, or the user chose not to: nothing to recover next time.
+                self.doc.discard_journal();
                 self.allow_close = true;
                 if let Some(ctx) = &self.repaint {
                     ctx.send_viewport_cmd(egui::ViewportCommand::Close);
@@ -149,6 +152,7 @@ impl LumiApp {
                 Err(e) => self.fail(&e),
             },
             Then::ChooseOpen => {
+                // The prompt comes once a file is chosen (Open), not before the dialog.
                 let start = self.doc.path.clone().or_else(|| self.settings.recent_surveys.first().cloned());
                 self.open_dialog(DialogPurpose::OpenSurvey, start, "Open a survey", "ron");
             }
@@ -156,6 +160,10 @@ impl LumiApp {
     }
 
     fn open_dialog(&mut self, purpose: DialogPurpose, start: Option<PathBuf>, title: &str, extensions: &'static str) {
+        if purpose != DialogPurpose::SaveSurveyAs {
+            // A prompt's pending action belongs to its own Save as dialog only.
+            self.after_save = None;
+        }
         let filter = move |p: &Path| {
             p.is_dir() || p.extension().is_some_and(|e| extensions.split(',').any(|x| e.eq_ignore_ascii_case(x)))
         };
@@ -201,7 +209,7 @@ impl LumiApp {
     pub(super) fn apply_survey(&mut self, command: Command) {
         match command {
             Command::NewSurvey => self.unless_unsaved(Then::New),
-            Command::ChooseOpenSurvey => self.unless_unsaved(Then::ChooseOpen),
+            Command::ChooseOpenSurvey => self.run(Then::ChooseOpen),
             Command::OpenSurvey(path) => self.unless_unsaved(Then::Open(path)),
             Command::SaveSurvey => match self.doc.path.clone() {
                 Some(path) => self.apply_survey(Command::SaveSurveyAs(path)),
@@ -231,15 +239,14 @@ impl LumiApp {
                 }
             }
             Command::Edit(edit) => self.edit(edit),
-            Command::Undo => {
-                if let Err(e) = self.doc.undo() {
+            Command::Undo | Command::Redo => {
+                let result = if command == Command::Undo { self.doc.undo() } else { self.doc.redo() };
+                if let Err(e) = result {
                     self.fail(&e);
                 }
-            }
-            Command::Redo => {
-                if let Err(e) = self.doc.redo() {
-                    self.fail(&e);
-                }
+                // Indices picked before may name other items now.
+                self.plan.forget_picks();
+                self.survey_panel.forget();
             }
             Command::DeleteSelected => {
                 if let Some(i) = self.plan.selected.take() {
@@ -280,11 +287,7 @@ impl LumiApp {
                 let Some(then) = self.unsaved_prompt.take() else { return };
                 match answer {
                     UnsavedAnswer::Cancel => {}
-                    UnsavedAnswer::Discard => {
-                        self.doc.discard_journal();
-                        self.doc.dirty = false;
-                        self.run(then);
-                    }
+                    UnsavedAnswer::Discard => self.run(then),
                     UnsavedAnswer::Save => {
                         self.after_save = Some(then);
                         self.apply_survey(Command::SaveSurvey);

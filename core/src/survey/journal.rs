@@ -67,6 +67,14 @@ impl Journal {
         &self.path
     }
 
+    /// Renames the journal to `path` (replacing what is there) and goes on writing it there.
+    pub fn persist_as(&mut self, path: &Path) -> Result<(), JournalError> {
+        std::fs::rename(&self.path, path)
+            .map_err(|cause| JournalError::Write { path: path.display().to_string(), cause })?;
+        self.path = path.to_owned();
+        Ok(())
+    }
+
     /// Appends `edit` and syncs it to disk.
     pub fn append(&mut self, edit: &Edit) -> Result<(), JournalError> {
         self.write_line(&Line::Edit(edit.clone()))
