@@ -938,8 +938,19 @@ impl LumiApp {
             if typing {
                 return;
             }
-            if self.settings.view == View::Survey && i.consume_shortcut(&plain(Key::Delete)) {
-                commands.push(Command::DeleteSelected);
+            if self.settings.view == View::Survey {
+                if i.consume_shortcut(&plain(Key::Delete)) {
+                    commands.push(Command::DeleteSelected);
+                }
+                // The surveyor's hands are busy: tag, accept and discard from the keyboard.
+                match &self.tagging {
+                    None if i.consume_shortcut(&plain(Key::T)) => commands.push(Command::StartTag),
+                    Some(t) if t.is_done() && i.consume_shortcut(&plain(Key::Enter)) => {
+                        commands.push(Command::AcceptTag)
+                    }
+                    Some(_) if i.consume_shortcut(&plain(Key::Escape)) => commands.push(Command::DiscardTag),
+                    _ => {}
+                }
             }
             if i.consume_shortcut(&plain(Key::Space)) {
                 commands.push(if self.frozen.is_some() { Command::Resume } else { Command::Freeze });
@@ -963,6 +974,7 @@ pub const SHORTCUTS: &[(&str, &str)] = &[
     ("Ctrl+S / Ctrl+Shift+S", "save the survey / save it as"),
     ("Ctrl+Z / Ctrl+Shift+Z", "undo / redo an edit of the survey"),
     ("Delete", "delete the selected fingerprint"),
+    ("T / Enter / Esc", "tag the spot / accept the tag / discard it"),
     ("Space", "freeze the view / resume"),
     ("+ / -", "longer / shorter window"),
     ("F5", "restart the capture"),

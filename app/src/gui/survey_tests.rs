@@ -158,6 +158,21 @@ fn undo_removes_the_last_fingerprint_and_redo_brings_it_back() {
     tag_typed_spot(&mut h, (3.0, 3.0));
     tag_typed_spot(&mut h, (4.0, 3.0));
     assert_eq!(h.state().doc.survey.fingerprints.len(), demo + 2);
+    // From the keyboard: T tags the spot, Esc discards, T again and Enter accepts.
+    h.key_press(egui::Key::T);
+    h.run_steps(2);
+    assert!(h.state().tagging.is_some());
+    h.key_press(egui::Key::Escape);
+    h.run_steps(2);
+    assert!(h.state().tagging.is_none());
+    h.key_press(egui::Key::T);
+    run_until(&mut h, Duration::from_secs(20), |app| {
+        app.tagging.as_ref().is_some_and(super::tagging::Tagging::is_done)
+    });
+    h.key_press(egui::Key::Enter);
+    h.run_steps(2);
+    assert_eq!(h.state().doc.survey.fingerprints.len(), demo + 3);
+    undo(&mut h);
 
     undo(&mut h);
     let fps = &h.state().doc.survey.fingerprints;
@@ -377,4 +392,51 @@ fn closing_the_window_with_unsaved_changes_asks_first() {
     let app = h.state();
     assert!(app.unsaved_prompt.is_none() && app.doc.dirty, "Cancel stays, the work kept");
     assert!(dir.join("untitled.ron.journal").exists(), "and journaled");
+}
+
+#[test]
+fn a_heard_beacon_the_survey_lacks_is_offered_and_placed_by_a_click() {
+    let dir = scratch("beacons");
+    let mut settings = survey_settings();
+    settings.sim.ids = "0x2a5c".into();
+    let mut h = harness(settings, &dir);
+    h.run_steps(3);
+    h.state_mut().apply(Command::Start);
+    let new: BeaconId = "0x2a5c".parse().unwrap();
+    run_until(&mut h, Duration::from_secs(20), |app| app.table.rows.contains_key(&new));
+    h.run_steps(2);
+    h.get_by_role_and_label(Role::Button, "Add 0x2a5c").click();
+    h.run_steps(2);
+    let beacons = &h.state().doc.survey.beacons;
+    let index = beacons.iter().position(|b| b.id == new).expect("added");
+    assert_eq!(beacons[index].rate_hz.map(f64::round), Some(4000.0), "at the rate it was heard");
+    assert!(beacons[index].position_m.is_none());
+
+    // Its Place button, then a click on the plan.
+    h.get_all_by_role_and_label(Role::Button, "Place").nth(index).expect("a Place button a beacon").click();
+    h.run_steps(2);
+    click_plan(&mut h, (3.0, 4.0));
+    let (x, y, _) = h.state().doc.survey.beacons[index].position_m.expect("placed");
+    assert!((x - 3.0).abs() < 0.05 && (y - 4.0).abs() < 0.05, "({x}, {y})");
+    undo(&mut h);
+    assert!(h.state().doc.survey.beacons[index].position_m.is_none());
+    undo(&mut h);
+    assert!(h.state().doc.survey.beacon(new).is_none());
+}
+
+#[test]
+fn setting_the_origin_makes_the_clicked_point_zero() {
+    let dir = scratch("origin");
+    let mut h = harness(Settings { view: View::Survey, ..Settings::default() }, &dir);
+    h.run_steps(3);
+    let before = h.state().doc.survey.floors[0].plan_from_floor;
+    h.get_by_role_and_label(Role::Button, "Set origin").click();
+    h.run_steps(2);
+    click_plan(&mut h, (2.0, 1.5));
+    let after = h.state().doc.survey.floors[0].plan_from_floor;
+    // The pixel that was (2, 1.5) m is now (0, 0); the scale is unchanged.
+    let px = before.plan_from_floor(2.0, 1.5);
+    let (x, y) = after.floor_from_plan(px.0, px.1);
+    assert!(x.abs() < 0.05 && y.abs() < 0.05, "({x}, {y})");
+    assert_eq!(after.scale_px_per_m, before.scale_px_per_m);
 }

@@ -256,6 +256,10 @@ impl LumiApp {
             }
             Command::SetTagSpot(x, y) => self.tag_spot = Some((x, y)),
             Command::StartTag | Command::StartWalk => {
+                if self.capture.is_none() {
+                    self.notice = Some(("Start a capture to tag: nothing is listening.".into(), true));
+                    return;
+                }
                 let (Some(at_m), Some((_, floor))) = (self.tag_spot, self.plan.current_floor(&self.doc)) else {
                     self.notice = Some(("Set the spot on a floor first.".into(), true));
                     return;
