@@ -946,7 +946,7 @@ impl LumiApp {
                 match &self.tagging {
                     None if i.consume_shortcut(&plain(Key::T)) => commands.push(Command::StartTag),
                     Some(t) if t.is_done() && i.consume_shortcut(&plain(Key::Enter)) => {
-                        commands.push(Command::AcceptTag)
+                        commands.push(Command::AcceptTag);
                     }
                     Some(_) if i.consume_shortcut(&plain(Key::Escape)) => commands.push(Command::DiscardTag),
                     _ => {}
