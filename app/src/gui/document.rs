@@ -328,17 +328,7 @@ mod tests {
     fn tag(doc: &Document, x_m: f64) -> Edit {
         let heard =
             vec![Heard { id: BeaconId::Manchester(5), mean_dbfs: -30.0, std_db: 0.5, frames_ok: 20, frames_bad: 0 }];
-        let f = Fingerprint {
-            x_m,
-            y_m: 1.0,
-            z_m: 0.8,
-            floor: "0".into(),
-            heading_deg: None,
-            time: String::new(),
-            receiver: String::new(),
-            dwell_s: 1.0,
-            heard,
-        };
+        let f = Fingerprint { dwell_s: 1.0, ..Fingerprint::new((x_m, 1.0, 0.8), "0", heard) };
         Edit::add_fingerprints(&doc.survey, "tag", vec![f])
     }
 

@@ -87,15 +87,10 @@ impl Tagging {
     /// The fingerprints this tag makes, at height `z_m`, stamped `time` for `receiver`.
     pub fn fingerprints(&self, z_m: f64, time: &str, receiver: &str) -> Vec<Fingerprint> {
         let make = |(x_m, y_m): (f64, f64), dwell_s: f64, heard: Vec<Heard>| Fingerprint {
-            x_m,
-            y_m,
-            z_m,
-            floor: self.floor.clone(),
-            heading_deg: None,
             time: time.to_owned(),
             receiver: receiver.to_owned(),
             dwell_s,
-            heard,
+            ..Fingerprint::new((x_m, y_m, z_m), &self.floor, heard)
         };
         let Some(end_s) = self.end_s else { return Vec::new() };
         match self.kind {

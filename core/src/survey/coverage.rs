@@ -113,17 +113,7 @@ mod tests {
             .map(|d| Heard { id: BeaconId::Manchester(1), mean_dbfs: d, std_db: 0.0, frames_ok: 1, frames_bad: 0 })
             .into_iter()
             .collect();
-        Fingerprint {
-            x_m,
-            y_m,
-            z_m: 0.0,
-            floor: "0".into(),
-            heading_deg: None,
-            time: String::new(),
-            receiver: String::new(),
-            dwell_s: 1.0,
-            heard,
-        }
+        Fingerprint::new((x_m, y_m, 0.0), "0", heard)
     }
 
     #[test]

@@ -202,23 +202,8 @@ mod tests {
     use crate::survey::Heard;
 
     fn fingerprint(x_m: f64) -> Fingerprint {
-        Fingerprint {
-            x_m,
-            y_m: 1.0,
-            z_m: 0.8,
-            floor: "0".into(),
-            heading_deg: None,
-            time: String::new(),
-            receiver: String::new(),
-            dwell_s: 2.0,
-            heard: vec![Heard {
-                id: BeaconId::Manchester(5),
-                mean_dbfs: -30.0,
-                std_db: 1.0,
-                frames_ok: 9,
-                frames_bad: 0,
-            }],
-        }
+        let heard = Heard { id: BeaconId::Manchester(5), mean_dbfs: -30.0, std_db: 1.0, frames_ok: 9, frames_bad: 0 };
+        Fingerprint { dwell_s: 2.0, ..Fingerprint::new((x_m, 1.0, 0.8), "0", vec![heard]) }
     }
 
     #[test]

@@ -158,15 +158,10 @@ mod tests {
             frames_bad: 1,
         }];
         let f = Fingerprint {
-            x_m,
-            y_m: 2.0,
-            z_m: 0.8,
-            floor: "0".into(),
-            heading_deg: None,
             time: "2026-12-14T20:00:00Z".into(),
             receiver: "simulated".into(),
             dwell_s: 2.0,
-            heard,
+            ..Fingerprint::new((x_m, 2.0, 0.8), "0", heard)
         };
         Edit::add_fingerprints(survey, "tag", vec![f])
     }

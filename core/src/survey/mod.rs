@@ -207,6 +207,22 @@ pub struct Heard {
 }
 
 impl Fingerprint {
+    /// A fingerprint at `(x_m, y_m, z_m)` on `floor` of what was `heard`; no heading, time or receiver, no dwell.
+    pub fn new(position_m: (f64, f64, f64), floor: &str, heard: Vec<Heard>) -> Self {
+        let (x_m, y_m, z_m) = position_m;
+        Self {
+            x_m,
+            y_m,
+            z_m,
+            floor: floor.to_owned(),
+            heading_deg: None,
+            time: String::new(),
+            receiver: String::new(),
+            dwell_s: 0.0,
+            heard,
+        }
+    }
+
     /// The amplitude of `id` here, if heard.
     pub fn amplitude_dbfs(&self, id: BeaconId) -> Option<f64> {
         self.heard.iter().find(|h| h.id == id).map(|h| h.mean_dbfs)
