@@ -1,6 +1,7 @@
 //! The window as a person sees it: `lumisurvey` started on a virtual X display (Xvfb, Mesa's software
 //! OpenGL), its screen captured with `xwd` and checked for drawn panels; then Space pressed (xdotool) to
-//! freeze the view, and the decode debugger captured; then F3 for the survey plan with its heatmap. `make test`
+//! freeze the view, and the decode debugger captured; then F3 for the survey plan with its heatmap. A second
+//! test tags a fingerprint with keys and a click, kills the app, and finds it in the journal. `make test`
 //! installs Xvfb, x11-apps, imagemagick and xdotool. With `LUMISURVEY_UPDATE_DOCS=1` (`make screenshots`) the
 //! pictures go to `docs/` for the README.
 
@@ -30,7 +31,8 @@ fn need(tool: &str) {
 /// Starts Xvfb on a free display it picks itself; returns it and the display (`:N`).
 fn start_xvfb() -> (Killed, String) {
     let mut child = Command::new("Xvfb")
-        .args(["-displayfd", "1", "-screen", "0", "1280x800x24", "-nolisten", "tcp"])
+        // -noreset: a killed client must not make the server reset under the next one.
+        .args(["-displayfd", "1", "-screen", "0", "1280x800x24", "-nolisten", "tcp", "-noreset"])
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
@@ -207,4 +209,85 @@ fn the_window_draws_its_panels_and_freezes_into_the_debugger() {
     }
     // The heatmap's ramp: many colours over the plan.
     assert!(survey.colours_in(300, 60, 890, 690) > 300, "no heatmap over the plan?");
+}
+
+/// Starts the binary on `display` with its home in `home` (its journal of an unsaved survey goes to
+/// `home/data/lumisurvey/`), its log to `log`.
+fn start_app(display: &str, home: &Path, log: &str) -> Killed {
+    let log = std::fs::File::create(home.join(log)).expect("a log file");
+    let app = Command::new(binary())
+        .args(["--source", "simulated"])
+        .env("DISPLAY", display)
+        .env_remove("WAYLAND_DISPLAY")
+        .env("HOME", home)
+        .env("XDG_DATA_HOME", home.join("data"))
+        .env("XDG_CONFIG_HOME", home.join("config"))
+        .env_remove("LUMISURVEY_DATA_DIR")
+        .env("RUST_LOG", "info")
+        .current_dir(home)
+        .stdout(Stdio::null())
+        .stderr(log)
+        .spawn()
+        .expect("lumisurvey starts");
+    Killed(app)
+}
+
+#[test]
+fn the_app_killed_after_accepting_a_fingerprint_offers_it_back_on_the_next_start() {
+    for tool in ["Xvfb", "xdotool"] {
+        need(tool);
+    }
+    let home = scratch_dir("kill-home");
+    let (_xvfb, display) = start_xvfb();
+    let mut app = start_app(&display, &home, "first.log");
+    let window = wait_for_window(&display, Duration::from_secs(30));
+    let x = |args: &[&str]| {
+        let status = Command::new("xdotool").args(args).env("DISPLAY", &display).status().expect("xdotool runs");
+        assert!(status.success(), "xdotool {args:?} failed");
+    };
+    // Let the simulated beacon start, then: the survey view (F3), pick the spot on the plan (P, a click in
+    // the middle of the plan), tag it (T: a 2 s dwell) and accept it (Enter). Keys and a click, as a surveyor.
+    std::thread::sleep(Duration::from_secs(4));
+    x(&["windowfocus", "--sync", &window]);
+    x(&["key", "--window", &window, "F3"]);
+    std::thread::sleep(Duration::from_secs(1));
+    x(&["key", "--window", &window, "p"]);
+    std::thread::sleep(Duration::from_millis(500));
+    x(&["mousemove", "--window", &window, "600", "380", "click", "1"]);
+    std::thread::sleep(Duration::from_millis(500));
+    x(&["key", "--window", &window, "t"]);
+    // Enter accepts once the dwell is over (before, it does nothing): once on time, once late for a busy machine.
+    for wait_s in [4, 3] {
+        std::thread::sleep(Duration::from_secs(wait_s));
+        x(&["key", "--window", &window, "Return"]);
+    }
+    std::thread::sleep(Duration::from_secs(1));
+
+    // Killed before any save: the journal on disk holds the demo survey and the accepted fingerprint.
+    let _ = app.0.kill();
+    let _ = app.0.wait();
+    let journal = home.join("data").join("lumisurvey").join("untitled.ron.journal");
+    let first_log = std::fs::read_to_string(home.join("first.log")).unwrap_or_default();
+    let recovered = lumisurvey_core::survey::journal::read(&journal)
+        .unwrap_or_else(|e| panic!("no journal after accepting ({e})\n{first_log}"));
+    let (survey, applied) = lumisurvey_core::survey::journal::replay(&recovered, None).expect("an untitled base");
+    assert_eq!((applied, recovered.edits.len()), (1, 1), "{first_log}");
+    let tagged = survey.fingerprints.last().expect("a fingerprint");
+    assert_eq!(survey.fingerprints.len(), 321, "the demo's 320 and the new one");
+    let lamp_5 = tagged.heard.iter().find(|h| h.id.to_string() == "0x0105").expect("lamp 5 heard");
+    assert!(lamp_5.frames_ok >= 100, "a 2 s dwell of 13.5 ms frames: {lamp_5:?}");
+    assert!((0.0..=10.0).contains(&tagged.x_m) && (0.0..=8.0).contains(&tagged.y_m), "on the plan: {tagged:?}");
+
+    // The next start offers it back.
+    let _second = start_app(&display, &home, "second.log");
+    wait_for_window(&display, Duration::from_secs(30));
+    let start = Instant::now();
+    let offered = loop {
+        let log = std::fs::read_to_string(home.join("second.log")).unwrap_or_default();
+        if log.contains("offering to recover 1 unsaved edits") || start.elapsed() > Duration::from_secs(10) {
+            break log;
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    assert!(offered.contains("offering to recover 1 unsaved edits"), "{offered}");
 }

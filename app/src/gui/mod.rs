@@ -242,6 +242,12 @@ impl LumiApp {
             None => demo_document(data_dir.clone()),
         };
         let recovery = document::pending_recovery(doc.path.as_deref(), &data_dir);
+        if let Some((path, found)) = &recovery {
+            match found {
+                Ok(r) => log::info!("offering to recover {} unsaved edits: {}", r.edits.len(), path.display()),
+                Err(e) => log::warn!("a journal was left behind but cannot be read ({e:#}): {}", path.display()),
+            }
+        }
         let mut plan = plan_panel::PlanPanel::new();
         plan.reset(&doc);
         plan.heat_beacon = doc.survey.beacons.first().map(|b| b.id);
@@ -942,6 +948,9 @@ impl LumiApp {
                 if i.consume_shortcut(&plain(Key::Delete)) {
                     commands.push(Command::DeleteSelected);
                 }
+                if i.consume_shortcut(&plain(Key::P)) {
+                    self.plan.mode = plan_panel::ClickMode::Tag;
+                }
                 // The surveyor's hands are busy: tag, accept and discard from the keyboard.
                 match &self.tagging {
                     None if i.consume_shortcut(&plain(Key::T)) => commands.push(Command::StartTag),
@@ -974,6 +983,7 @@ pub const SHORTCUTS: &[(&str, &str)] = &[
     ("Ctrl+S / Ctrl+Shift+S", "save the survey / save it as"),
     ("Ctrl+Z / Ctrl+Shift+Z", "undo / redo an edit of the survey"),
     ("Delete", "delete the selected fingerprint"),
+    ("P", "pick the spot to tag on the plan"),
     ("T / Enter / Esc", "tag the spot / accept the tag / discard it"),
     ("Space", "freeze the view / resume"),
     ("+ / -", "longer / shorter window"),
