@@ -90,7 +90,7 @@ impl Document {
     /// The survey a journal rebuilds (for a file base, onto the file at `path` as it is now), with its edits
     /// in the undo history and the journal rewritten without a torn tail. Returns how many edits applied.
     pub fn recover(recovered: &Recovered, path: Option<&Path>, data_dir: PathBuf) -> anyhow::Result<(Self, usize)> {
-        let file = match (&recovered.base, path) {
+        let start = match (&recovered.base, path) {
             (Base::File { modified, .. }, Some(p)) => {
                 let file = survey::load(p)?;
                 // Saved since the journal began (and its removal failed): its edits are in the file already.
@@ -101,17 +101,12 @@ impl Document {
                         journal_location(Some(p), &data_dir).display()
                     );
                 }
-                Some(file)
+                file
             }
             (Base::File { path: base, .. }, None) => anyhow::bail!("the journal belongs to a survey file: {base}"),
-            (Base::Untitled(_), _) => None,
+            (Base::Untitled(s), _) => s.clone(),
         };
-        let mut doc = Self::new(Survey::new(""), path.map(Path::to_owned), data_dir);
-        let start = match &recovered.base {
-            Base::Untitled(s) => s.clone(),
-            Base::File { .. } => file.context("the survey file is gone")?,
-        };
-        doc.survey = start;
+        let mut doc = Self::new(start, path.map(Path::to_owned), data_dir);
         let mut applied = 0;
         for edit in &recovered.edits {
             if doc.history.apply(&mut doc.survey, edit.clone()).is_err() {
@@ -191,24 +186,23 @@ impl Document {
     }
 
     pub fn undo(&mut self) -> anyhow::Result<()> {
-        if self.history.next_undo().is_none() {
-            return Ok(());
-        }
-        let journal_ready = self.journal().map(|_| ());
-        match self.history.undo(&mut self.survey) {
-            Some(Ok(inverse)) => self.changed(&inverse, journal_ready),
-            Some(Err(e)) => Err(e.into()),
-            None => Ok(()),
-        }
+        self.step(false)
     }
 
     pub fn redo(&mut self) -> anyhow::Result<()> {
-        if self.history.next_redo().is_none() {
+        self.step(true)
+    }
+
+    /// Undoes (or redoes) one edit, journaling the edit that did it; nothing to undo writes no journal.
+    fn step(&mut self, forward: bool) -> anyhow::Result<()> {
+        let next = if forward { self.history.next_redo() } else { self.history.next_undo() };
+        if next.is_none() {
             return Ok(());
         }
         let journal_ready = self.journal().map(|_| ());
-        match self.history.redo(&mut self.survey) {
-            Some(Ok(edit)) => self.changed(&edit, journal_ready),
+        let done = if forward { self.history.redo(&mut self.survey) } else { self.history.undo(&mut self.survey) };
+        match done {
+            Some(Ok(applied)) => self.changed(&applied, journal_ready),
             Some(Err(e)) => Err(e.into()),
             None => Ok(()),
         }

@@ -271,9 +271,7 @@ impl PlanPanel {
             }
         });
         let plan = self.plan_image(ui.ctx(), doc, &floor).map(|p| (p.texture.id(), p.size_px));
-        let on_floor: Vec<(usize, &Fingerprint)> =
-            doc.survey.fingerprints.iter().enumerate().filter(|(_, f)| f.floor == floor.id).collect();
-        let fps: Vec<&Fingerprint> = on_floor.iter().map(|(_, f)| *f).collect();
+        let fps: Vec<&Fingerprint> = doc.survey.fingerprints.iter().filter(|f| f.floor == floor.id).collect();
         let extent = self.extent_m(&floor, plan.map(|p| p.1), &fps);
         let heat = self.heat_beacon.and_then(|b| self.heat_cache(ui.ctx(), doc, extent, b)).map(|h| {
             let g = &h.grid;

@@ -138,10 +138,8 @@ impl LumiApp {
                 }
             }
             Then::New => {
-                let mut survey = Survey::new("new survey");
-                survey.notes = String::new();
                 self.doc.discard_journal();
-                self.replace_document(Document::new(survey, None, self.data_dir.clone()));
+                self.replace_document(Document::new(Survey::new("new survey"), None, self.data_dir.clone()));
             }
             Then::Open(path) => match Document::open(&path, self.data_dir.clone()) {
                 Ok(doc) => {
