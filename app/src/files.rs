@@ -8,6 +8,9 @@ use anyhow::Context as _;
 
 /// Writes `bytes` to `path` atomically.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    if path.is_dir() {
+        anyhow::bail!("cannot write: it is a folder; name a file in it: {}", path.display());
+    }
     let mut name = path.file_name().map(std::ffi::OsStr::to_os_string).unwrap_or_default();
     name.push(".partial");
     let partial = path.with_file_name(name);

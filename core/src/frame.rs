@@ -79,7 +79,10 @@ impl fmt::Display for Mode {
 impl FromStr for Mode {
     type Err = FrameError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Self::ALL.into_iter().find(|m| m.as_str() == s).ok_or_else(|| FrameError::UnknownMode(s.to_owned()))
+        Self::ALL
+            .into_iter()
+            .find(|m| m.as_str() == s)
+            .ok_or_else(|| FrameError::UnknownMode(s.chars().take(40).collect()))
     }
 }
 
@@ -208,7 +211,7 @@ impl fmt::Display for BeaconId {
 impl FromStr for BeaconId {
     type Err = FrameError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let malformed = || FrameError::Malformed(s.to_owned());
+        let malformed = || FrameError::Malformed(s.chars().take(40).collect());
         let all_hex = |h: &str| !h.is_empty() && h.bytes().all(|b| b.is_ascii_hexdigit());
         if let Some(hex) = s.strip_prefix("0x").or_else(|| s.strip_prefix("0X")) {
             if hex.len() != 4 || !all_hex(hex) {

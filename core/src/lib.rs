@@ -7,6 +7,7 @@
 //! - [`ber`]: frame error rates against signal strength, and the genie-aided bound.
 //! - [`survey`]: the fingerprint map: types, RON files, validation, CSV, merge.
 //! - [`localize`]: nearest-match localization (kNN, weighted kNN) over an inverted index.
+//! - [`text`]: numbers and file bytes made safe for a one-line message.
 
 pub mod audio;
 pub mod ber;
@@ -14,3 +15,4 @@ pub mod frame;
 pub mod localize;
 pub mod sim;
 pub mod survey;
+pub mod text;

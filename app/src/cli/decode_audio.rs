@@ -30,15 +30,15 @@ pub struct Args {
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let options = &args.options;
-    let mut reader = WavReader::open(&args.file, options.channel)?;
+    let mut reader = WavReader::open(&args.file, options.channel())?;
     let wav = *reader.info();
     if wav.channels > 1 {
-        eprintln!("note: decoding channel {} of {} (choose with --channel N)", wav.channel, wav.channels);
+        note!("note: decoding channel {} of {} (choose with --channel N)", wav.channel, wav.channels);
     }
     let config = options.decoder_config(f64::from(wav.sample_rate_hz)).check()?;
     if options.mode != Mode::Tone && !config.chip_rate_in_range() {
-        eprintln!(
-            "note: --chip-rate {} is outside FRAME.md's 1000 to 8000 chips/s; decoding anyway",
+        note!(
+            "note: --chip-rate {} is outside the 1000 to 8000 chips/s beacons use; decoding anyway",
             options.chip_rate
         );
     }

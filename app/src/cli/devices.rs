@@ -5,14 +5,14 @@ use crate::capture::input_devices;
 pub fn run() -> anyhow::Result<()> {
     let devices = input_devices()?;
     if devices.is_empty() {
-        println!("no input device");
+        say!("no input device");
     }
     for d in &devices {
         let default = if d.is_default { " (default)" } else { "" };
-        println!("{}{default}", d.name);
-        println!("  id: {}", d.id);
+        say!("{}{default}", d.name);
+        say!("  id: {}", d.id);
         if let Some((rate, channels, format)) = &d.default_config {
-            println!("  default: {rate} Hz, {channels} channel(s), {format}");
+            say!("  default: {rate} Hz, {channels} channel(s), {format}");
         }
         let rates: Vec<String> = d
             .sample_rates
@@ -20,7 +20,7 @@ pub fn run() -> anyhow::Result<()> {
             .map(|&(lo, hi)| if lo == hi { format!("{lo}") } else { format!("{lo}-{hi}") })
             .collect();
         let rates = if rates.is_empty() { "none reported".to_owned() } else { rates.join(", ") };
-        println!("  sample rates: {rates} Hz; channels: {}", ranges(&d.channels));
+        say!("  sample rates: {rates} Hz; channels: {}", ranges(&d.channels));
     }
     Ok(())
 }

@@ -9,6 +9,7 @@ use clap::Args as ClapArgs;
 use lumisurvey_core::frame::BeaconId;
 use lumisurvey_core::sim::{AudioScenario, Beacon};
 
+use super::args::number;
 use super::report::{DecodeOptions, print_report};
 use crate::capture::{Capture, CaptureConfig, CaptureEvent, Source};
 
@@ -18,10 +19,10 @@ pub struct Args {
     #[arg(long, value_name = "NAME")]
     device: Option<String>,
     /// Seconds to capture, counted from the first sample that arrives.
-    #[arg(long, value_name = "S", default_value_t = 5.0)]
+    #[arg(long, value_name = "S", default_value_t = 5.0, value_parser = number(0.01, 86_400.0))]
     seconds: f64,
     /// Sample rate to ask of the device; its default if absent.
-    #[arg(long, value_name = "HZ")]
+    #[arg(long, value_name = "HZ", value_parser = clap::value_parser!(u32).range(1000..=768_000))]
     sample_rate: Option<u32>,
     /// Listen to a simulated beacon of this ID, played in real time, instead of a device (and report on
     /// stderr the delay from each frame's last sample to its detection).
@@ -35,9 +36,6 @@ pub struct Args {
 const FIRST_SAMPLE_TIMEOUT: Duration = Duration::from_secs(10);
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    if !(args.seconds.is_finite() && args.seconds > 0.0 && args.seconds <= 86_400.0) {
-        bail!("--seconds {} is outside (0, 86400]", args.seconds);
-    }
     let source = match args.simulate {
         Some(id) => {
             let beacon = Beacon { chip_rate_hz: args.options.chip_rate, ..Beacon::new(id) };
@@ -48,7 +46,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     };
     let config = CaptureConfig {
         source,
-        channel: args.options.channel,
+        channel: args.options.channel(),
         decoder: args.options.decoder_config(48_000.0),
         sample_limit_s: Some(args.seconds),
         scope_s: None,
@@ -66,7 +64,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         }
         match capture.next_event(left.min(Duration::from_millis(200))) {
             Some(CaptureEvent::Started { device: name, sample_rate_hz, channels: n }) => {
-                eprintln!("listening to {name} at {sample_rate_hz} Hz, channel {} of {n}", args.options.channel);
+                note!("listening to {name} at {sample_rate_hz} Hz, channel {} of {n}", args.options.channel());
                 device = name;
                 channels = usize::from(n);
             }
@@ -82,13 +80,11 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
                     delays_ms.sort_by(f64::total_cmp);
                     let median = delays_ms[delays_ms.len() / 2];
                     let max = delays_ms[delays_ms.len() - 1];
-                    eprintln!(
-                        "delay from a frame's last sample to its detection: median {median:.1} ms, max {max:.1} ms"
-                    );
+                    note!("delay from a frame's last sample to its detection: median {median:.1} ms, max {max:.1} ms");
                 }
                 let dropped = capture.dropped_samples();
                 if dropped > 0 {
-                    eprintln!("note: {dropped} samples were dropped: the decoder fell behind the device");
+                    note!("note: {dropped} samples were dropped: the decoder fell behind the device");
                 }
                 return print_report(&report, &args.options, channels, &device);
             }

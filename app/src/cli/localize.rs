@@ -5,7 +5,9 @@ use std::path::PathBuf;
 use anyhow::bail;
 use clap::Args as ClapArgs;
 use lumisurvey_core::localize::{Config, DEFAULT_FLOOR_DBFS, Map, Method};
-use lumisurvey_core::survey::{self, csv};
+use lumisurvey_core::survey::{self, Severity, csv, validate};
+
+use super::args::number;
 
 #[derive(Debug, ClapArgs)]
 pub struct Args {
@@ -17,10 +19,10 @@ pub struct Args {
     #[arg(long, value_name = "M", default_value = "wknn")]
     method: Method,
     /// Neighbours.
-    #[arg(short = 'k', value_name = "N", default_value_t = 4)]
-    k: usize,
+    #[arg(short = 'k', value_name = "N", default_value_t = 4, value_parser = clap::value_parser!(u16).range(1..=1000))]
+    k: u16,
     /// The amplitude a beacon not heard counts as, dBFS.
-    #[arg(long, value_name = "DBFS", default_value_t = DEFAULT_FLOOR_DBFS, allow_negative_numbers = true)]
+    #[arg(long, value_name = "DBFS", default_value_t = DEFAULT_FLOOR_DBFS, allow_negative_numbers = true, value_parser = number(-200.0, 0.0))]
     floor_dbfs: f64,
     /// Write one row a query: position, floor, uncertainty, and the error where the truth is known.
     #[arg(short = 'o', long = "output", value_name = "OUT.csv")]
@@ -31,19 +33,25 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    if !(1..=1000).contains(&args.k) {
-        bail!("-k {} is outside 1 to 1000", args.k);
-    }
-    if !args.floor_dbfs.is_finite() {
-        bail!("--floor-dbfs {} is not a number", args.floor_dbfs);
-    }
     let survey = survey::load(&args.survey)?;
+    let errors: Vec<_> = validate(&survey).into_iter().filter(|i| i.severity == Severity::Error).collect();
+    if let Some(first) = errors.first() {
+        bail!(
+            "{} has {} error(s) (`lumisurvey survey validate` lists them), the first: {}",
+            args.survey.display(),
+            errors.len(),
+            first.message
+        );
+    }
     if survey.fingerprints.is_empty() {
         bail!("{} holds no fingerprints to localize against", args.survey.display());
     }
     let table = csv::read(&args.query)?;
+    if table.rows.is_empty() {
+        bail!("{} has a header but no queries", args.query.display());
+    }
     let map = Map::from_survey(&survey, args.floor_dbfs);
-    let config = Config { method: args.method, k: args.k };
+    let config = Config { method: args.method, k: usize::from(args.k) };
     let mut out = String::from("x_m,y_m,z_m,floor,uncertainty_m,error_m\n");
     let mut errors = Vec::new();
     let mut unplaced = 0;
@@ -67,7 +75,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         crate::files::write_atomically(path, out.as_bytes())?;
     }
     if unplaced > 0 {
-        eprintln!("note: {unplaced} of {} queries heard no beacon the survey knows", table.rows.len());
+        note!("note: {unplaced} of {} queries heard no beacon the survey knows", table.rows.len());
     }
     errors.sort_by(f64::total_cmp);
     let stats = Stats::of(&errors);
@@ -86,10 +94,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             median_error_m: stats.map(|s| s.median),
             p90_error_m: stats.map(|s| s.p90),
         };
-        println!("{}", serde_json::to_string(&summary)?);
+        say!("{}", serde_json::to_string(&summary)?);
     } else {
         match stats {
-            Some(s) => println!(
+            Some(s) => say!(
                 "{} queries, {} with truth: error mean {:.3} m, median {:.3} m, 90th percentile {:.3} m",
                 table.rows.len(),
                 errors.len(),
@@ -97,7 +105,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
                 s.median,
                 s.p90
             ),
-            None => println!("{} queries (no true positions to score against)", table.rows.len()),
+            None => say!("{} queries (no true positions to score against)", table.rows.len()),
         }
     }
     Ok(())

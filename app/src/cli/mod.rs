@@ -1,6 +1,21 @@
 //! The command line: one file a subcommand. Every subcommand returns `anyhow::Result`; [`run`] prints an
 //! error once, on one line, and turns it into a non-zero exit.
+//!
+//! Output goes through `say!` (standard output) and `note!` (standard error), never `println!`, which panics
+//! when its stream fails: a closed pipe (`lumisurvey survey info big.ron | head`) ends the command quietly,
+//! as Unix tools do, and any other failure to write (`> /dev/full`) is a one-line error and exit 1.
 
+/// A line on standard output; a failed write returns from the calling command as a [`StdoutError`].
+macro_rules! say {
+    ($($arg:tt)*) => { $crate::cli::write_stdout(format_args!($($arg)*))? };
+}
+
+/// A line on standard error, for notes and progress; a failed write is ignored (there is nowhere to say it).
+macro_rules! note {
+    ($($arg:tt)*) => { $crate::cli::write_stderr(format_args!($($arg)*)) };
+}
+
+mod args;
 mod decode_audio;
 mod devices;
 mod listen;
@@ -37,7 +52,7 @@ struct WindowArgs {
     #[arg(long, value_name = "FILE", conflicts_with = "source")]
     wav: Option<std::path::PathBuf>,
     /// The live view's width in seconds (0.01 to 10).
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", value_parser = args::number(0.01, 10.0))]
     window: Option<f64>,
 }
 
@@ -97,9 +112,49 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> ExitC
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.chain().any(is_broken_pipe) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            write_stderr(format_args!("error: {}", one_line(&format!("{e:#}"))));
             ExitCode::FAILURE
         }
     }
+}
+
+/// Standard output failed: the reader went away, or the disk is full.
+#[derive(Debug)]
+pub struct StdoutError(std::io::Error);
+
+impl std::fmt::Display for StdoutError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "cannot write to standard output ({})", self.0)
+    }
+}
+
+impl std::error::Error for StdoutError {}
+
+fn is_broken_pipe(e: &(dyn std::error::Error + 'static)) -> bool {
+    e.downcast_ref::<StdoutError>().is_some_and(|e| e.0.kind() == std::io::ErrorKind::BrokenPipe)
+}
+
+/// Writes one line to standard output and flushes it, so that a failure shows here and not at exit.
+pub(crate) fn write_stdout(line: std::fmt::Arguments<'_>) -> Result<(), StdoutError> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_fmt(line).and_then(|()| out.write_all(b"\n")).and_then(|()| out.flush()).map_err(StdoutError)
+}
+
+pub(crate) fn write_stderr(line: std::fmt::Arguments<'_>) {
+    use std::io::Write;
+    let mut err = std::io::stderr().lock();
+    let _ = err.write_fmt(line).and_then(|()| err.write_all(b"\n"));
+}
+
+/// An error message as one line: control characters from files escaped, a long message cut.
+fn one_line(message: &str) -> String {
+    let escaped = lumisurvey_core::text::Escaped(message).to_string();
+    if escaped.chars().count() <= 2000 {
+        return escaped;
+    }
+    let cut: String = escaped.chars().take(2000).collect();
+    format!("{cut}...")
 }

@@ -2,7 +2,9 @@
 
 use anyhow::Context;
 use clap::Args;
-use lumisurvey_core::audio::{DecoderConfig, Report};
+use lumisurvey_core::audio::{CHIP_RATE_LIMITS_HZ, DecoderConfig, Report};
+
+use super::args::number;
 use lumisurvey_core::frame::{DEFAULT_CHIP_RATE_HZ, DEFAULT_PATTERN_BITS, Mode};
 use serde::Serialize;
 
@@ -10,16 +12,16 @@ use serde::Serialize;
 #[derive(Debug, Clone, Args)]
 pub struct DecodeOptions {
     /// Nominal chip rate, chips a second.
-    #[arg(long, value_name = "HZ", default_value_t = DEFAULT_CHIP_RATE_HZ)]
+    #[arg(long, value_name = "HZ", default_value_t = DEFAULT_CHIP_RATE_HZ, value_parser = number(CHIP_RATE_LIMITS_HZ.0, CHIP_RATE_LIMITS_HZ.1))]
     pub chip_rate: f64,
     #[arg(long, value_name = "M", default_value_t = Mode::Manchester)]
     pub mode: Mode,
     /// Pattern length of nrz-pattern beacons, bits.
-    #[arg(long, value_name = "N", default_value_t = DEFAULT_PATTERN_BITS)]
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_PATTERN_BITS, value_parser = pattern_bits)]
     pub pattern_bits: usize,
     /// The channel to decode, counting from 0.
-    #[arg(long, value_name = "N", default_value_t = 0)]
-    pub channel: usize,
+    #[arg(long, value_name = "N", default_value_t = 0, value_parser = clap::value_parser!(u16))]
+    pub channel: u16,
     /// The amplifier inverts (more light, lower sample); manchester finds out by itself.
     #[arg(long)]
     pub invert: bool,
@@ -28,7 +30,20 @@ pub struct DecodeOptions {
     pub json: bool,
 }
 
+/// A pattern length: a multiple of 4 from 8 to 64.
+fn pattern_bits(text: &str) -> Result<usize, String> {
+    match text.trim().parse::<usize>() {
+        Ok(n) if (8..=64).contains(&n) && n % 4 == 0 => Ok(n),
+        _ => Err("expected a multiple of 4 from 8 to 64".into()),
+    }
+}
+
 impl DecodeOptions {
+    /// The channel to decode, as an index.
+    pub fn channel(&self) -> usize {
+        usize::from(self.channel)
+    }
+
     /// The decoder's settings for a stream at `sample_rate_hz` (not yet checked).
     pub fn decoder_config(&self, sample_rate_hz: f64) -> DecoderConfig {
         DecoderConfig {
@@ -52,27 +67,31 @@ struct JsonReport<'a> {
 /// Prints `report` as JSON, or as a short summary under the line `source`.
 pub fn print_report(report: &Report, options: &DecodeOptions, channels: usize, source: &str) -> anyhow::Result<()> {
     if options.json {
-        let json = JsonReport { report, channel: options.channel, channels };
-        println!("{}", serde_json::to_string(&json).context("writing JSON")?);
+        let json = JsonReport { report, channel: options.channel(), channels };
+        say!("{}", serde_json::to_string(&json).context("writing JSON")?);
         return Ok(());
     }
     let seconds = report.samples as f64 / report.sample_rate_hz;
-    println!(
+    say!(
         "{source}: {} samples at {} Hz ({seconds:.2} s), channel {} of {channels}",
-        report.samples, report.sample_rate_hz, options.channel
+        report.samples,
+        report.sample_rate_hz,
+        options.channel
     );
     match report.mode {
-        Mode::Tone => println!("{} decoder, tone", report.decoder),
-        mode => println!(
+        Mode::Tone => say!("{} decoder, tone", report.decoder),
+        mode => say!(
             "{} decoder, {mode}, chip rate {:.1} chips/s (nominal {})",
-            report.decoder, report.chip_rate_hz, options.chip_rate
+            report.decoder,
+            report.chip_rate_hz,
+            options.chip_rate
         ),
     }
     if report.beacons.is_empty() {
-        println!("no beacon decoded");
+        say!("no beacon decoded");
     }
     for b in &report.beacons {
-        println!(
+        say!(
             "{:<12} {:>6} frames ok {:>5} bad  {:>6.1} dBFS  {:.3} s to {:.3} s",
             b.id.to_string(),
             b.frames_ok,

@@ -5,9 +5,13 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
-use lumisurvey_core::audio::wav::{SampleFormat, write_wav};
+
+use super::args::number;
+use lumisurvey_core::audio::CHIP_RATE_LIMITS_HZ;
+use lumisurvey_core::audio::wav::{SampleFormat, WavRecorder};
 use lumisurvey_core::frame::{BeaconId, CHIP_RATE_RANGE_HZ, DEFAULT_CHIP_RATE_HZ, Mode};
 use lumisurvey_core::sim::{AudioScenario, Beacon};
+use lumisurvey_core::text::{Compact, Escaped};
 
 #[derive(Debug, Subcommand)]
 pub enum Simulate {
@@ -26,23 +30,23 @@ pub struct SurveyArgs {
     #[arg(long, value_name = "WxH", default_value = "10x8")]
     room: String,
     /// Lamps on the ceiling, on the most nearly square grid.
-    #[arg(long, value_name = "N", default_value_t = 6)]
-    beacons: usize,
+    #[arg(long, value_name = "N", default_value_t = 6, value_parser = clap::value_parser!(u16).range(1..=10_000))]
+    beacons: u16,
     /// Spacing of the surveyed grid, metres.
-    #[arg(long, value_name = "G", default_value_t = 0.5)]
+    #[arg(long, value_name = "G", default_value_t = 0.5, value_parser = number(0.01, 1000.0))]
     grid_m: f64,
     /// Standard deviation of the noise on each amplitude, dB.
-    #[arg(long, value_name = "D", default_value_t = 2.0)]
+    #[arg(long, value_name = "D", default_value_t = 2.0, value_parser = number(0.0, 30.0))]
     noise_db: f64,
     /// A beacon weaker than this at a point is not heard there, dBFS.
-    #[arg(long, value_name = "DBFS", default_value_t = -70.0, allow_negative_numbers = true)]
+    #[arg(long, value_name = "DBFS", default_value_t = -70.0, allow_negative_numbers = true, value_parser = number(-200.0, 0.0))]
     detection_dbfs: f64,
     /// Also write query points at random places, with their true positions, as wide CSV.
     #[arg(long, value_name = "Q.csv")]
     queries: Option<PathBuf>,
     /// How many query points.
-    #[arg(long, value_name = "N", default_value_t = 200)]
-    query_count: usize,
+    #[arg(long, value_name = "N", default_value_t = 200, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    query_count: u32,
     #[arg(long, value_name = "N", default_value_t = 1)]
     seed: u64,
 }
@@ -52,10 +56,10 @@ pub struct AudioArgs {
     /// The WAV file to write.
     #[arg(short = 'o', long = "output", value_name = "OUT.wav")]
     output: PathBuf,
-    #[arg(long, value_name = "HZ", default_value_t = 48_000)]
+    #[arg(long, value_name = "HZ", default_value_t = 48_000, value_parser = clap::value_parser!(u32).range(1000..=384_000))]
     sample_rate: u32,
     /// Nominal chip rate of manchester and nrz-pattern beacons, chips a second.
-    #[arg(long, value_name = "HZ", default_value_t = DEFAULT_CHIP_RATE_HZ)]
+    #[arg(long, value_name = "HZ", default_value_t = DEFAULT_CHIP_RATE_HZ, value_parser = number(CHIP_RATE_LIMITS_HZ.0, CHIP_RATE_LIMITS_HZ.1))]
     chip_rate: f64,
     /// manchester, nrz-pattern or tone; by default the mode of --id, else manchester.
     #[arg(long, value_name = "M")]
@@ -64,25 +68,25 @@ pub struct AudioArgs {
     #[arg(long, value_name = "ID")]
     id: Option<BeaconId>,
     /// Chip SNR of the matched filter, dB ((a/2)^2 x samples a chip / noise variance).
-    #[arg(long, value_name = "DB", default_value_t = 30.0)]
+    #[arg(long, value_name = "DB", default_value_t = 30.0, allow_negative_numbers = true, value_parser = number(-30.0, 120.0))]
     snr_db: f64,
     /// The beacon's clock error, parts per million (20000 = 2 %).
-    #[arg(long, value_name = "PPM", default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, value_name = "PPM", default_value_t = 0.0, allow_negative_numbers = true, value_parser = number(-200_000.0, 200_000.0))]
     clock_ppm: f64,
     /// Peak of a slow wander of the clock on top of --clock-ppm, parts per million.
-    #[arg(long, value_name = "PPM", default_value_t = 0.0)]
+    #[arg(long, value_name = "PPM", default_value_t = 0.0, value_parser = number(0.0, 200_000.0))]
     drift_ppm: f64,
     /// The microphone input's AC-coupling cutoff; 0 for a DC-coupled input.
-    #[arg(long, value_name = "HZ", default_value_t = 10.0)]
+    #[arg(long, value_name = "HZ", default_value_t = 10.0, value_parser = number(0.0, 1000.0))]
     hpf_hz: f64,
     /// Mains flicker of other lamps, dB above the beacon (AC power); none by default.
-    #[arg(long, value_name = "DB", allow_negative_numbers = true)]
+    #[arg(long, value_name = "DB", allow_negative_numbers = true, value_parser = number(-60.0, 60.0))]
     flicker_db: Option<f64>,
     /// Flicker frequency: 100 (50 Hz mains) or 120 (60 Hz mains).
-    #[arg(long, value_name = "HZ", default_value_t = 100.0)]
+    #[arg(long, value_name = "HZ", default_value_t = 100.0, value_parser = number(1.0, 1000.0))]
     flicker_hz: f64,
     /// The beacon's on-minus-off swing at the sound card, dB of full scale.
-    #[arg(long, value_name = "DB", default_value_t = -20.0, allow_negative_numbers = true)]
+    #[arg(long, value_name = "DB", default_value_t = -20.0, allow_negative_numbers = true, value_parser = number(-120.0, 6.0))]
     level_dbfs: f64,
     /// An inverting amplifier: more light, lower sample.
     #[arg(long)]
@@ -90,7 +94,7 @@ pub struct AudioArgs {
     /// Write 32-bit float samples instead of 16-bit integers.
     #[arg(long)]
     float: bool,
-    #[arg(long, value_name = "S", default_value_t = 2.0)]
+    #[arg(long, value_name = "S", default_value_t = 2.0, value_parser = number(0.01, 3600.0))]
     seconds: f64,
     #[arg(long, value_name = "N", default_value_t = 1)]
     seed: u64,
@@ -121,34 +125,24 @@ fn audio(args: &AudioArgs) -> anyhow::Result<()> {
         (mode, None) => default_id(mode.unwrap_or_default()),
     };
     let fs = f64::from(args.sample_rate);
-    if !(1000.0..=384_000.0).contains(&fs) {
-        bail!("--sample-rate {} Hz is outside 1000 to 384000 Hz", args.sample_rate);
-    }
     let rate = match id {
         BeaconId::Tone(hz) => 2.0 * f64::from(hz),
         _ => args.chip_rate,
     };
-    if !(rate.is_finite() && rate > 0.0 && rate <= fs / 2.0) {
+    if rate > fs / 2.0 {
         bail!(
-            "a chip rate of {rate} chips/s is impossible at {fs} Hz: it must be positive and at most half the sample rate"
+            "a chip rate of {} chips/s is impossible at {fs} Hz: it must be at most half the sample rate",
+            Compact(rate)
         );
     }
     if id.mode() != Mode::Tone && !(CHIP_RATE_RANGE_HZ.0..=CHIP_RATE_RANGE_HZ.1).contains(&args.chip_rate) {
-        log::warn!("--chip-rate {} is outside FRAME.md's 1000 to 8000 chips/s", args.chip_rate);
+        note!("--chip-rate {} is outside the 1000 to 8000 chips/s beacons use", Compact(args.chip_rate));
     }
-    if !(args.seconds.is_finite() && args.seconds > 0.0 && args.seconds <= 3600.0) {
-        bail!("--seconds {} is outside (0, 3600]", args.seconds);
+    if args.clock_ppm.abs() + args.drift_ppm > 200_000.0 {
+        bail!("--clock-ppm and --drift-ppm together reach more than 200000 ppm (20 %) from the chip rate");
     }
-    for (name, v) in [("--snr-db", args.snr_db), ("--clock-ppm", args.clock_ppm), ("--level-dbfs", args.level_dbfs)] {
-        if !v.is_finite() {
-            bail!("{name} {v} is not a number");
-        }
-    }
-    if args.clock_ppm.abs() >= 500_000.0 {
-        bail!("--clock-ppm {} is more than half the chip rate", args.clock_ppm);
-    }
-    if !(args.hpf_hz.is_finite() && args.hpf_hz >= 0.0 && args.hpf_hz < fs / 2.0) {
-        bail!("--hpf-hz {} must be from 0 to half the sample rate", args.hpf_hz);
+    if args.hpf_hz >= fs / 2.0 {
+        bail!("--hpf-hz {} must be below half the sample rate", Compact(args.hpf_hz));
     }
     let beacon = Beacon {
         chip_rate_hz: args.chip_rate,
@@ -168,18 +162,35 @@ fn audio(args: &AudioArgs) -> anyhow::Result<()> {
         seed: args.seed,
         ..AudioScenario::new(beacon)
     };
-    let samples = scenario.render();
+    // Rendered and written a block at a time: an hour at 384 kHz needs no more memory than a second.
+    let capture = scenario.capture();
+    let total = capture.samples();
     let format = if args.float { SampleFormat::Float32 } else { SampleFormat::Int(16) };
-    write_wav(&args.output, &samples, args.sample_rate, format).context("writing the simulated capture")?;
-    eprintln!(
-        "wrote {}: {} samples at {} Hz ({} s), beacon {id}, {format}",
+    let mut out =
+        WavRecorder::create_as(&args.output, args.sample_rate, format).context("writing the simulated capture")?;
+    let mut renderer = capture.renderer();
+    let mut block = vec![0.0f32; 1 << 16];
+    let mut written = 0;
+    while written < total {
+        let n = block.len().min(total - written);
+        renderer.fill(&mut block[..n]);
+        out.write(&block[..n]).context("writing the simulated capture")?;
+        written += n;
+    }
+    out.finish().context("writing the simulated capture")?;
+    note!(
+        "wrote {}: {total} samples at {} Hz ({} s), beacon {id}, {format}",
         args.output.display(),
-        samples.len(),
         args.sample_rate,
         args.seconds
     );
     Ok(())
 }
+
+/// The most grid points `simulate survey` makes: a million fingerprints, a campus.
+const MAX_SURVEY_POINTS: f64 = 2e6;
+/// The most point-beacon pairs it computes (a few seconds' work, and what memory holds).
+const MAX_SURVEY_PAIRS: f64 = 5e7;
 
 fn survey(args: &SurveyArgs) -> anyhow::Result<()> {
     use lumisurvey_core::sim::SurveyScene;
@@ -188,23 +199,38 @@ fn survey(args: &SurveyArgs) -> anyhow::Result<()> {
     else {
         bail!("--room {:?} is not WIDTHxDEPTH in metres, as 10x8", args.room);
     };
-    let positive = |v: f64| v.is_finite() && v > 0.0;
-    if !(positive(w) && positive(h) && w <= 10_000.0 && h <= 10_000.0) {
-        bail!("--room {}: both sides must be positive, at most 10 km", args.room);
+    if !(w.is_finite() && h.is_finite() && (1.0..=10_000.0).contains(&w) && (1.0..=10_000.0).contains(&h)) {
+        bail!("--room {}: both sides must be from 1 m to 10 km", Escaped(&args.room));
     }
-    if !(positive(args.grid_m) && (w / args.grid_m) * (h / args.grid_m) <= 5e7) {
-        bail!("--grid-m {} gives no grid or more than 50 million points over a {w} x {h} m room", args.grid_m);
+    if args.grid_m > w.min(h) {
+        bail!(
+            "--grid-m {} is wider than the room's {} m side: no point would lie inside it",
+            Compact(args.grid_m),
+            w.min(h)
+        );
     }
-    if !(1..=10_000).contains(&args.beacons) {
-        bail!("--beacons {} is outside 1 to 10000", args.beacons);
+    let points = (w / args.grid_m).floor() * (h / args.grid_m).floor();
+    if points > MAX_SURVEY_POINTS {
+        bail!(
+            "--grid-m {} gives {} points over a {w} x {h} m room; at most {MAX_SURVEY_POINTS} are simulated",
+            Compact(args.grid_m),
+            Compact(points)
+        );
     }
-    if !(args.noise_db.is_finite() && args.noise_db >= 0.0) {
-        bail!("--noise-db {} is not a non-negative number", args.noise_db);
+    let work = points.max(f64::from(args.query_count)) * f64::from(args.beacons);
+    if work > MAX_SURVEY_PAIRS {
+        bail!(
+            "{} points (or queries) x {} beacons is {} pairs to simulate; at most {} are (a larger --grid-m or fewer --beacons)",
+            Compact(points.max(f64::from(args.query_count))),
+            args.beacons,
+            Compact(work),
+            Compact(MAX_SURVEY_PAIRS)
+        );
     }
     let scene = SurveyScene {
         width_m: w,
         depth_m: h,
-        beacons: args.beacons,
+        beacons: usize::from(args.beacons),
         grid_m: args.grid_m,
         noise_db: args.noise_db,
         detection_dbfs: args.detection_dbfs,
@@ -213,14 +239,14 @@ fn survey(args: &SurveyArgs) -> anyhow::Result<()> {
     };
     let survey = scene.survey();
     lumisurvey_core::survey::save(&args.output, &survey)?;
-    eprintln!(
+    note!(
         "wrote {}: {} fingerprints, {} beacons, a {w} x {h} m room",
         args.output.display(),
         survey.fingerprints.len(),
         survey.beacons.len()
     );
     if let Some(path) = &args.queries {
-        let queries = scene.queries(args.query_count);
+        let queries = scene.queries(args.query_count as usize);
         let ids: Vec<BeaconId> = survey.beacons.iter().map(|b| b.id).collect();
         let mut text = String::from("x_m,y_m,z_m");
         for id in &ids {
@@ -239,7 +265,7 @@ fn survey(args: &SurveyArgs) -> anyhow::Result<()> {
             text.push('\n');
         }
         crate::files::write_atomically(path, text.as_bytes())?;
-        eprintln!("wrote {}: {} queries with their true positions", path.display(), queries.len());
+        note!("wrote {}: {} queries with their true positions", path.display(), queries.len());
     }
     Ok(())
 }

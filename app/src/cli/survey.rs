@@ -46,7 +46,7 @@ pub fn run(cmd: SurveyCommand) -> anyhow::Result<()> {
                 name.unwrap_or_else(|| path.file_stem().map_or_else(String::new, |s| s.to_string_lossy().into_owned()));
             let survey = csv::to_survey(&table, &name)?;
             survey::save(&output, &survey)?;
-            eprintln!(
+            note!(
                 "wrote {}: {} fingerprints, {} beacons",
                 output.display(),
                 survey.fingerprints.len(),
@@ -57,23 +57,23 @@ pub fn run(cmd: SurveyCommand) -> anyhow::Result<()> {
         SurveyCommand::Export { survey: path, output } => {
             let survey = survey::load(&path)?;
             crate::files::write_atomically(&output, csv::from_survey(&survey).as_bytes())?;
-            eprintln!("wrote {}: {} fingerprints", output.display(), survey.fingerprints.len());
+            note!("wrote {}: {} fingerprints", output.display(), survey.fingerprints.len());
             Ok(())
         }
         SurveyCommand::Info { survey: path } => {
             let survey = survey::load(&path)?;
-            print!("{}", info(&survey));
+            say!("{}", info(&survey).trim_end_matches('\n'));
             Ok(())
         }
         SurveyCommand::Validate { survey: path } => {
             let survey = survey::load(&path)?;
             let issues = validate(&survey);
             for issue in &issues {
-                println!("{issue}");
+                say!("{issue}");
             }
             let errors = issues.iter().filter(|i| i.severity == Severity::Error).count();
             let warnings = issues.len() - errors;
-            println!("{errors} error(s), {warnings} warning(s)");
+            say!("{errors} error(s), {warnings} warning(s)");
             if errors > 0 {
                 bail!("{} has {errors} error(s)", path.display());
             }
@@ -83,10 +83,10 @@ pub fn run(cmd: SurveyCommand) -> anyhow::Result<()> {
             let (a, b) = (survey::load(&first)?, survey::load(&second)?);
             let (merged, notes) = survey::merge(&a, &b);
             for note in &notes {
-                eprintln!("note: {note}");
+                note!("note: {note}");
             }
             survey::save(&output, &merged)?;
-            eprintln!("wrote {}: {} fingerprints", output.display(), merged.fingerprints.len());
+            note!("wrote {}: {} fingerprints", output.display(), merged.fingerprints.len());
             Ok(())
         }
     }
@@ -106,8 +106,15 @@ pub fn info(survey: &Survey) -> String {
         out.push_str(&format!("extent x {x0:.2} to {x1:.2} m, y {y0:.2} to {y1:.2} m\n"));
     }
     out.push_str(&format!("{} beacons\n", survey.beacons.len()));
+    // One pass over the fingerprints for every beacon's count.
+    let mut heard_at: std::collections::HashMap<_, usize> = std::collections::HashMap::new();
+    for f in &survey.fingerprints {
+        for h in &f.heard {
+            *heard_at.entry(h.id).or_default() += 1;
+        }
+    }
     for b in &survey.beacons {
-        let heard = survey.fingerprints.iter().filter(|f| f.amplitude_dbfs(b.id).is_some()).count();
+        let heard = heard_at.get(&b.id).copied().unwrap_or(0);
         let label = if b.label.is_empty() { String::new() } else { format!(" \"{}\"", b.label) };
         out.push_str(&format!("  {:<12} {}{label}, heard at {heard} fingerprints\n", b.id.to_string(), b.mode));
     }

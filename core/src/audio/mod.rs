@@ -32,14 +32,23 @@ pub use tone::ToneDecoder;
 pub use trace::{BitMark, ChipMark, FrameMark, frame_marks};
 
 use crate::frame::{CHIP_RATE_RANGE_HZ, DEFAULT_CHIP_RATE_HZ, DEFAULT_PATTERN_BITS, MANCHESTER_FRAME_CHIPS, Mode};
+use crate::text::Compact;
+
+/// Sample rates the decoders take, hertz: every sound card's, with room to spare. The bound keeps a buffer
+/// sized from a rate (the tone decoder's FFT, a chip's samples) small whatever a file's header claims.
+pub const SAMPLE_RATE_LIMITS_HZ: (f64, f64) = (1000.0, 768_000.0);
+/// Chip rates the chip decoders attempt, chips a second (FRAME.md allows 1000 to 8000; a beacon outside that
+/// is still decoded, within these): at most 7680 samples a chip, at most half the sample rate.
+pub const CHIP_RATE_LIMITS_HZ: (f64, f64) = (100.0, 100_000.0);
 
 /// Errors of decoder configuration.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DecodeError {
-    #[error("sample rate {0} Hz is not a positive number")]
+    #[error("sample rate {} Hz is outside {} to {} Hz", Compact(*.0), SAMPLE_RATE_LIMITS_HZ.0, SAMPLE_RATE_LIMITS_HZ.1)]
     SampleRate(f64),
     #[error(
-        "chip rate {chip_rate_hz} chips/s is impossible at {sample_rate_hz} Hz: it must be positive and at most half the sample rate"
+        "chip rate {} chips/s is impossible at {} Hz: it must be from {} to {} chips/s and at most half the sample rate",
+        Compact(*chip_rate_hz), Compact(*sample_rate_hz), CHIP_RATE_LIMITS_HZ.0, CHIP_RATE_LIMITS_HZ.1
     )]
     ChipRate { chip_rate_hz: f64, sample_rate_hz: f64 },
     #[error("pattern length {0} is not a multiple of 4 from 8 to 64")]
@@ -72,10 +81,10 @@ impl DecoderConfig {
 
     /// Checks the configuration once, into the form the decoders take.
     pub fn check(self) -> Result<ValidConfig, DecodeError> {
-        if !(self.sample_rate_hz.is_finite() && self.sample_rate_hz > 0.0) {
+        if !(SAMPLE_RATE_LIMITS_HZ.0..=SAMPLE_RATE_LIMITS_HZ.1).contains(&self.sample_rate_hz) {
             return Err(DecodeError::SampleRate(self.sample_rate_hz));
         }
-        let chip_ok = self.chip_rate_hz.is_finite() && self.chip_rate_hz > 0.0;
+        let chip_ok = (CHIP_RATE_LIMITS_HZ.0..=CHIP_RATE_LIMITS_HZ.1).contains(&self.chip_rate_hz);
         if self.mode != Mode::Tone && !(chip_ok && self.chip_rate_hz <= 0.5 * self.sample_rate_hz) {
             return Err(DecodeError::ChipRate { chip_rate_hz: self.chip_rate_hz, sample_rate_hz: self.sample_rate_hz });
         }

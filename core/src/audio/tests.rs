@@ -287,6 +287,23 @@ fn impossible_configurations_are_refused() {
     assert!(PaperDecoder::new(&c).is_err());
 }
 
+/// Sizes come from these numbers (a chip's samples, the tone decoder's FFT): absurd ones are refused with the
+/// bound in the message, before anything is allocated, and print compactly.
+#[test]
+fn rates_that_would_size_huge_buffers_are_refused_with_their_bounds() {
+    let tiny = DecoderConfig { chip_rate_hz: 1e-300, ..DecoderConfig::new(48_000.0) }.check().unwrap_err();
+    assert_eq!(
+        tiny.to_string(),
+        "chip rate 1e-300 chips/s is impossible at 48000 Hz: it must be from 100 to 100000 chips/s and at most half the sample rate"
+    );
+    for mode in Mode::ALL {
+        let c = DecoderConfig { mode, chip_rate_hz: 0.5, ..DecoderConfig::new(4_294_967_295.0) }.check().unwrap_err();
+        assert_eq!(c.to_string(), "sample rate 4294967295 Hz is outside 1000 to 768000 Hz");
+    }
+    assert!(DecoderConfig { mode: Mode::Tone, ..DecoderConfig::new(1e9) }.check().is_err());
+    assert!(DecoderConfig { chip_rate_hz: 100.0, ..DecoderConfig::new(768_000.0) }.check().is_ok());
+}
+
 mod properties {
     use proptest::prelude::*;
 

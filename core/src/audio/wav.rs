@@ -6,6 +6,8 @@
 use std::io::Write;
 use std::path::Path;
 
+use crate::text::escape_bytes;
+
 /// Errors reading or writing a WAV file.
 #[derive(Debug, thiserror::Error)]
 pub enum WavError {
@@ -130,6 +132,8 @@ fn parse_fmt(body: &[u8]) -> Result<Fmt, WavError> {
 
 /// Sample frames read at a time by [`WavReader::read_all`].
 const READ_FRAMES: usize = 1 << 16;
+/// The most bytes [`WavReader::read_into`] reads at once.
+const READ_BYTES: usize = 1 << 22;
 
 /// A WAV file read a block at a time: the header is checked against the file's length when it opens, so a
 /// truncated file fails before any sample is decoded, and memory stays small however long the file.
@@ -160,8 +164,19 @@ impl<R: std::io::Read + std::io::Seek> WavReader<R> {
         let file_len = source.seek(std::io::SeekFrom::End(0)).map_err(io)?;
         source.seek(std::io::SeekFrom::Start(0)).map_err(io)?;
         let mut riff = [0u8; 12];
-        if file_len < 12 || source.read_exact(&mut riff).is_err() || &riff[0..4] != b"RIFF" {
-            return Err(WavError::NotWav("it does not start with RIFF"));
+        if file_len < 12 || source.read_exact(&mut riff).is_err() {
+            return Err(WavError::NotWav("it is shorter than a RIFF header"));
+        }
+        match &riff[0..4] {
+            b"RIFF" => {}
+            b"RF64" | b"BW64" => {
+                return Err(WavError::Unsupported(format!(
+                    "{} (64-bit WAV): save it as a plain WAV of at most 4 GB",
+                    escape_bytes(&riff[0..4])
+                )));
+            }
+            b"RIFX" => return Err(WavError::Unsupported("RIFX (big-endian WAV)".into())),
+            _ => return Err(WavError::NotWav("it does not start with RIFF")),
         }
         if &riff[8..12] != b"WAVE" {
             return Err(WavError::NotWav("its RIFF type is not WAVE"));
@@ -188,8 +203,8 @@ impl<R: std::io::Read + std::io::Seek> WavReader<R> {
             } else {
                 if declared > remaining {
                     return Err(WavError::Truncated(format!(
-                        "the {} chunk declares {declared} bytes but the file holds {remaining}",
-                        String::from_utf8_lossy(id)
+                        "the \"{}\" chunk declares {declared} bytes but the file holds {remaining}",
+                        escape_bytes(id)
                     )));
                 }
                 if id == b"fmt " {
@@ -230,7 +245,9 @@ impl<R: std::io::Read + std::io::Seek> WavReader<R> {
 
     /// Appends up to `max_frames` samples of the channel to `out`; returns how many (0 at the end).
     pub fn read_into(&mut self, out: &mut Vec<f32>, max_frames: usize) -> Result<usize, WavError> {
-        let frames = (max_frames as u64).min(self.remaining) as usize;
+        // At most a few megabytes at a time, however wide a frame the header declares.
+        let frames = (max_frames as u64).min(self.remaining).min((READ_BYTES / self.fmt.block_align).max(1) as u64);
+        let frames = frames as usize;
         if frames == 0 {
             return Ok(0);
         }
@@ -289,6 +306,9 @@ fn gather<const W: usize>(data: &[u8], fmt: &Fmt, channel: usize, out: &mut Vec<
 /// written beside its final name and renamed over it, so a failed write leaves no half file.
 pub fn write_wav(path: &Path, samples: &[f32], sample_rate_hz: u32, format: SampleFormat) -> Result<(), WavError> {
     let write_err = |cause| WavError::Write { path: path.display().to_string(), cause };
+    if path.is_dir() {
+        return Err(write_err(std::io::Error::other("it is a folder; name a file in it")));
+    }
     let bytes = encode_wav(samples, sample_rate_hz, format)?;
     let tmp = path.with_extension("wav.partial");
     let result = (|| {
@@ -303,43 +323,70 @@ pub fn write_wav(path: &Path, samples: &[f32], sample_rate_hz: u32, format: Samp
     result.map_err(write_err)
 }
 
-/// A mono 16-bit WAV file written as the samples come (a recording): the samples go to `NAME.wav.partial`
-/// beside the final name, and [`WavRecorder::finish`] writes the lengths into the header, syncs and renames it
-/// into place. A recording dropped unfinished removes its partial file, so no half WAV is ever left under
-/// the final name.
+/// A mono WAV file written as the samples come (a recording, or a long simulation): the samples go to
+/// `NAME.wav.partial` beside the final name, and [`WavRecorder::finish`] writes the lengths into the header,
+/// syncs and renames it into place. A recording dropped unfinished removes its partial file, so no half WAV
+/// is ever left under the final name. 16-bit integer (clipped to full scale) or 32-bit float samples.
 #[derive(Debug)]
 pub struct WavRecorder {
     path: std::path::PathBuf,
     partial: std::path::PathBuf,
     file: Option<std::io::BufWriter<std::fs::File>>,
     sample_rate_hz: u32,
+    format: SampleFormat,
     samples: u64,
 }
 
-/// The most 16-bit samples one WAV file can hold.
-const MAX_WAV_SAMPLES_16: u64 = (u32::MAX as u64 - 36) / 2;
+/// The most data bytes one WAV file can hold.
+const MAX_WAV_DATA_BYTES: u64 = u32::MAX as u64 - 36;
 
 impl WavRecorder {
+    /// A 16-bit recording.
     pub fn create(path: &Path, sample_rate_hz: u32) -> Result<Self, WavError> {
+        Self::create_as(path, sample_rate_hz, SampleFormat::Int(16))
+    }
+
+    /// A recording of `format`: 16-bit integer or 32-bit float.
+    pub fn create_as(path: &Path, sample_rate_hz: u32, format: SampleFormat) -> Result<Self, WavError> {
+        let (tag, bits) = match format {
+            SampleFormat::Int(16) => (1, 16),
+            SampleFormat::Float32 => (3, 32),
+            SampleFormat::Int(_) => return Err(WavError::Unsupported(format!("writing {format} samples"))),
+        };
+        if path.is_dir() {
+            return Err(WavError::Write {
+                path: path.display().to_string(),
+                cause: std::io::Error::other("it is a folder; name a file in it"),
+            });
+        }
         let partial = path.with_extension("wav.partial");
         let write_err = |cause| WavError::Write { path: partial.display().to_string(), cause };
         let file = std::fs::File::create(&partial).map_err(write_err)?;
         let mut file = std::io::BufWriter::new(file);
-        file.write_all(&wav_header(1, 1, 16, sample_rate_hz, 0)).map_err(write_err)?;
-        Ok(Self { path: path.to_owned(), partial, file: Some(file), sample_rate_hz, samples: 0 })
+        file.write_all(&wav_header(tag, 1, bits, sample_rate_hz, 0)).map_err(write_err)?;
+        Ok(Self { path: path.to_owned(), partial, file: Some(file), sample_rate_hz, format, samples: 0 })
     }
 
-    /// Appends samples, clipped to full scale. A file that would pass 4 GiB is an error, and what was
-    /// recorded before stays whole for [`Self::finish`].
+    fn bytes_per_sample(&self) -> u64 {
+        if self.format == SampleFormat::Float32 { 4 } else { 2 }
+    }
+
+    /// Appends samples (16-bit ones clipped to full scale). A file that would pass 4 GiB is an error, and
+    /// what was recorded before stays whole for [`Self::finish`].
     pub fn write(&mut self, samples: &[f32]) -> Result<(), WavError> {
-        if self.samples + samples.len() as u64 > MAX_WAV_SAMPLES_16 {
-            return Err(WavError::Unsupported("a recording of more than 4 GiB".into()));
+        if (self.samples + samples.len() as u64) * self.bytes_per_sample() > MAX_WAV_DATA_BYTES {
+            return Err(WavError::Unsupported("a WAV file of more than 4 GiB".into()));
         }
+        let float = self.format == SampleFormat::Float32;
         let Some(file) = self.file.as_mut() else { return Ok(()) };
+        let write_err = |cause| WavError::Write { path: self.partial.display().to_string(), cause };
         for s in samples {
-            let q = (f64::from(*s) * 32_768.0).round().clamp(-32_768.0, 32_767.0) as i16;
-            file.write_all(&q.to_le_bytes())
-                .map_err(|cause| WavError::Write { path: self.partial.display().to_string(), cause })?;
+            if float {
+                file.write_all(&s.to_le_bytes()).map_err(write_err)?;
+            } else {
+                let q = (f64::from(*s) * 32_768.0).round().clamp(-32_768.0, 32_767.0) as i16;
+                file.write_all(&q.to_le_bytes()).map_err(write_err)?;
+            }
         }
         self.samples += samples.len() as u64;
         Ok(())
@@ -359,7 +406,9 @@ impl WavRecorder {
         use std::io::{Seek, SeekFrom};
         let write_err = |cause| WavError::Write { path: self.path.display().to_string(), cause };
         let Some(file) = self.file.take() else { return Ok(self.path.clone()) };
-        let header = wav_header(1, 1, 16, self.sample_rate_hz, (self.samples * 2) as usize);
+        let (tag, bits) = if self.format == SampleFormat::Float32 { (3, 32) } else { (1, 16) };
+        let data_len = (self.samples * self.bytes_per_sample()) as usize;
+        let header = wav_header(tag, 1, bits, self.sample_rate_hz, data_len);
         let result = (|| {
             let mut file = file.into_inner().map_err(std::io::IntoInnerError::into_error)?;
             file.seek(SeekFrom::Start(0))?;
@@ -386,20 +435,20 @@ impl Drop for WavRecorder {
 /// The 44-byte header of a canonical WAV file: `tag` 1 for PCM integers, 3 for IEEE float; `data_len` bytes
 /// of interleaved samples follow it.
 pub fn wav_header(tag: u16, channels: u16, bits: u16, sample_rate_hz: u32, data_len: usize) -> Vec<u8> {
-    let align = channels * bits / 8;
+    let align = (u32::from(channels) * u32::from(bits) / 8).min(u32::from(u16::MAX)) as u16;
     let mut out = Vec::with_capacity(44 + data_len);
     out.extend_from_slice(b"RIFF");
-    out.extend_from_slice(&((36 + data_len) as u32).to_le_bytes());
+    out.extend_from_slice(&u32::try_from(36 + data_len).unwrap_or(u32::MAX).to_le_bytes());
     out.extend_from_slice(b"WAVEfmt ");
     out.extend_from_slice(&16u32.to_le_bytes());
     out.extend_from_slice(&tag.to_le_bytes());
     out.extend_from_slice(&channels.to_le_bytes());
     out.extend_from_slice(&sample_rate_hz.to_le_bytes());
-    out.extend_from_slice(&(sample_rate_hz * u32::from(align)).to_le_bytes());
+    out.extend_from_slice(&sample_rate_hz.saturating_mul(u32::from(align)).to_le_bytes());
     out.extend_from_slice(&align.to_le_bytes());
     out.extend_from_slice(&bits.to_le_bytes());
     out.extend_from_slice(b"data");
-    out.extend_from_slice(&(data_len as u32).to_le_bytes());
+    out.extend_from_slice(&u32::try_from(data_len).unwrap_or(u32::MAX).to_le_bytes());
     out
 }
 
@@ -489,6 +538,27 @@ mod tests {
         assert!(matches!(parse_wav(&raw_wav(3, 32, 1, &nan), 0), Err(WavError::NonFinite { index: 1, .. })));
         let inf: Vec<u8> = f32::INFINITY.to_le_bytes().to_vec();
         assert!(matches!(parse_wav(&raw_wav(3, 32, 1, &inf), 0), Err(WavError::NonFinite { index: 0, .. })));
+    }
+
+    #[test]
+    fn hostile_headers_say_what_they_are_in_one_line() {
+        let mut rf64 = raw_wav(1, 16, 1, &[0; 4]);
+        rf64[0..4].copy_from_slice(b"RF64");
+        let e = parse_wav(&rf64, 0).unwrap_err().to_string();
+        assert!(e.starts_with("unsupported WAV format: RF64"), "{e}");
+        // A chunk whose ID holds a newline and an escape, declaring more than the file holds.
+        let mut odd = raw_wav(1, 16, 1, &[0; 4]);
+        odd.splice(12..12, *b"\n\x1b[X\xff\xff\xff\x7f");
+        let e = parse_wav(&odd, 0).unwrap_err().to_string();
+        assert!(!e.contains('\n') && !e.contains('\u{1b}'), "{e:?}");
+        assert!(e.contains(r"\n\u{1b}["), "{e}");
+        // A frame of 65535 bytes (block align 65535 for 16383 channels of 32 bits) is read a few MB at a time.
+        let mut wide = wav_header(1, 1, 32, 48_000, 65_532 * 2);
+        wide[22..24].copy_from_slice(&16_383u16.to_le_bytes());
+        wide[32..34].copy_from_slice(&65_532u16.to_le_bytes());
+        wide.extend(std::iter::repeat_n(0u8, 65_532 * 2));
+        let w = parse_wav(&wide, 16_382).unwrap();
+        assert_eq!(w.samples, [0.0, 0.0]);
     }
 
     #[test]

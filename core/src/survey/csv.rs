@@ -6,6 +6,7 @@ use std::path::Path;
 
 use super::{Fingerprint, Floor, Heard, PlanTransform, Survey, SurveyBeacon, SurveyError};
 use crate::frame::BeaconId;
+use crate::text::Escaped;
 
 /// One row: a position (when known), a floor (when the file has the column), and the amplitudes.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,34 +39,58 @@ pub fn read(path: &Path) -> Result<WideTable, SurveyError> {
 }
 
 /// Parses wide CSV text. The header must start `x_m,y_m,z_m`; an optional `floor` column follows; every
-/// other column is a beacon ID. Blank lines are skipped.
+/// other column is a beacon ID. Read by the `csv` crate: quoted cells, any line ending (`\n`, `\r\n`, `\r`),
+/// and the byte-order mark that spreadsheets put at the start of "CSV UTF-8"; blank lines are skipped.
 pub fn parse(text: &str) -> Result<WideTable, SurveyError> {
     let err = |line: usize, message: String| SurveyError::Csv { line, message };
-    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim_end_matches('\r')));
-    let Some((_, header)) = lines.by_ref().find(|(_, l)| !l.trim().is_empty()) else {
-        return Err(err(1, "the file is empty: expected a header x_m,y_m,z_m,...".into()));
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let mut reader = ::csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .trim(::csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let mut records = reader.records();
+    let line_of = |r: &::csv::StringRecord| r.position().map_or(1, |p| p.line() as usize);
+    let read_err = |e: ::csv::Error| {
+        let line = e.position().map_or(1, |p| p.line() as usize);
+        err(line, Escaped(&e.to_string()).to_string())
     };
-    let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    let header = loop {
+        match records.next() {
+            None => return Err(err(1, "the file is empty: expected a header x_m,y_m,z_m,...".into())),
+            Some(r) => {
+                let r = r.map_err(read_err)?;
+                if !r.iter().all(str::is_empty) {
+                    break r;
+                }
+            }
+        }
+    };
+    let header_line = line_of(&header);
+    let names: Vec<&str> = header.iter().collect();
     if names.len() < 3 || names[..3] != ["x_m", "y_m", "z_m"] {
-        return Err(err(1, format!("the header must start x_m,y_m,z_m, not {header:?}")));
+        let shown: String = names.join(",").chars().take(80).collect();
+        return Err(err(header_line, format!("the header must start x_m,y_m,z_m, not \"{}\"", Escaped(&shown))));
     }
     let has_floor = names.get(3) == Some(&"floor");
     let first_beacon = if has_floor { 4 } else { 3 };
     let beacons: Vec<BeaconId> = names[first_beacon..]
         .iter()
-        .map(|n| n.parse::<BeaconId>().map_err(|e| err(1, format!("column {n:?} is not a beacon ID ({e})"))))
+        .map(|n| n.parse::<BeaconId>().map_err(|e| err(header_line, format!("column {n:?} is not a beacon ID ({e})"))))
         .collect::<Result<_, _>>()?;
     let mut unique = beacons.clone();
     unique.sort();
     if let Some(w) = unique.windows(2).find(|w| w[0] == w[1]) {
-        return Err(err(1, format!("beacon {} has two columns", w[0])));
+        return Err(err(header_line, format!("beacon {} has two columns", w[0])));
     }
     let mut rows = Vec::new();
-    for (n, line) in lines {
-        if line.trim().is_empty() {
+    for record in records {
+        let record = record.map_err(read_err)?;
+        let n = line_of(&record);
+        if record.iter().all(str::is_empty) && record.len() <= 1 {
             continue;
         }
-        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        let cells: Vec<&str> = record.iter().collect();
         if cells.len() != names.len() {
             return Err(err(n, format!("{} cells, the header has {}", cells.len(), names.len())));
         }
@@ -75,7 +100,10 @@ pub fn parse(text: &str) -> Result<WideTable, SurveyError> {
             }
             match cells[i].parse::<f64>() {
                 Ok(v) if v.is_finite() => Ok(Some(v)),
-                _ => Err(err(n, format!("{}: {:?} is not a finite number", names[i], cells[i]))),
+                _ => {
+                    let shown: String = cells[i].chars().take(40).collect();
+                    Err(err(n, format!("{}: {shown:?} is not a finite number", names[i])))
+                }
             }
         };
         let position_m = match (number(0)?, number(1)?, number(2)?) {
@@ -93,6 +121,12 @@ pub fn parse(text: &str) -> Result<WideTable, SurveyError> {
 /// A survey from a table of known positions: one fingerprint a row, the beacons from the header, the floors
 /// named in the rows (`"0"` without a floor column).
 pub fn to_survey(table: &WideTable, name: &str) -> Result<Survey, SurveyError> {
+    if table.rows.is_empty() {
+        return Err(SurveyError::Csv {
+            line: 2,
+            message: "the file has a header but no rows: nothing to import".into(),
+        });
+    }
     let mut survey = Survey::new(name);
     survey.beacons = table.beacons.iter().map(|&id| SurveyBeacon::new(id)).collect();
     for (i, row) in table.rows.iter().enumerate() {

@@ -3,6 +3,13 @@
 //! Save: the RON goes to `NAME.ron.tmp` in the same folder and is synced; the file it replaces is copied to
 //! `NAME.ron.bak`; then the temporary file is renamed over `NAME.ron` (a rename within a folder is atomic),
 //! and the folder is synced. A failure at any step leaves `NAME.ron` as it was and removes the temporary file.
+//! The copy goes to `NAME.ron.bak.tmp`, is synced and renamed, so the `.bak` too is always a whole file. A
+//! save killed half-way leaves a `.tmp` beside a whole `NAME.ron`; the next [`load`] removes it (in the window,
+//! the journal still holds the edits that save was writing).
+//!
+//! Load refuses what it does not understand rather than drop it: an unknown field (a misspelled
+//! `fingerprintz:` would otherwise load as an empty list, and the next save make the loss permanent) is an
+//! error naming the field and its line. A UTF-8 byte-order mark at the start is skipped.
 //!
 //! Versions: 1 (the first draft) named a heard beacon's mean `amplitude_dbfs`; 2 names it `mean_dbfs`. A
 //! version 1 file loads (the old name is accepted) and saves as version 2; a newer version is refused.
@@ -11,6 +18,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use super::{Fingerprint, SURVEY_VERSION, Survey, SurveyError};
+use crate::text::Escaped;
 
 /// Something a survey can be written to and then made durable: a file, or a test's failing writer.
 pub trait SyncWrite: Write {
@@ -46,6 +54,10 @@ pub fn save_with<W: SyncWrite>(
     survey: &Survey,
     open: impl FnOnce(&Path) -> std::io::Result<W>,
 ) -> Result<(), SurveyError> {
+    if path.is_dir() {
+        let cause = std::io::Error::other("it is a folder; name a file in it");
+        return Err(SurveyError::Save { path: path.display().to_string(), cause });
+    }
     let text = to_ron(survey)?;
     let tmp = sibling(path, "tmp");
     let result = (|| {
@@ -58,6 +70,7 @@ pub fn save_with<W: SyncWrite>(
             let bak = sibling(path, "bak");
             let bak_tmp = sibling(path, "bak.tmp");
             std::fs::copy(path, &bak_tmp)?;
+            std::fs::File::open(&bak_tmp)?.sync_all()?;
             std::fs::rename(&bak_tmp, &bak)?;
         }
         std::fs::rename(&tmp, path)?;
@@ -83,11 +96,17 @@ fn sibling(path: &Path, suffix: &str) -> PathBuf {
     path.with_file_name(name)
 }
 
-/// Loads the survey at `path`.
+/// Loads the survey at `path`, removing what an interrupted save left beside it.
 pub fn load(path: &Path) -> Result<Survey, SurveyError> {
     let text =
         std::fs::read_to_string(path).map_err(|cause| SurveyError::Read { path: path.display().to_string(), cause })?;
-    load_str(&text, &path.display().to_string())
+    let survey = load_str(&text, &path.display().to_string())?;
+    for leftover in [sibling(path, "tmp"), sibling(path, "bak.tmp")] {
+        if leftover.is_file() {
+            let _ = std::fs::remove_file(leftover);
+        }
+    }
+    Ok(survey)
 }
 
 /// Loads a survey from its RON text; `path` names it in errors.
@@ -97,10 +116,14 @@ pub fn load(path: &Path) -> Result<Survey, SurveyError> {
 /// line on every core; any other layout (a hand-edited file) goes through the plain RON parser. Both give the
 /// same survey and the same line and column for an error.
 pub fn load_str(text: &str, path: &str) -> Result<Survey, SurveyError> {
-    if let Some(version) = declared_version(text) {
-        if version > SURVEY_VERSION {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    match declared_version(text) {
+        Some(Ok(version)) if version > SURVEY_VERSION => {
             return Err(SurveyError::NewerVersion { path: path.to_owned(), found: version, supported: SURVEY_VERSION });
         }
+        Some(Ok(0)) => return Err(SurveyError::Version { path: path.to_owned(), found: "0".into() }),
+        Some(Err(found)) => return Err(SurveyError::Version { path: path.to_owned(), found }),
+        Some(Ok(_)) | None => {}
     }
     let mut survey = match split_fingerprints(text) {
         Some(parts) => load_split(&parts, path)?,
@@ -111,20 +134,34 @@ pub fn load_str(text: &str, path: &str) -> Result<Survey, SurveyError> {
 }
 
 fn parse_error(e: &ron::error::SpannedError, path: &str, line_offset: usize, column_offset: usize) -> SurveyError {
+    let message = match &e.code {
+        ron::Error::ExceededRecursionLimit => "nested too deeply".to_owned(),
+        code => Escaped(&code.to_string()).to_string(),
+    };
     SurveyError::Parse {
         path: path.to_owned(),
         line: e.span.start.line + line_offset,
         column: e.span.start.col + if e.span.start.line == 1 { column_offset } else { 0 },
-        message: e.code.to_string(),
+        message,
     }
 }
 
-/// The `version: N` among the first lines of a survey, if there.
-fn declared_version(text: &str) -> Option<u32> {
-    let head = &text[..text.len().min(4096)];
+/// The `version: N` among the first lines of a survey, if there: the number, or the text where a number
+/// does not fit (`-1`, `99999999999`).
+fn declared_version(text: &str) -> Option<Result<u32, String>> {
+    let mut end = text.len().min(4096);
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    let head = &text[..end];
     let at = head.find("version:")? + "version:".len();
-    let digits: String = head[at..].trim_start().chars().take_while(char::is_ascii_digit).collect();
-    digits.parse().ok()
+    let rest = head[at..].trim_start();
+    let token: String =
+        rest.chars().take(24).take_while(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '+' | '.')).collect();
+    if token.is_empty() {
+        return None;
+    }
+    Some(token.parse::<u32>().map_err(|_| token))
 }
 
 /// A survey's text cut around its fingerprints: the text before the list, the fingerprint lines (with their
@@ -192,6 +229,12 @@ fn load_split(parts: &Parts<'_>, path: &str) -> Result<Survey, SurveyError> {
         survey.fingerprints.extend(part?);
     }
     Ok(survey)
+}
+
+/// The message of a RON error, for the tests of its wording.
+#[cfg(test)]
+pub(super) fn parse_error_for_tests(e: &ron::error::SpannedError) -> SurveyError {
+    parse_error(e, "x.ron", 0, 0)
 }
 
 /// The fast reader, for the tests that hold it to the RON parser.

@@ -1,6 +1,13 @@
 //! Two surveys of one building (different days, different surveyors) as one.
+//!
+//! Near-linear: what the first survey holds is hashed once (a fingerprint by its position bits, floor and
+//! time; equality then decides), so two surveys of 10^5 fingerprints and as many beacons merge in well under
+//! a second.
 
-use super::{Survey, utc_rfc3339};
+use std::collections::HashMap;
+use std::hash::{Hash, Hasher};
+
+use super::{Fingerprint, Survey, utc_rfc3339};
 
 /// `a` with what `b` adds: floors, beacons and receivers `a` lacks (by ID or name; where both have one, `a`'s
 /// is kept and the difference noted), and every fingerprint of `b` that `a` does not already hold.
@@ -11,8 +18,13 @@ pub fn merge(a: &Survey, b: &Survey) -> (Survey, Vec<String>) {
     add_missing(&mut out.beacons, &b.beacons, |b| b.id, |id| format!("beacon {id}"), &mut notes);
     add_missing(&mut out.receivers, &b.receivers, |r| r.name.clone(), |n| format!("receiver {n:?}"), &mut notes);
     let before = out.fingerprints.len();
+    let mut held: HashMap<u64, Vec<usize>> = HashMap::with_capacity(a.fingerprints.len());
+    for (i, f) in a.fingerprints.iter().enumerate() {
+        held.entry(fingerprint_key(f)).or_default().push(i);
+    }
     for f in &b.fingerprints {
-        if !a.fingerprints.contains(f) {
+        let same = held.get(&fingerprint_key(f)).is_some_and(|at| at.iter().any(|&i| a.fingerprints[i] == *f));
+        if !same {
             out.fingerprints.push(f.clone());
         }
     }
@@ -28,20 +40,36 @@ pub fn merge(a: &Survey, b: &Survey) -> (Survey, Vec<String>) {
     (out, notes)
 }
 
+/// A hash that equal fingerprints share: of the position (`-0.0` as `0.0`, which `==` holds equal), floor and
+/// time.
+fn fingerprint_key(f: &Fingerprint) -> u64 {
+    let bits = |v: f64| if v == 0.0 { 0 } else { v.to_bits() };
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    (bits(f.x_m), bits(f.y_m), bits(f.z_m), &f.floor, &f.time).hash(&mut h);
+    h.finish()
+}
+
 /// Appends the items of `theirs` whose key `ours` lacks; where both have one and they differ, keeps ours and
 /// notes it.
-fn add_missing<T: Clone + PartialEq, K: PartialEq>(
+fn add_missing<T: Clone + PartialEq, K: Eq + Hash>(
     ours: &mut Vec<T>,
     theirs: &[T],
     key: impl Fn(&T) -> K,
     name: impl Fn(&K) -> String,
     notes: &mut Vec<String>,
 ) {
+    let mut index: HashMap<K, usize> = HashMap::with_capacity(ours.len() + theirs.len());
+    for (i, o) in ours.iter().enumerate() {
+        index.entry(key(o)).or_insert(i);
+    }
     for item in theirs {
         let k = key(item);
-        match ours.iter().find(|o| key(o) == k) {
-            None => ours.push(item.clone()),
-            Some(o) if o != item => {
+        match index.get(&k) {
+            None => {
+                index.insert(k, ours.len());
+                ours.push(item.clone());
+            }
+            Some(&i) if ours[i] != *item => {
                 notes.push(format!("{} differs between the surveys; the first's is kept", name(&k)));
             }
             Some(_) => {}

@@ -32,6 +32,7 @@ pub use validate::{Issue, Severity, validate};
 use serde::{Deserialize, Serialize};
 
 use crate::frame::{BeaconId, Mode};
+use crate::text::Escaped;
 
 /// The version this code writes; files of older versions are migrated on load, newer ones refused (see
 /// [`file`] for what changed).
@@ -50,6 +51,11 @@ pub enum SurveyError {
         "this survey is version {found}, newer than this lumisurvey reads ({supported}): update lumisurvey to open it: {path}"
     )]
     NewerVersion { path: String, found: u32, supported: u32 },
+    #[error(
+        "field `version` is {}: a survey's version is a whole number from 1 to {SURVEY_VERSION}: {path}",
+        Escaped(found)
+    )]
+    Version { path: String, found: String },
     #[error("CSV line {line}: {message}")]
     Csv { line: usize, message: String },
     #[error("cannot encode the survey: {0}")]
@@ -58,6 +64,7 @@ pub enum SurveyError {
 
 /// A whole survey.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Survey {
     pub version: u32,
     pub name: String,
@@ -78,6 +85,7 @@ pub struct Survey {
 
 /// One floor of the building and its plan.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Floor {
     pub id: String,
     pub name: String,
@@ -97,6 +105,7 @@ pub struct Floor {
 /// Plan pixels from floor metres: `px = origin_px + scale_px_per_m * R(rotation) (x, -y)`: x to the right,
 /// y up on the floor and down in the image.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PlanTransform {
     /// The pixel where the floor's origin lies.
     pub origin_px: (f64, f64),
@@ -129,6 +138,7 @@ impl PlanTransform {
 
 /// A beacon the survey knows.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SurveyBeacon {
     /// In FRAME.md's written form: `0x1234`, `p:0f3a9c55`, `f:2500`.
     pub id: BeaconId,
@@ -161,6 +171,7 @@ impl SurveyBeacon {
 
 /// A receiver's hardware, so that maps made with different hardware are not silently mixed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Receiver {
     pub name: String,
     #[serde(default)]
@@ -174,6 +185,7 @@ pub struct Receiver {
 
 /// What was heard at one spot.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Fingerprint {
     pub x_m: f64,
     pub y_m: f64,
@@ -193,6 +205,7 @@ pub struct Fingerprint {
 
 /// One beacon at one fingerprint: its amplitude's mean and spread over the frames, and the frame counts.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Heard {
     pub id: BeaconId,
     /// Version 1 called it `amplitude_dbfs`.

@@ -226,6 +226,24 @@ fn csv_round_trips_and_names_bad_lines() {
     }
 }
 
+/// Spreadsheets write a byte-order mark, quote cells and end lines in three ways; all read the same.
+#[test]
+fn csv_reads_what_spreadsheets_write_and_refuses_a_header_without_rows() {
+    let plain = csv::parse("x_m,y_m,z_m,floor,0x1234\n1,2,0,a,-30\n3,4,0,b,\n").unwrap();
+    for text in [
+        "\u{feff}x_m,y_m,z_m,floor,0x1234\r\n1,2,0,a,-30\r\n3,4,0,b,\r\n",
+        "x_m,y_m,z_m,floor,0x1234\r1,2,0,a,-30\r3,4,0,b,\r",
+        "\"x_m\",\"y_m\",\"z_m\",\"floor\",\"0x1234\"\n\n1,2,0,\"a\",\"-30\"\n3, 4 ,0,b,\n",
+    ] {
+        assert_eq!(csv::parse(text).unwrap(), plain, "{text:?}");
+    }
+    let header_only = csv::parse("x_m,y_m,z_m,0x1234\n").unwrap();
+    let e = csv::to_survey(&header_only, "empty").unwrap_err();
+    assert!(e.to_string().contains("header but no rows"), "{e}");
+    let e = csv::parse("x_m,y_m,z_m\n1,2,\u{1b}[2J\n").unwrap_err().to_string();
+    assert!(e.contains("line 2") && !e.contains('\u{1b}'), "{e}");
+}
+
 #[test]
 fn merging_two_days_keeps_everything_once() {
     let a = small();
@@ -292,4 +310,73 @@ fn the_fast_line_reader_reads_what_ron_reads_and_declines_the_rest() {
     }
     assert_eq!(load_str(&text, "s").unwrap(), s);
     assert!(file::fast_fingerprint_for_tests("(y_m: 1.0, x_m: 2.0)").is_none());
+}
+
+/// Surveys are written in many languages: a label or note whose characters straddle any byte offset loads.
+#[test]
+fn multi_byte_text_at_any_offset_loads() {
+    for pad in 4080..4100 {
+        let mut s = small();
+        s.name = "é".repeat(pad / 2 % 7 + 1);
+        s.notes = format!("{}{}", "a".repeat(pad % 3), "Ünïcødé 日本語 🚀".repeat(pad / 10));
+        s.beacons[0].label = "Lampe über der Tür".into();
+        let text = to_ron(&s).unwrap();
+        assert_eq!(load_str(&text, "x.ron").unwrap(), s, "pad {pad}");
+    }
+}
+
+/// A misspelled field would load as an empty list and the next save would make the loss permanent.
+#[test]
+fn unknown_fields_are_refused_with_their_line_and_name() {
+    let text = to_ron(&small()).unwrap();
+    for (from, to) in [("fingerprints:", "fingerprintz:"), ("mean_dbfs:", "mean_dbfz:"), ("scale_px_per_m", "scale_px")]
+    {
+        let broken = text.replacen(from, to, 1);
+        let line = broken.lines().position(|l| l.contains(to)).unwrap() + 1;
+        let e = load_str(&broken, "x.ron").unwrap_err();
+        let SurveyError::Parse { line: at, message, .. } = &e else { panic!("{e}") };
+        assert_eq!(*at, line, "{e}");
+        assert!(message.contains(to.trim_end_matches(':')), "{e}");
+    }
+}
+
+#[test]
+fn a_byte_order_mark_is_skipped_and_odd_versions_name_the_field() {
+    let text = to_ron(&small()).unwrap();
+    assert_eq!(load_str(&format!("\u{feff}{text}"), "x.ron").unwrap(), small());
+    for bad in ["-1", "0", "99999999999"] {
+        let e = load_str(&text.replacen("version: 2", &format!("version: {bad}"), 1), "x.ron").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!("field `version` is {bad}: a survey's version is a whole number from 1 to 2: x.ron")
+        );
+    }
+    // Deep nesting where a value is expected, and the parser's own word for it.
+    for deep in [
+        format!("(version: 2, name: {}{})", "[".repeat(10_000), "]".repeat(10_000)),
+        format!("(version: 2, extra: {}{})", "(".repeat(10_000), ")".repeat(10_000)),
+    ] {
+        let e = load_str(&deep, "x.ron").unwrap_err().to_string();
+        assert!(e.starts_with("malformed survey at line 1") && !e.contains("serde_stacker"), "{e}");
+    }
+    let at = ron::error::Position { line: 3, col: 7 };
+    let code = ron::Error::ExceededRecursionLimit;
+    let e =
+        file::parse_error_for_tests(&ron::error::SpannedError { code, span: ron::error::Span { start: at, end: at } });
+    assert_eq!(e.to_string(), "malformed survey at line 3, column 7: nested too deeply: x.ron");
+}
+
+#[test]
+fn what_a_killed_save_leaves_is_removed_at_the_next_open_and_the_backup_is_whole() {
+    let dir = scratch("leftovers");
+    let path = dir.join("office.ron");
+    save(&path, &small()).unwrap();
+    let mut second = small();
+    second.name = "second".into();
+    save(&path, &second).unwrap();
+    assert_eq!(load(&dir.join("office.ron.bak")).unwrap(), small());
+    std::fs::write(dir.join("office.ron.tmp"), "(version: 2, name: \"half").unwrap();
+    std::fs::write(dir.join("office.ron.bak.tmp"), "(vers").unwrap();
+    assert_eq!(load(&path).unwrap(), second);
+    assert!(!dir.join("office.ron.tmp").exists() && !dir.join("office.ron.bak.tmp").exists());
 }

@@ -38,8 +38,12 @@ pub fn validate(survey: &Survey) -> Vec<Issue> {
         if !seen.insert(f.id.as_str()) {
             error(format!("floor {:?} is listed twice", f.id));
         }
-        if !finite(f.height_m) || !finite(f.plan_from_floor.scale_px_per_m) || f.plan_from_floor.scale_px_per_m <= 0.0 {
+        let t = &f.plan_from_floor;
+        if !finite(f.height_m) || !finite(t.scale_px_per_m) || t.scale_px_per_m <= 0.0 {
             error(format!("floor {:?} has a height or plan scale that is not a positive finite number", f.id));
+        }
+        if !(finite(t.origin_px.0) && finite(t.origin_px.1) && finite(t.rotation_deg)) {
+            error(format!("floor {:?} has a plan origin or rotation that is not a finite number", f.id));
         }
     }
     let mut seen = BTreeSet::new();
@@ -49,6 +53,12 @@ pub fn validate(survey: &Survey) -> Vec<Issue> {
         }
         if b.position_m.is_some_and(|(x, y, z)| !(finite(x) && finite(y) && finite(z))) {
             error(format!("beacon {} has a position that is not a finite number", b.id));
+        }
+        if b.rate_hz.is_some_and(|r| !(finite(r) && r > 0.0)) {
+            error(format!("beacon {} has a rate that is not a positive finite number", b.id));
+        }
+        if b.orientation_deg.is_some_and(|(a, t)| !(finite(a) && finite(t))) {
+            error(format!("beacon {} has an orientation that is not a finite number", b.id));
         }
     }
     let mut seen = BTreeSet::new();
@@ -60,6 +70,9 @@ pub fn validate(survey: &Survey) -> Vec<Issue> {
     for (i, f) in survey.fingerprints.iter().enumerate() {
         if !(finite(f.x_m) && finite(f.y_m) && finite(f.z_m)) {
             error(format!("fingerprint #{i} has a position that is not a finite number"));
+        }
+        if f.heading_deg.is_some_and(|h| !finite(h)) || !finite(f.dwell_s) {
+            error(format!("fingerprint #{i} has a heading or dwell that is not a finite number"));
         }
         if survey.floor(&f.floor).is_none() {
             error(format!("fingerprint #{i} is on floor {:?}, which the survey does not list", f.floor));
