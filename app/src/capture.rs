@@ -260,7 +260,8 @@ pub enum CaptureEvent {
 
 /// What produces the samples: a device's stream, or a thread playing the simulator or a file.
 enum Producer {
-    Device(cpal::Stream),
+    /// The stream, taken when the capture is dropped.
+    Device(Option<cpal::Stream>),
     Thread(Option<JoinHandle<()>>),
 }
 
@@ -268,6 +269,8 @@ enum Producer {
 pub struct Capture {
     producer: Producer,
     stop: Arc<AtomicBool>,
+    /// Set by the decode thread when the device went silent after delivering samples.
+    stalled: Arc<AtomicBool>,
     dropped: Arc<AtomicU64>,
     decode: Option<JoinHandle<()>>,
     events: Receiver<CaptureEvent>,
@@ -290,6 +293,10 @@ impl std::fmt::Debug for Capture {
 const RING_SAMPLES: usize = 1 << 19;
 /// Events in flight before the decode thread holds back detections (it keeps them for the next send).
 const EVENT_QUEUE: usize = 256;
+/// How long a device that has delivered samples may go silent before the capture counts it as failed (a
+/// sound card delivers every few milliseconds; a sound server starting up takes up to 2 s, but that is
+/// before the first sample).
+pub const DEVICE_STALL_LIMIT: Duration = Duration::from_secs(3);
 
 impl Capture {
     /// Opens the source and starts capturing and decoding; `waker` is called after each event is sent.
@@ -310,7 +317,7 @@ impl Capture {
                     events_tx.clone(),
                     waker.clone(),
                 )?;
-                (Producer::Device(stream), name, rate, channels)
+                (Producer::Device(Some(stream)), name, rate, channels)
             }
             Source::Simulated(capture) => {
                 if config.channel != 0 {
@@ -366,18 +373,38 @@ impl Capture {
         let decoder = RobustDecoder::new(&decoder_config);
         let scope = config.scope_s.map(|s| Arc::new(Mutex::new(Scope::new(f64::from(sample_rate_hz), s))));
         let thread_stop = Arc::clone(&stop);
+        let stalled = Arc::new(AtomicBool::new(false));
         let started_tx = events_tx.clone();
         let recording = Arc::new(Mutex::new(None));
-        let outlet = Outlet { events: events_tx, waker, scope: scope.clone(), recording: Arc::clone(&recording) };
+        let outlet = Outlet {
+            events: events_tx,
+            waker,
+            scope: scope.clone(),
+            recording: Arc::clone(&recording),
+            stalled: Arc::clone(&stalled),
+        };
+        // A device that stops delivering (its sound server killed, a USB input pulled out) often reports
+        // nothing through cpal: silence from it, once samples have flowed, is the failure.
+        let stall = matches!(config.source, Source::Device { .. }).then_some(DEVICE_STALL_LIMIT);
         let decode = std::thread::Builder::new()
             .name("decode".into())
-            .spawn(move || decode_loop(ring_out, decoder, &outlet, &thread_stop, limit))
+            .spawn(move || decode_loop(ring_out, decoder, &outlet, &thread_stop, (limit, stall)))
             .context("starting the decode thread")?;
         // The queue is empty this early, and nothing is decoded before the stream plays.
         let _ = started_tx.try_send(CaptureEvent::Started { device: name.clone(), sample_rate_hz, channels });
-        let capture =
-            Self { producer, stop, dropped, decode: Some(decode), events, scope, simulation, clock, recording };
-        if let Producer::Device(stream) = &capture.producer {
+        let capture = Self {
+            producer,
+            stop,
+            stalled,
+            dropped,
+            decode: Some(decode),
+            events,
+            scope,
+            simulation,
+            clock,
+            recording,
+        };
+        if let Producer::Device(Some(stream)) = &capture.producer {
             stream.play().with_context(|| format!("starting the capture from {name}"))?;
         }
         Ok(capture)
@@ -445,9 +472,16 @@ impl Drop for Capture {
         }
         self.stop.store(true, Ordering::Relaxed);
         match &mut self.producer {
-            Producer::Device(stream) => {
-                let _ = stream.pause();
-            }
+            Producer::Device(stream) => match stream.take() {
+                // A device that went silent may have left its driver's thread stuck for good (ALSA's pulse
+                // plugin deadlocks when its server dies): dropping the stream would join that thread and
+                // hang the window or the command, so the stream is let go instead.
+                Some(stream) if self.stalled.load(Ordering::Relaxed) => std::mem::forget(stream),
+                Some(stream) => {
+                    let _ = stream.pause();
+                }
+                None => {}
+            },
             Producer::Thread(thread) => {
                 if let Some(handle) = thread.take() {
                     let _ = handle.join();
@@ -641,6 +675,8 @@ struct Outlet {
     waker: Option<Waker>,
     scope: Option<Arc<Mutex<Scope>>>,
     recording: Arc<Mutex<Option<WavRecorder>>>,
+    /// Set when the device went silent after delivering samples.
+    stalled: Arc<AtomicBool>,
 }
 
 impl Outlet {
@@ -666,24 +702,40 @@ impl Outlet {
     }
 }
 
+/// Drains the ring into the decoder until `stop`, or until `limit` samples (then the report is sent), or
+/// until the source has been silent for `stall` after its first sample (then the failure is sent).
 fn decode_loop(
     mut consumer: rtrb::Consumer<f32>,
     mut decoder: RobustDecoder,
     outlet: &Outlet,
     stop: &AtomicBool,
-    limit: Option<u64>,
+    (limit, stall): (Option<u64>, Option<Duration>),
 ) {
     let mut all = Vec::new();
     let mut pending = Vec::new();
     let mut chips = Vec::new();
     let mut samples = 0u64;
+    let mut last_sample: Option<Instant> = None;
     while !stop.load(Ordering::Relaxed) {
         let available = consumer.slots();
         let take = limit.map_or(available, |l| available.min((l - samples) as usize));
         if take == 0 {
+            if let (Some(stall), Some(last)) = (stall, last_sample) {
+                if last.elapsed() >= stall {
+                    let message = format!(
+                        "the input stopped delivering samples {:.0} s ago (unplugged, or its sound server stopped)",
+                        stall.as_secs_f64()
+                    );
+                    // Before the event: its receiver may drop the capture at once.
+                    outlet.stalled.store(true, Ordering::Relaxed);
+                    send_last(outlet, stop, CaptureEvent::Failed(message));
+                    return;
+                }
+            }
             std::thread::sleep(Duration::from_millis(2));
             continue;
         }
+        last_sample = Some(Instant::now());
         let Ok(chunk) = consumer.read_chunk(take) else { continue };
         let (first, second) = chunk.as_slices();
         let before = pending.len();
@@ -714,16 +766,20 @@ fn decode_loop(
             }
         }
         if limit.is_some_and(|l| samples >= l) {
-            let mut event = CaptureEvent::Finished(decoder.report(samples as usize, std::mem::take(&mut all)));
-            // Never block: an owner that stops listening and drops the capture must not wait on this thread.
-            while !stop.load(Ordering::Relaxed) {
-                match outlet.try_send(event) {
-                    Ok(()) | Err(TrySendError::Disconnected(_)) => return,
-                    Err(TrySendError::Full(back)) => event = back,
-                }
-                std::thread::sleep(Duration::from_millis(2));
-            }
+            send_last(outlet, stop, CaptureEvent::Finished(decoder.report(samples as usize, std::mem::take(&mut all))));
             return;
         }
+    }
+}
+
+/// Sends the decode thread's last event, waiting for room in the queue but never blocking: an owner that
+/// stops listening and drops the capture must not wait on this thread.
+fn send_last(outlet: &Outlet, stop: &AtomicBool, mut event: CaptureEvent) {
+    while !stop.load(Ordering::Relaxed) {
+        match outlet.try_send(event) {
+            Ok(()) | Err(TrySendError::Disconnected(_)) => return,
+            Err(TrySendError::Full(back)) => event = back,
+        }
+        std::thread::sleep(Duration::from_millis(2));
     }
 }

@@ -53,3 +53,48 @@ pub fn register_plot_font() {
     .map_err(|_| "the font")
     .expect("DejaVu Sans loads");
 }
+
+/// A PulseAudio server for the capture tests: the real path from a sound server through ALSA's pulse plugin
+/// to cpal. `make test` installs it; these start it when it is not running.
+pub mod pulse {
+    use std::process::{Command, Stdio};
+    use std::time::{Duration, Instant};
+
+    /// Runs `program` quietly; whether it succeeded.
+    pub fn sh(program: &str, args: &[&str]) -> bool {
+        Command::new(program).args(args).stdout(Stdio::null()).stderr(Stdio::null()).status().is_ok_and(|s| s.success())
+    }
+
+    /// Starts the server if none answers, and waits until it does.
+    pub fn start_server() {
+        if sh("pactl", &["info"]) {
+            return;
+        }
+        assert!(
+            sh("pulseaudio", &["-D", "--exit-idle-time=-1"]) || sh("pactl", &["info"]),
+            "cannot start PulseAudio (make test installs it: pulseaudio pulseaudio-utils libasound2-plugins)"
+        );
+        let start = Instant::now();
+        while !sh("pactl", &["info"]) {
+            assert!(start.elapsed() < Duration::from_secs(10), "PulseAudio did not come up");
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+
+    /// A null sink named `name` (loaded unless there), its monitor the default source; the module's index
+    /// when this call loaded it.
+    pub fn null_sink_as_default_source(name: &str) -> Option<String> {
+        let sinks = Command::new("pactl").args(["list", "short", "sinks"]).output().expect("pactl runs");
+        let mut module = None;
+        if !String::from_utf8_lossy(&sinks.stdout).split_whitespace().any(|w| w == name) {
+            let out = Command::new("pactl")
+                .args(["load-module", "module-null-sink", &format!("sink_name={name}")])
+                .output()
+                .expect("pactl runs");
+            assert!(out.status.success(), "no null sink: {}", String::from_utf8_lossy(&out.stderr));
+            module = Some(String::from_utf8_lossy(&out.stdout).trim().to_owned());
+        }
+        assert!(sh("pactl", &["set-default-source", &format!("{name}.monitor")]), "cannot set the default source");
+        module
+    }
+}

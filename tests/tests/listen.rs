@@ -6,39 +6,19 @@
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use lumisurvey_tests::{binary, run, scratch_dir};
+use lumisurvey_tests::{binary, pulse, run, scratch_dir};
 use serde_json::Value;
 
 const SINK: &str = "lumisurvey_test";
-
-fn sh(program: &str, args: &[&str]) -> bool {
-    Command::new(program).args(args).stdout(Stdio::null()).stderr(Stdio::null()).status().is_ok_and(|s| s.success())
-}
 
 /// A PulseAudio server with a null sink whose monitor is the default source, set up once for this binary's
 /// tests however many of them run at once.
 fn audio_server() {
     static READY: std::sync::Once = std::sync::Once::new();
-    READY.call_once(start_audio_server);
-}
-
-fn start_audio_server() {
-    if !sh("pactl", &["info"]) {
-        assert!(
-            sh("pulseaudio", &["-D", "--exit-idle-time=-1"]) || sh("pactl", &["info"]),
-            "cannot start PulseAudio (make test installs it: pulseaudio pulseaudio-utils libasound2-plugins)"
-        );
-        let start = Instant::now();
-        while !sh("pactl", &["info"]) {
-            assert!(start.elapsed() < Duration::from_secs(10), "PulseAudio did not come up");
-            std::thread::sleep(Duration::from_millis(100));
-        }
-    }
-    let sinks = Command::new("pactl").args(["list", "short", "sinks"]).output().expect("pactl runs");
-    if !String::from_utf8_lossy(&sinks.stdout).contains(SINK) {
-        assert!(sh("pactl", &["load-module", "module-null-sink", &format!("sink_name={SINK}")]), "no null sink");
-    }
-    assert!(sh("pactl", &["set-default-source", &format!("{SINK}.monitor")]), "cannot set the default source");
+    READY.call_once(|| {
+        pulse::start_server();
+        pulse::null_sink_as_default_source(SINK);
+    });
 }
 
 #[test]

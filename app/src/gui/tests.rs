@@ -235,3 +235,42 @@ fn a_wav_file_replays_in_real_time_with_pause_and_seek() {
     assert!(at_s > 2.5 + 0.2 && at_s <= 2.5 + elapsed_s + 0.06, "at {at_s} s after {elapsed_s} s");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The real capture path (PulseAudio, ALSA's pulse plugin, cpal): the default input's sink is unloaded while
+/// the window captures from it, and the window says the capture stopped, offering Restart.
+#[test]
+fn a_device_that_goes_away_shows_the_failure_and_offers_a_restart() {
+    use std::process::{Command as Run, Stdio};
+    let sh = |args: &[&str]| {
+        Run::new("pactl")
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+    };
+    if sh(&["info"]).is_none() {
+        let started = Run::new("pulseaudio").args(["-D", "--exit-idle-time=-1"]).status();
+        assert!(
+            started.is_ok_and(|s| s.success()) || sh(&["info"]).is_some(),
+            "cannot start PulseAudio (make test installs it)"
+        );
+    }
+    // Without a fallback sink the server cannot move the stream elsewhere when its source goes.
+    let _ = sh(&["unload-module", "module-always-sink"]);
+    let sink = "lumisurvey_gui_unplugged";
+    let module = sh(&["load-module", "module-null-sink", &format!("sink_name={sink}")]).expect("a null sink");
+    let module = String::from_utf8_lossy(&module.stdout).trim().to_owned();
+    sh(&["set-default-source", &format!("{sink}.monitor")]).expect("the default source");
+
+    let mut harness = harness(Settings { source: SourceKind::Device, device: None, ..Settings::default() });
+    harness.state_mut().apply(super::Command::Start);
+    run_until(&mut harness, Duration::from_secs(10), |h| h.state().samples_seen.0 > 0);
+    sh(&["unload-module", &module]).expect("the sink unloads");
+    run_until(&mut harness, Duration::from_secs(6), |h| matches!(h.state().status, super::Status::Failed(_)));
+    harness.run_steps(2);
+    harness.get_by_label_contains("Capture stopped:");
+    harness.get_by_role_and_label(Role::Button, "Restart");
+    let _ = sh(&["load-module", "module-always-sink"]);
+}
