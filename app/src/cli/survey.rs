@@ -119,9 +119,19 @@ pub fn info(survey: &Survey) -> String {
         out.push_str(&format!("  {:<12} {}{label}, heard at {heard} fingerprints\n", b.id.to_string(), b.mode));
     }
     out.push_str(&format!("{} receivers\n", survey.receivers.len()));
+    // The first few issues; `survey validate` lists them all.
     let issues = validate(survey);
-    for issue in &issues {
+    for issue in issues.iter().take(INFO_ISSUES) {
         out.push_str(&format!("{issue}\n"));
+    }
+    if issues.len() > INFO_ISSUES {
+        out.push_str(&format!(
+            "... and {} more (`lumisurvey survey validate` lists them)\n",
+            issues.len() - INFO_ISSUES
+        ));
     }
     out
 }
+
+/// Issues `survey info` shows.
+const INFO_ISSUES: usize = 10;

@@ -87,8 +87,8 @@ impl Tagging {
     /// The fingerprints this tag makes, at height `z_m`, stamped `time` for `receiver`.
     pub fn fingerprints(&self, z_m: f64, time: &str, receiver: &str) -> Vec<Fingerprint> {
         let make = |(x_m, y_m): (f64, f64), dwell_s: f64, heard: Vec<Heard>| Fingerprint {
-            time: time.to_owned(),
-            receiver: receiver.to_owned(),
+            time: time.into(),
+            receiver: receiver.into(),
             dwell_s,
             ..Fingerprint::new((x_m, y_m, z_m), &self.floor, heard)
         };

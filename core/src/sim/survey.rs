@@ -10,7 +10,7 @@
 use super::optics::{Led, Photodiode, Pose, received_swing_v};
 use super::rng::Rng;
 use crate::frame::BeaconId;
-use crate::survey::{Fingerprint, Floor, Heard, PlanTransform, Receiver, Survey, SurveyBeacon};
+use crate::survey::{Fingerprint, Floor, Heard, Name, PlanTransform, Receiver, Survey, SurveyBeacon};
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct SurveyScene {
@@ -133,6 +133,7 @@ impl SurveyScene {
         });
         let step = self.grid_m.max(1e-3);
         let (nx, ny) = ((self.width_m / step).floor() as usize, (self.depth_m / step).floor() as usize);
+        let (floor, receiver, time) = (Name::from("0"), Name::from("simulated"), Name::from(&survey.created));
         for j in 0..ny.max(1) {
             for i in 0..nx.max(1) {
                 let (x, y) = ((i as f64 + 0.5) * step, (j as f64 + 0.5) * step);
@@ -141,10 +142,10 @@ impl SurveyScene {
                     x_m: x,
                     y_m: y,
                     z_m: self.receiver_z_m,
-                    floor: "0".into(),
+                    floor: floor.clone(),
                     heading_deg: None,
-                    time: survey.created.clone(),
-                    receiver: "simulated".into(),
+                    time: time.clone(),
+                    receiver: receiver.clone(),
                     dwell_s: 2.0,
                     heard: heard
                         .into_iter()

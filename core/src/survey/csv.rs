@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use super::{Fingerprint, Floor, Heard, PlanTransform, Survey, SurveyBeacon, SurveyError};
+use super::{Fingerprint, Floor, Heard, Name, PlanTransform, Survey, SurveyBeacon, SurveyError};
 use crate::frame::BeaconId;
 use crate::text::Escaped;
 
@@ -152,10 +152,10 @@ pub fn to_survey(table: &WideTable, name: &str) -> Result<Survey, SurveyError> {
             x_m,
             y_m,
             z_m,
-            floor,
+            floor: floor.into(),
             heading_deg: None,
-            time: String::new(),
-            receiver: String::new(),
+            time: Name::default(),
+            receiver: Name::default(),
             dwell_s: 0.0,
             heard,
         });

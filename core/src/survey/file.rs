@@ -97,10 +97,18 @@ fn sibling(path: &Path, suffix: &str) -> PathBuf {
 }
 
 /// Loads the survey at `path`, removing what an interrupted save left beside it.
+///
+/// A file in the layout [`to_ron`] writes is streamed: its fingerprint lines are read a batch at a time and
+/// parsed on every core, so memory holds the survey and one batch, never the whole text (a campus of 10^6
+/// fingerprints, 167 MB of RON, loads in about 200 MB). Any other layout is read whole by [`load_str`].
 pub fn load(path: &Path) -> Result<Survey, SurveyError> {
-    let text =
-        std::fs::read_to_string(path).map_err(|cause| SurveyError::Read { path: path.display().to_string(), cause })?;
-    let survey = load_str(&text, &path.display().to_string())?;
+    let name = path.display().to_string();
+    let read_err = |cause| SurveyError::Read { path: name.clone(), cause };
+    let streamed = load_streaming(path, &name)?;
+    let survey = match streamed {
+        Some(survey) => survey,
+        None => load_str(&std::fs::read_to_string(path).map_err(read_err)?, &name)?,
+    };
     for leftover in [sibling(path, "tmp"), sibling(path, "bak.tmp")] {
         if leftover.is_file() {
             let _ = std::fs::remove_file(leftover);
@@ -117,20 +125,166 @@ pub fn load(path: &Path) -> Result<Survey, SurveyError> {
 /// same survey and the same line and column for an error.
 pub fn load_str(text: &str, path: &str) -> Result<Survey, SurveyError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    match declared_version(text) {
-        Some(Ok(version)) if version > SURVEY_VERSION => {
-            return Err(SurveyError::NewerVersion { path: path.to_owned(), found: version, supported: SURVEY_VERSION });
-        }
-        Some(Ok(0)) => return Err(SurveyError::Version { path: path.to_owned(), found: "0".into() }),
-        Some(Err(found)) => return Err(SurveyError::Version { path: path.to_owned(), found }),
-        Some(Ok(_)) | None => {}
-    }
+    check_version(text, path)?;
     let mut survey = match split_fingerprints(text) {
-        Some(parts) => load_split(&parts, path)?,
+        Some(parts) => {
+            let mut survey = parse_rest(parts.head, parts.tail, parts.list_lines, path)?;
+            survey.fingerprints = parse_lines(&parts.lines, path)?;
+            survey
+        }
         None => ron::from_str(text).map_err(|e| parse_error(&e, path, 0, 0))?,
     };
     survey.version = SURVEY_VERSION;
     Ok(survey)
+}
+
+/// Refuses a newer version, and a `version` that is no version at all, before the rest is parsed.
+fn check_version(text: &str, path: &str) -> Result<(), SurveyError> {
+    match declared_version(text) {
+        Some(Ok(version)) if version > SURVEY_VERSION => {
+            Err(SurveyError::NewerVersion { path: path.to_owned(), found: version, supported: SURVEY_VERSION })
+        }
+        Some(Ok(0)) => Err(SurveyError::Version { path: path.to_owned(), found: "0".into() }),
+        Some(Err(found)) => Err(SurveyError::Version { path: path.to_owned(), found }),
+        Some(Ok(_)) | None => Ok(()),
+    }
+}
+
+/// The list's opening and closing lines as [`to_ron`] writes them.
+const LIST_OPEN_LINE: &str = "    fingerprints: [";
+const LIST_CLOSE_LINE: &str = "    ],";
+/// Fingerprint lines parsed at a time by [`load_streaming`] (about 10 MB of text).
+const BATCH_LINES: usize = 1 << 16;
+/// The most text before the fingerprint list that [`load_streaming`] reads before it gives the file to the
+/// plain parser.
+const HEAD_LIMIT_BYTES: usize = 1 << 24;
+
+/// One line of a file, without its line ending.
+fn trim_line_end(line: &str) -> &str {
+    line.trim_end_matches(['\n', '\r'])
+}
+
+/// Whether `line` is a fingerprint as [`to_ron`] writes it: `        (x_m: ..., heard: [...]),`.
+fn is_fingerprint_line(line: &str) -> bool {
+    line.starts_with("        (") && line.ends_with("),")
+}
+
+/// [`load`] for a file in the written layout, streamed; `None` where the layout differs.
+fn load_streaming(path: &Path, name: &str) -> Result<Option<Survey>, SurveyError> {
+    use std::io::BufRead;
+    let read_err = |cause| SurveyError::Read { path: name.to_owned(), cause };
+    let file = std::fs::File::open(path).map_err(read_err)?;
+    let file_len = file.metadata().map_or(0, |m| m.len());
+    let mut reader = std::io::BufReader::with_capacity(1 << 20, file);
+    let mut line_no = 0;
+    let mut head = String::new();
+    loop {
+        let start = head.len();
+        if reader.read_line(&mut head).map_err(read_err)? == 0 || head.len() > HEAD_LIMIT_BYTES {
+            return Ok(None);
+        }
+        line_no += 1;
+        if trim_line_end(&head[start..]) == LIST_OPEN_LINE {
+            head.truncate(start);
+            break;
+        }
+    }
+    let head = head.strip_prefix('\u{feff}').unwrap_or(&head);
+    check_version(head, name)?;
+    let open_line = line_no;
+    let mut fingerprints = Vec::new();
+    let (mut text, mut spans) = (String::new(), Vec::<(usize, std::ops::Range<usize>)>::new());
+    let mut flush = |text: &mut String, spans: &mut Vec<(usize, std::ops::Range<usize>)>| {
+        if fingerprints.capacity() == 0 && !spans.is_empty() {
+            // Room for the whole list at the first batch's bytes a line (growing by doubling would hold the
+            // old and the new list at once: half again the memory, at the worst moment).
+            let per_line = (text.len() / spans.len()).max(1) as u64;
+            fingerprints.reserve((file_len / per_line).min(1 << 28) as usize * 21 / 20 + 16);
+        }
+        let lines: Vec<(usize, &str)> = spans.iter().map(|(n, r)| (*n, &text[r.clone()])).collect();
+        let parsed = parse_lines(&lines, name);
+        text.clear();
+        spans.clear();
+        parsed.map(|batch| fingerprints.extend(batch))
+    };
+    loop {
+        let start = text.len();
+        if reader.read_line(&mut text).map_err(read_err)? == 0 {
+            return Ok(None); // an unclosed list: the plain parser says where
+        }
+        line_no += 1;
+        let line = trim_line_end(&text[start..]);
+        if line == LIST_CLOSE_LINE {
+            text.truncate(start);
+            break;
+        }
+        if line.trim().is_empty() {
+            text.truncate(start);
+            continue;
+        }
+        if !is_fingerprint_line(line) {
+            return Ok(None);
+        }
+        spans.push((line_no, start..start + line.len()));
+        if spans.len() >= BATCH_LINES {
+            flush(&mut text, &mut spans)?;
+        }
+    }
+    flush(&mut text, &mut spans)?;
+    let mut tail = String::new();
+    std::io::Read::read_to_string(&mut reader, &mut tail).map_err(read_err)?;
+    let mut survey = parse_rest(head, &tail, (open_line, line_no), name)?;
+    if fingerprints.capacity() > fingerprints.len() + fingerprints.len() / 10 + 16 {
+        fingerprints.shrink_to_fit();
+    }
+    survey.fingerprints = fingerprints;
+    survey.version = SURVEY_VERSION;
+    Ok(Some(survey))
+}
+
+/// The survey without its fingerprints: `head` (the text before the list's opening line, ending in a line
+/// break) and `tail` (after its closing line), with an empty list between. `list_lines` are the opening and
+/// closing lines' numbers in the file, so that an error after the list names its line there.
+fn parse_rest(head: &str, tail: &str, list_lines: (usize, usize), path: &str) -> Result<Survey, SurveyError> {
+    let (open, close) = list_lines;
+    let rest = format!("{head}{LIST_OPEN_LINE}],\n{tail}");
+    ron::from_str(&rest).map_err(|e| {
+        let shift = if e.span.start.line > open { close - open } else { 0 };
+        parse_error(&e, path, shift, 0)
+    })
+}
+
+/// Fingerprint lines (numbered as in the file) parsed on every core: by the fast reader, or by RON where it
+/// declines, which then names the line and column of an error.
+fn parse_lines(lines: &[(usize, &str)], path: &str) -> Result<Vec<Fingerprint>, SurveyError> {
+    let threads = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get).clamp(1, 8);
+    let chunk = lines.len().div_ceil(threads).max(1);
+    let parsed: Vec<Result<Vec<Fingerprint>, SurveyError>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = lines
+            .chunks(chunk)
+            .map(|lines| {
+                scope.spawn(move || {
+                    let mut names = fast::Names::default();
+                    lines
+                        .iter()
+                        .map(|&(n, line)| {
+                            let item = &line[8..line.len() - 1];
+                            match fast::fingerprint(item, &mut names) {
+                                Some(f) => Ok(f),
+                                None => ron::from_str::<Fingerprint>(item).map_err(|e| parse_error(&e, path, n - 1, 8)),
+                            }
+                        })
+                        .collect::<Result<Vec<_>, _>>()
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))).collect()
+    });
+    let mut out = Vec::with_capacity(lines.len());
+    for part in parsed {
+        out.extend(part?);
+    }
+    Ok(out)
 }
 
 fn parse_error(e: &ron::error::SpannedError, path: &str, line_offset: usize, column_offset: usize) -> SurveyError {
@@ -164,71 +318,35 @@ fn declared_version(text: &str) -> Option<Result<u32, String>> {
     Some(token.parse::<u32>().map_err(|_| token))
 }
 
-/// A survey's text cut around its fingerprints: the text before the list, the fingerprint lines (with their
-/// line numbers), and the text after.
+/// A survey's text cut around its fingerprints: the text before the list's line (ending in its line break),
+/// the fingerprint lines (with their line numbers), the text after the closing line, and the numbers of the
+/// opening and closing lines.
 struct Parts<'a> {
     head: &'a str,
     lines: Vec<(usize, &'a str)>,
     tail: &'a str,
+    list_lines: (usize, usize),
 }
-
-const LIST_OPEN: &str = "\n    fingerprints: [\n";
-const LIST_CLOSE: &str = "\n    ],";
 
 fn split_fingerprints(text: &str) -> Option<Parts<'_>> {
-    let open = text.find(LIST_OPEN)?;
-    let body_start = open + LIST_OPEN.len();
-    let close = body_start + text[body_start..].find(LIST_CLOSE)?;
-    let first_line = text[..body_start].matches('\n').count() + 1;
-    let lines: Vec<(usize, &str)> = text[body_start..close]
+    let open_at = text.find(&format!("\n{LIST_OPEN_LINE}\n"))? + 1;
+    let body_start = open_at + LIST_OPEN_LINE.len() + 1;
+    let close_at = body_start + text[body_start..].find(&format!("\n{LIST_CLOSE_LINE}\n"))? + 1;
+    let open_line = text[..open_at].matches('\n').count() + 1;
+    let lines: Vec<(usize, &str)> = text
+        .get(body_start..close_at.saturating_sub(1))
+        .unwrap_or("")
         .split('\n')
         .enumerate()
-        .map(|(i, l)| (first_line + i, l))
+        .map(|(i, l)| (open_line + 1 + i, trim_line_end(l)))
         .filter(|(_, l)| !l.trim().is_empty())
         .collect();
-    // Every fingerprint on a line of its own: `        (x_m: ..., heard: [...]),`.
-    if !lines.iter().all(|(_, l)| l.starts_with("        (") && l.ends_with("),")) {
+    if !lines.iter().all(|(_, l)| is_fingerprint_line(l)) {
         return None;
     }
-    Some(Parts { head: &text[..open], lines, tail: &text[close + LIST_CLOSE.len()..] })
-}
-
-fn load_split(parts: &Parts<'_>, path: &str) -> Result<Survey, SurveyError> {
-    // The rest of the survey, with an empty list where the fingerprints were (same line numbers before it).
-    let rest = format!("{}\n    fingerprints: [],{}", parts.head, parts.tail);
-    let mut survey: Survey = ron::from_str(&rest).map_err(|e| {
-        // An error after the list sits as many lines further down as the list has.
-        let shift = if e.span.start.line > parts.head.matches('\n').count() + 1 { parts.lines.len() + 1 } else { 0 };
-        parse_error(&e, path, shift, 0)
-    })?;
-    let threads = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get).clamp(1, 8);
-    let chunk = parts.lines.len().div_ceil(threads).max(1);
-    let parsed: Vec<Result<Vec<Fingerprint>, SurveyError>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = parts
-            .lines
-            .chunks(chunk)
-            .map(|lines| {
-                scope.spawn(move || {
-                    lines
-                        .iter()
-                        .map(|&(n, line)| {
-                            let item = &line[8..line.len() - 1];
-                            match fast::fingerprint(item) {
-                                Some(f) => Ok(f),
-                                None => ron::from_str::<Fingerprint>(item).map_err(|e| parse_error(&e, path, n - 1, 8)),
-                            }
-                        })
-                        .collect::<Result<Vec<_>, _>>()
-                })
-            })
-            .collect();
-        handles.into_iter().map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))).collect()
-    });
-    survey.fingerprints = Vec::with_capacity(parts.lines.len());
-    for part in parsed {
-        survey.fingerprints.extend(part?);
-    }
-    Ok(survey)
+    let close_line = open_line + 1 + text[body_start..close_at].matches('\n').count();
+    let tail = &text[close_at + LIST_CLOSE_LINE.len() + 1..];
+    Some(Parts { head: &text[..open_at], lines, tail, list_lines: (open_line, close_line) })
 }
 
 /// The message of a RON error, for the tests of its wording.
@@ -240,14 +358,22 @@ pub(super) fn parse_error_for_tests(e: &ron::error::SpannedError) -> SurveyError
 /// The fast reader, for the tests that hold it to the RON parser.
 #[cfg(test)]
 pub(super) fn fast_fingerprint_for_tests(item: &str) -> Option<Fingerprint> {
-    fast::fingerprint(item)
+    fast::fingerprint(item, &mut fast::Names::default())
 }
 
 /// A reader of fingerprint lines exactly as [`to_ron`] writes them, ten times the RON parser's speed. Anything
 /// else (another field order, an escaped string, a comment) gives `None`, and the line goes to the RON parser,
 /// which reads it or says where it is wrong.
 mod fast {
-    use crate::survey::{Fingerprint, Heard};
+    use crate::survey::{Fingerprint, Heard, Name};
+
+    /// The names of the last fingerprint read, whose allocations the next one shares where it repeats them.
+    #[derive(Debug, Default)]
+    pub(super) struct Names {
+        floor: Option<Name>,
+        time: Option<Name>,
+        receiver: Option<Name>,
+    }
 
     struct Cursor<'a> {
         rest: &'a str,
@@ -288,7 +414,7 @@ mod fast {
         }
     }
 
-    pub(super) fn fingerprint(item: &str) -> Option<Fingerprint> {
+    pub(super) fn fingerprint(item: &str, names: &mut Names) -> Option<Fingerprint> {
         let mut c = Cursor { rest: item };
         c.expect("(x_m: ")?;
         let x_m = c.number()?;
@@ -297,7 +423,7 @@ mod fast {
         c.expect(", z_m: ")?;
         let z_m = c.number()?;
         c.expect(", floor: ")?;
-        let floor = c.string()?.to_owned();
+        let floor = Name::reuse(c.string()?, &mut names.floor);
         let heading_deg = if c.expect(", heading_deg: Some(").is_some() {
             let h = c.number()?;
             c.expect(")")?;
@@ -306,13 +432,14 @@ mod fast {
             None
         };
         c.expect(", time: ")?;
-        let time = c.string()?.to_owned();
+        let time = Name::reuse(c.string()?, &mut names.time);
         c.expect(", receiver: ")?;
-        let receiver = c.string()?.to_owned();
+        let receiver = Name::reuse(c.string()?, &mut names.receiver);
         c.expect(", dwell_s: ")?;
         let dwell_s = c.number()?;
         c.expect(", heard: [")?;
-        let mut heard = Vec::with_capacity(8);
+        // Exactly as many as the line holds: most fingerprints of a large map hear few beacons, or none.
+        let mut heard = Vec::with_capacity(c.rest.matches("(id: ").count());
         while c.expect("]").is_none() {
             if !heard.is_empty() {
                 c.expect(", ")?;

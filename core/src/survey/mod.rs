@@ -19,6 +19,7 @@ pub mod edit;
 pub mod file;
 pub mod journal;
 mod merge;
+mod name;
 pub mod tally;
 mod time;
 pub mod validate;
@@ -26,6 +27,7 @@ pub mod validate;
 pub use edit::{Change, Edit, History};
 pub use file::{load, load_str, save, save_with, to_ron};
 pub use merge::merge;
+pub use name::Name;
 pub use time::utc_rfc3339;
 pub use validate::{Issue, Severity, validate};
 
@@ -190,14 +192,14 @@ pub struct Fingerprint {
     pub x_m: f64,
     pub y_m: f64,
     pub z_m: f64,
-    pub floor: String,
+    pub floor: Name,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub heading_deg: Option<f64>,
     /// RFC 3339, UTC.
     #[serde(default)]
-    pub time: String,
+    pub time: Name,
     #[serde(default)]
-    pub receiver: String,
+    pub receiver: Name,
     #[serde(default)]
     pub dwell_s: f64,
     pub heard: Vec<Heard>,
@@ -227,10 +229,10 @@ impl Fingerprint {
             x_m,
             y_m,
             z_m,
-            floor: floor.to_owned(),
+            floor: floor.into(),
             heading_deg: None,
-            time: String::new(),
-            receiver: String::new(),
+            time: Name::default(),
+            receiver: Name::default(),
             dwell_s: 0.0,
             heard,
         }

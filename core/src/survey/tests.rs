@@ -380,3 +380,68 @@ fn what_a_killed_save_leaves_is_removed_at_the_next_open_and_the_backup_is_whole
     assert_eq!(load(&path).unwrap(), second);
     assert!(!dir.join("office.ron.tmp").exists() && !dir.join("office.ron.bak.tmp").exists());
 }
+
+/// The streamed load of a file and the load of its text in memory give the same survey, or the same error at
+/// the same line and column, however the file is laid out, in whatever batch its lines fall.
+#[test]
+fn the_streamed_file_loader_reads_what_the_text_loader_reads() {
+    let mut s = small();
+    for i in 0..40 {
+        let mut f = s.fingerprints[i % 3].clone();
+        f.x_m += i as f64;
+        f.heard.truncate(i % 3);
+        s.fingerprints.push(f);
+    }
+    let text = to_ron(&s).unwrap();
+    let second = text.lines().position(|l| l.starts_with("        (")).unwrap() + 2;
+    let with_blank: String = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| if i + 1 == second { format!("\n{l}\n") } else { format!("{l}\n") })
+        .collect();
+    let variants = [
+        ("written", text.clone()),
+        ("crlf", text.replace('\n', "\r\n")),
+        ("bom", format!("\u{feff}{text}")),
+        ("blank line in the list", with_blank),
+        ("hand-indented", text.replace("\n        (", "\n       (")),
+        ("bad value in the list", text.replacen("y_m: 2.0", "y_m: two", 1)),
+        ("bad value before the list", text.replacen("mode: manchester,", "mode: morse,", 1)),
+        ("unknown field after the list", format!("{}    extra: 1,\n)\n", text.trim_end().trim_end_matches(')'))),
+        ("unclosed list", text.replacen("\n    ],", "\n", 1)),
+        ("newer", text.replacen("version: 2", "version: 3", 1)),
+    ];
+    let dir = scratch("streamed");
+    for (what, variant) in variants {
+        let path = dir.join("v.ron");
+        std::fs::write(&path, &variant).unwrap();
+        let name = path.display().to_string();
+        match (load(&path), load_str(&variant, &name)) {
+            (Ok(a), Ok(b)) => {
+                assert_eq!(a, b, "{what}");
+                assert_eq!(a.fingerprints.len(), 43, "{what}");
+            }
+            (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{what}"),
+            (a, b) => panic!("{what}: streamed {a:?}, in memory {b:?}"),
+        }
+    }
+    let bad = text.replacen("y_m: 2.0", "y_m: two", 1);
+    let line = bad.lines().position(|l| l.contains("y_m: two")).unwrap() + 1;
+    assert!(load_str(&bad, "x").unwrap_err().to_string().starts_with(&format!("malformed survey at line {line},")));
+    let after = format!("{}    extra: 1,\n)\n", text.trim_end().trim_end_matches(')'));
+    let line = after.lines().position(|l| l.contains("extra")).unwrap() + 1;
+    let e = load_str(&after, "x").unwrap_err().to_string();
+    assert!(e.starts_with(&format!("malformed survey at line {line},")) && e.contains("extra"), "{e}");
+}
+
+/// More fingerprints than one batch of the streamed loader: every one arrives, in order.
+#[test]
+fn a_survey_of_several_batches_loads_whole_and_in_order() {
+    let mut s = small();
+    let f = s.fingerprints[0].clone();
+    s.fingerprints = (0..(1 << 16) + 1234).map(|i| Fingerprint { x_m: f64::from(i), ..f.clone() }).collect();
+    let dir = scratch("batches");
+    let path = dir.join("big.ron");
+    save(&path, &s).unwrap();
+    assert_eq!(load(&path).unwrap(), s);
+}
