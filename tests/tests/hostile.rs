@@ -190,4 +190,10 @@ fn messages_are_one_readable_line() {
     let negative = dir.join("negative.ron");
     std::fs::write(&negative, text_ron.replacen("version: 2", "version: -1", 1)).unwrap();
     refused(&["survey", "info", negative.to_str().unwrap()], 1, "field `version` is -1");
+    // A label that would clear the screen is printed escaped.
+    let loud = dir.join("loud.ron");
+    std::fs::write(&loud, text_ron.replacen("label: \"lamp 1\"", "label: \"lamp\\u{1b}[2J 1\"", 1)).unwrap();
+    let out = run(&["survey", "info", loud.to_str().unwrap()]);
+    let shown = text(&out.stdout);
+    assert!(out.status.success() && shown.contains("lamp\\u{1b}[2J 1") && !shown.contains('\u{1b}'), "{shown}");
 }

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use anyhow::bail;
 use clap::Subcommand;
 use lumisurvey_core::survey::{self, Severity, Survey, csv, validate};
+use lumisurvey_core::text::Escaped;
 
 #[derive(Debug, Subcommand)]
 pub enum SurveyCommand {
@@ -92,15 +93,20 @@ pub fn run(cmd: SurveyCommand) -> anyhow::Result<()> {
     }
 }
 
-/// The summary `survey info` prints.
+/// The summary `survey info` prints. Text from the file is escaped: a name cannot write to the terminal.
 pub fn info(survey: &Survey) -> String {
-    let mut out = format!("{} (version {})\n", survey.name, survey.version);
-    out.push_str(&format!("created {}, modified {}\n", survey.created, survey.modified));
+    let mut out = format!("{} (version {})\n", Escaped(&survey.name), survey.version);
+    out.push_str(&format!("created {}, modified {}\n", Escaped(&survey.created), Escaped(&survey.modified)));
     out.push_str(&format!("{} fingerprints\n", survey.fingerprints.len()));
     out.push_str(&format!(
         "{} floors: {}\n",
         survey.floors.len(),
-        survey.floors.iter().map(|f| format!("{} ({})", f.id, f.name)).collect::<Vec<_>>().join(", ")
+        survey
+            .floors
+            .iter()
+            .map(|f| format!("{} ({})", Escaped(&f.id), Escaped(&f.name)))
+            .collect::<Vec<_>>()
+            .join(", ")
     ));
     if let Some((x0, y0, x1, y1)) = survey.extent_m() {
         out.push_str(&format!("extent x {x0:.2} to {x1:.2} m, y {y0:.2} to {y1:.2} m\n"));
@@ -115,7 +121,7 @@ pub fn info(survey: &Survey) -> String {
     }
     for b in &survey.beacons {
         let heard = heard_at.get(&b.id).copied().unwrap_or(0);
-        let label = if b.label.is_empty() { String::new() } else { format!(" \"{}\"", b.label) };
+        let label = if b.label.is_empty() { String::new() } else { format!(" \"{}\"", Escaped(&b.label)) };
         out.push_str(&format!("  {:<12} {}{label}, heard at {heard} fingerprints\n", b.id.to_string(), b.mode));
     }
     out.push_str(&format!("{} receivers\n", survey.receivers.len()));
