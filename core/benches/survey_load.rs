@@ -48,13 +48,7 @@ unsafe impl GlobalAlloc for Counting {
 static ALLOCATOR: Counting = Counting;
 
 fn campus_load(c: &mut Criterion) {
-    let scene = SurveyScene {
-        width_m: 200.0,
-        depth_m: 125.0,
-        beacons: 36,
-        grid_m: 0.158,
-        ..SurveyScene::default()
-    };
+    let scene = SurveyScene { width_m: 200.0, depth_m: 125.0, beacons: 36, grid_m: 0.158, ..SurveyScene::default() };
     let dir = std::env::temp_dir().join(format!("lumisurvey-bench-load-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("a folder");
     let path = dir.join("campus.ron");

@@ -25,6 +25,10 @@ pub enum WavError {
     Empty,
     #[error("channel {channel} asked for, but the file has {channels} channel(s) (channels count from 0)")]
     NoSuchChannel { channel: usize, channels: usize },
+    #[error(
+        "the file holds {frames} samples a channel; at most {MAX_WHOLE_FRAMES} (1 GiB of samples) are read at once"
+    )]
+    TooLong { frames: u64 },
     #[error("sample {index} of channel {channel} is not a finite number ({value})")]
     NonFinite { index: usize, channel: usize, value: f32 },
 }
@@ -132,6 +136,8 @@ fn parse_fmt(body: &[u8]) -> Result<Fmt, WavError> {
 
 /// Sample frames read at a time by [`WavReader::read_all`].
 const READ_FRAMES: usize = 1 << 16;
+/// The most samples [`WavReader::read_all`] reads: 1 GiB of `f32`, an hour and a half at 48 kHz.
+pub const MAX_WHOLE_FRAMES: u64 = 1 << 28;
 /// The most bytes [`WavReader::read_into`] reads at once.
 const READ_BYTES: usize = 1 << 22;
 
@@ -263,9 +269,13 @@ impl<R: std::io::Read + std::io::Seek> WavReader<R> {
         Ok(frames)
     }
 
-    /// Reads every remaining sample of the channel.
+    /// Reads every remaining sample of the channel: at most [`MAX_WHOLE_FRAMES`] (a longer file is read a block
+    /// at a time, with [`Self::read_into`]).
     pub fn read_all(mut self) -> Result<WavAudio, WavError> {
-        let mut samples = Vec::with_capacity(usize::try_from(self.remaining).unwrap_or(0).min(1 << 28));
+        if self.remaining > MAX_WHOLE_FRAMES {
+            return Err(WavError::TooLong { frames: self.remaining });
+        }
+        let mut samples = Vec::with_capacity(usize::try_from(self.remaining).unwrap_or(0));
         while self.read_into(&mut samples, READ_FRAMES)? > 0 {}
         let WavInfo { sample_rate_hz, channels, channel, format, .. } = self.info;
         Ok(WavAudio { sample_rate_hz, channels, channel, format, samples })
@@ -559,6 +569,26 @@ mod tests {
         wide.extend(std::iter::repeat_n(0u8, 65_532 * 2));
         let w = parse_wav(&wide, 16_382).unwrap();
         assert_eq!(w.samples, [0.0, 0.0]);
+    }
+
+    /// A file longer than memory should hold whole (sparse here: nothing but its header is written) is
+    /// refused by `read_all` before anything is allocated, and still streams.
+    #[test]
+    fn a_file_too_long_to_read_whole_is_refused_and_streams() {
+        let frames = MAX_WHOLE_FRAMES + 1;
+        let dir = std::env::temp_dir().join(format!("lumisurvey-wav-long-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("long.wav");
+        let mut file = std::fs::File::create(&path).unwrap();
+        file.write_all(&wav_header(1, 1, 8, 48_000, frames as usize)).unwrap();
+        file.set_len(44 + frames).unwrap();
+        drop(file);
+        let e = read_wav(&path, 0).unwrap_err();
+        assert!(matches!(e, WavError::TooLong { frames: f } if f == frames), "{e}");
+        let mut reader = WavReader::open(&path, 0).unwrap();
+        let mut block = Vec::new();
+        assert_eq!(reader.read_into(&mut block, 1000).unwrap(), 1000);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
