@@ -8,7 +8,7 @@ DEB_PACKAGES := pkg-config libasound2-dev fonts-dejavu-core pulseaudio pulseaudi
 	libgl1-mesa-dri libegl1 libxkbcommon-x11-0 libxcursor1 libxrandr2 libxi6 libwayland-client0 \
 	xvfb x11-apps imagemagick xdotool
 
-.PHONY: run test deps lint fmt sweep bench screenshots demo
+.PHONY: run test deps lint fmt sweep bench screenshots demo fuzz
 
 deps:
 	@missing=""; for p in $(DEB_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
@@ -45,3 +45,13 @@ screenshots: deps
 
 bench: deps
 	$(CARGO) bench --workspace
+
+# Fuzzing (nightly and cargo-fuzz, never needed by `make test`): seeds fuzz/corpus/ from the simulator, then
+# runs every target of fuzz/ for FUZZ_SECONDS each. A crash stops it, naming its reproducer; copy that into
+# fuzz/regressions/NAME/, which the fuzz_regressions test replays on stable.
+FUZZ_SECONDS ?= 600
+FUZZ_CARGO ?= cargo +nightly
+fuzz: deps
+	@$(FUZZ_CARGO) fuzz --version >/dev/null 2>&1 || $(FUZZ_CARGO) install cargo-fuzz
+	CARGO="$(CARGO)" fuzz/seed.sh
+	FUZZ_CARGO="$(FUZZ_CARGO)" FUZZ_SECONDS=$(FUZZ_SECONDS) fuzz/run.sh

@@ -1,0 +1,3 @@
+//! The fuzz targets' bodies, in one plain file that the stable regression test includes too.
+
+pub mod targets;
