@@ -93,6 +93,7 @@ fn absurd_numbers_are_refused_with_their_range_before_anything_is_allocated() {
         (vec!["simulate", "survey", o[0], o[1], "--beacons", "10000", "--room", "100x100"], "pairs to simulate"),
         (vec!["simulate", "survey", o[0], o[1], "--grid-m", "20"], "wider than the room"),
         (vec!["simulate", "audio", o[0], o[1], "--clock-ppm", "150000", "--drift-ppm", "100000"], "200000 ppm"),
+        (vec!["simulate", "audio", o[0], o[1], "--seconds", "3600", "--sample-rate", "384000", "--float"], "5.5 GB"),
     ] {
         refused(&args, 1, what);
     }

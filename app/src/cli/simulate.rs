@@ -166,6 +166,15 @@ fn audio(args: &AudioArgs) -> anyhow::Result<()> {
     let capture = scenario.capture();
     let total = capture.samples();
     let format = if args.float { SampleFormat::Float32 } else { SampleFormat::Int(16) };
+    let bytes = total as f64 * if args.float { 4.0 } else { 2.0 };
+    if bytes > f64::from(u32::MAX) - 36.0 {
+        bail!(
+            "{} s at {} Hz in {format} samples is {:.1} GB, more than a WAV file holds (4 GiB): fewer --seconds",
+            args.seconds,
+            args.sample_rate,
+            bytes / 1e9
+        );
+    }
     let mut out =
         WavRecorder::create_as(&args.output, args.sample_rate, format).context("writing the simulated capture")?;
     let mut renderer = capture.renderer();
