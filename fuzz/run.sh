@@ -15,7 +15,7 @@ mkdir -p target/logs
 # Inputs up to this many bytes: a WAV or a survey of a fair size, a decode window of 64k samples.
 max_len() {
     case $1 in
-    wav | survey_load | survey_split) echo 1048576 ;;
+    wav | survey_load | survey_split | survey_file) echo 1048576 ;;
     beacon_id) echo 64 ;;
     *) echo 262144 ;;
     esac

@@ -18,7 +18,7 @@ target_dir=$($cargo metadata -q --format-version 1 --no-deps | sed -n 's/.*"targ
 bin=$target_dir/debug/lumisurvey
 lumisurvey() { "$bin" "$@" >/dev/null 2>&1 || { echo "seed.sh: lumisurvey $* failed" >&2; exit 1; }; }
 
-for t in wav survey_load survey_split csv_import decode beacon_id journal; do mkdir -p "$corpus/$t"; done
+for t in wav survey_load survey_split survey_file csv_import decode beacon_id journal; do mkdir -p "$corpus/$t"; done
 
 # WAV files: every mode, 16-bit and float, a few sample rates, clock error, flicker, an inverting amplifier.
 audio() { local name=$1; shift; lumisurvey simulate audio -o "$work/$name.wav" --seconds 0.2 "$@"; }
@@ -36,7 +36,7 @@ cp "$work"/*.wav "$corpus/wav/"
 # A survey of a small room, its CSV export and query points; the demo survey; one-line journals over them.
 lumisurvey simulate survey -o "$work/small.ron" --room 3x2 --grid-m 1 --queries "$work/queries.csv" --query-count 5
 lumisurvey survey export "$work/small.ron" -o "$work/small.csv"
-for t in survey_load survey_split; do cp "$work/small.ron" "$root/surveys/demo.ron" "$corpus/$t/"; done
+for t in survey_load survey_split survey_file; do cp "$work/small.ron" "$root/surveys/demo.ron" "$corpus/$t/"; done
 cp "$work/small.csv" "$work/queries.csv" "$corpus/csv_import/"
 {
     printf 'Base(Untitled(%s))\n' "$(tr -d '\n' <"$work/small.ron")"

@@ -27,6 +27,7 @@ pub const ALL: &[(&str, Target)] = &[
     ("wav", wav),
     ("survey_load", survey_load),
     ("survey_split", survey_split),
+    ("survey_file", survey_file),
     ("csv_import", csv_import),
     ("decode", decode),
     ("beacon_id", beacon_id),
@@ -112,6 +113,27 @@ pub fn survey_split(data: &[u8]) {
         (Ok(a), Ok(b)) => assert!(has_nan(a) || a == b, "line by line and plain RON read different surveys"),
         (Err(_), Err(_)) => {}
         _ => panic!("line by line: {:?}\nplain RON: {:?}", split.map(|_| ()), plain.map(|_| ())),
+    }
+}
+
+/// A survey file loaded from disk, as `load` streams it, and its text loaded in memory: the same survey,
+/// or the same error; bytes that are not UTF-8 are an error from disk.
+pub fn survey_file(data: &[u8]) {
+    let path = std::env::temp_dir().join(format!("lumisurvey-fuzz-{}.ron", std::process::id()));
+    if std::fs::write(&path, data).is_err() {
+        return;
+    }
+    let name = path.display().to_string();
+    let from_disk = survey::load(&path);
+    let _ = std::fs::remove_file(&path);
+    let Ok(text) = std::str::from_utf8(data) else {
+        assert!(from_disk.is_err(), "a file that is not UTF-8 loaded");
+        return;
+    };
+    match (from_disk, survey::load_str(text, &name)) {
+        (Ok(a), Ok(b)) => assert!(has_nan(&a) || a == b, "streamed from disk and loaded in memory, the surveys differ"),
+        (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "streamed from disk and loaded in memory"),
+        (a, b) => panic!("streamed from disk: {:?}\nin memory: {:?}", a.map(|_| ()), b.map(|_| ())),
     }
 }
 
