@@ -1,14 +1,19 @@
-//! A campus map on disk, loaded: 10^6 fingerprints of 36 lamps over 200 x 125 m (0.158 m grid; most points
-//! hear one lamp or none), 167 MB of RON, as `lumisurvey simulate survey --room 200x125 --beacons 36
-//! --grid-m 0.158` writes it. Criterion times `survey::load`; a counting allocator (this bench's own global
-//! allocator) reports the heap it needs at its peak and what the loaded survey holds, printed before the
-//! timing. Targets: at most 1 s and 300 MB.
+//! Survey files at scale.
+//!
+//! - A campus map on disk, loaded: 10^6 fingerprints of 36 lamps over 200 x 125 m (0.158 m grid; most points
+//!   hear one lamp or none), 167 MB of RON, as `lumisurvey simulate survey --room 200x125 --beacons 36
+//!   --grid-m 0.158` writes it. Criterion times `survey::load`; a counting allocator (this bench's own global
+//!   allocator) reports the heap it needs at its peak and what the loaded survey holds, printed before the
+//!   timing. Targets: at most 1 s and 300 MB.
+//! - Two surveys of 160,000 fingerprints and 60,000 beacons merged (a 200 x 200 m room at 0.5 m, two seeds):
+//!   quadratic once (58 s for the fingerprints alone).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use lumisurvey_core::frame::BeaconId;
 use lumisurvey_core::sim::SurveyScene;
 use lumisurvey_core::survey;
 
@@ -82,9 +87,34 @@ fn campus_load(c: &mut Criterion) {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+fn merge(c: &mut Criterion) {
+    // Two days of one building, and 60,000 beacons listed in both (merge once compared every pair).
+    let beacons: Vec<survey::SurveyBeacon> =
+        (1..=60_000u16).map(|i| survey::SurveyBeacon::new(BeaconId::Manchester(i))).collect();
+    let day = |seed| {
+        let mut s =
+            SurveyScene { width_m: 200.0, depth_m: 200.0, grid_m: 0.5, seed, ..SurveyScene::default() }.survey();
+        s.beacons.extend(beacons.iter().skip(0x0200).cloned());
+        s
+    };
+    let (a, b) = (day(1), day(2));
+    eprintln!(
+        "merge: {} + {} fingerprints, {} beacons each",
+        a.fingerprints.len(),
+        b.fingerprints.len(),
+        a.beacons.len()
+    );
+    let mut group = c.benchmark_group("survey merge");
+    group.sample_size(10);
+    group.bench_function("160,000 + 160,000 fingerprints", |bench| {
+        bench.iter(|| survey::merge(&a, &b).0.fingerprints.len());
+    });
+    group.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().measurement_time(Duration::from_secs(10)).warm_up_time(Duration::from_secs(1));
-    targets = campus_load
+    targets = campus_load, merge
 }
 criterion_main!(benches);
