@@ -302,7 +302,8 @@ impl LumiApp {
     /// The app as eframe creates it: the saved settings (less what the command line overrides), the
     /// theme, and the capture started.
     pub fn from_storage(cc: &eframe::CreationContext<'_>, overrides: Overrides) -> Self {
-        let mut settings: Settings = cc.storage.and_then(|s| eframe::get_value(s, SETTINGS_KEY)).unwrap_or_default();
+        let mut settings: Settings =
+            cc.storage.and_then(|s| eframe::get_value::<Settings>(s, SETTINGS_KEY)).unwrap_or_default().sanitized();
         if let Some(source) = overrides.source {
             settings.source = source;
         }

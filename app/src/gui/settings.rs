@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+use lumisurvey_core::audio::CHIP_RATE_LIMITS_HZ;
 use lumisurvey_core::frame::{BeaconId, DEFAULT_CHIP_RATE_HZ, DEFAULT_PATTERN_BITS, Mode};
 use lumisurvey_core::sim::LiveScene;
 use serde::{Deserialize, Serialize};
@@ -164,7 +165,35 @@ impl Default for Settings {
     }
 }
 
+/// `v` within `lo..=hi`; a value that is not a number becomes `default`.
+fn bounded(v: f64, (lo, hi): (f64, f64), default: f64) -> f64 {
+    if v.is_finite() { v.clamp(lo, hi) } else { default }
+}
+
 impl Settings {
+    /// These settings with every number within the range its control offers: a settings file edited by hand
+    /// (or from a future version) cannot size a buffer from `window_s: 1e300` or decode at a NaN chip rate.
+    pub fn sanitized(mut self) -> Self {
+        let d = Self::default();
+        self.window_s = bounded(self.window_s, WINDOW_RANGE_S, d.window_s);
+        self.chip_rate_hz = bounded(self.chip_rate_hz, CHIP_RATE_LIMITS_HZ, d.chip_rate_hz);
+        self.dwell_s = bounded(self.dwell_s, (0.5, 30.0), d.dwell_s);
+        self.walk_step_m = bounded(self.walk_step_m, (0.1, 5.0), d.walk_step_m);
+        self.receiver_height_m = bounded(self.receiver_height_m, (0.0, 10.0), d.receiver_height_m);
+        self.sample_rate_hz = self.sample_rate_hz.filter(|r| (1000..=768_000).contains(r));
+        self.channel = self.channel.min(usize::from(u16::MAX));
+        let (sim, ds) = (&mut self.sim, SimSettings::default());
+        sim.distance_m = bounded(sim.distance_m, (0.3, 10.0), ds.distance_m);
+        sim.noise_dbfs = bounded(sim.noise_dbfs, (-90.0, -20.0), ds.noise_dbfs);
+        sim.clock_ppm = bounded(sim.clock_ppm, (-30_000.0, 30_000.0), ds.clock_ppm);
+        sim.flicker_dbfs = bounded(sim.flicker_dbfs, (-60.0, -6.0), ds.flicker_dbfs);
+        sim.flicker_hz = if sim.flicker_hz == 120.0 { 120.0 } else { 100.0 };
+        if !matches!(sim.sample_rate_hz, 44_100 | 48_000) {
+            sim.sample_rate_hz = ds.sample_rate_hz;
+        }
+        self
+    }
+
     /// Puts `path` first in the recent surveys.
     pub fn remember_survey(&mut self, path: &std::path::Path) {
         self.recent_surveys.retain(|p| p != path);
@@ -180,6 +209,20 @@ pub const WINDOW_RANGE_S: (f64, f64) = (0.01, 10.0);
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A settings file edited by hand cannot size a buffer or decode at a rate no control offers.
+    #[test]
+    fn hand_edited_settings_are_brought_into_range() {
+        let wild = r#"(window_s: 1e300, chip_rate_hz: NaN, dwell_s: -5, sample_rate_hz: Some(4294967295),
+            sim: (distance_m: inf, clock_ppm: 1e30, sample_rate_hz: 7), walk_step_m: 0)"#;
+        let s = ron::from_str::<Settings>(wild).unwrap().sanitized();
+        assert_eq!((s.window_s, s.chip_rate_hz, s.dwell_s, s.sample_rate_hz), (10.0, 4000.0, 0.5, None));
+        assert_eq!(
+            (s.sim.distance_m, s.sim.clock_ppm, s.sim.sample_rate_hz, s.walk_step_m),
+            (2.0, 30_000.0, 48_000, 0.1)
+        );
+        assert_eq!(Settings::default().sanitized(), Settings::default());
+    }
 
     #[test]
     fn old_settings_with_missing_and_unknown_fields_still_load() {
