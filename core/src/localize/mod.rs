@@ -12,8 +12,15 @@
 //! - kNN: the mean position of the `k` nearest; weighted kNN: weights `1 / (d + 0.1 dB)`. The floor is the
 //!   neighbours' (weighted) majority; the position averages the neighbours on that floor; the uncertainty is
 //!   their (weighted) RMS distance from it.
-//! - One beacon heard: its amplitude alone names a ring, not a place, so the estimate falls back to
-//!   proximity: the (amplitude-weighted) centroid of the fingerprints where that beacon is the strongest.
+//! - One beacon heard is answered the same way, and that is the point: the amplitude tells the distance to
+//!   the lamp, and the distance above also counts every beacon a fingerprint heard and the query did not, so
+//!   the nearest are the fingerprints that heard that lamp about as strongly and little else: the ring around
+//!   the lamp, narrowed to where the other lamps are faint. The centroid of the lamp's cell (where it is the
+//!   strongest), the fallback this replaced, throws the amplitude away; the nearest by that lamp's amplitude
+//!   alone forgets the other lamps. Measured on a 12 x 9 m room of six lamps (seed 5, 3000 random queries,
+//!   detection at -45 dBFS so that 804 hear one lamp), the one-lamp queries' median error: cell centroid
+//!   1.55 m, nearest by that amplitude alone 1.55 m, weighted kNN 0.81 m (the test
+//!   `one_beacon_heard_is_placed_by_its_amplitude` holds it).
 //!
 //! The search is exact but does not scan the map: an inverted index lists, for each beacon, the fingerprints
 //! that heard it sorted by amplitude. Walking the list of the query's strongest beacon `b` outward from
@@ -65,14 +72,6 @@ impl Default for Config {
     }
 }
 
-/// What the estimate was made from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Basis {
-    Nearest,
-    /// One beacon heard: the centroid of its cell.
-    Proximity,
-}
-
 /// One of the nearest fingerprints.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Neighbour {
@@ -90,7 +89,6 @@ pub struct Estimate {
     pub neighbours: Vec<Neighbour>,
     /// The neighbours' (weighted) RMS distance from the estimate, metres.
     pub uncertainty_m: f64,
-    pub basis: Basis,
 }
 
 /// The fingerprints, indexed for queries.
@@ -110,8 +108,6 @@ pub struct Map {
     floor_names: Vec<String>,
     /// For each beacon, the fingerprints that heard it, sorted by its amplitude there.
     postings: Vec<Vec<Posting>>,
-    /// For each beacon, the fingerprints where it is the strongest.
-    cells: Vec<Vec<u32>>,
     /// Fingerprints in order of `S_f`, for the last resort of a query heard by nothing nearby.
     by_self_term: Vec<u32>,
     /// For maps of few beacons: a k-d tree of the dense vectors (floor where not heard).
@@ -172,7 +168,6 @@ impl Map {
         let mut map = Self {
             floor_dbfs,
             postings: vec![Vec::new(); beacons.len()],
-            cells: vec![Vec::new(); beacons.len()],
             beacons,
             offsets: vec![0],
             entries: Vec::new(),
@@ -204,9 +199,6 @@ impl Map {
                 if !use_tree {
                     map.postings[usize::from(b)].push(posting);
                 }
-            }
-            if let Some(&(b, _)) = entries.iter().max_by(|x, y| x.1.total_cmp(&y.1)) {
-                map.cells[usize::from(b)].push(i as u32);
             }
             map.offsets.push(map.entries.len() as u32);
             map.self_term.push(s);
@@ -407,11 +399,10 @@ impl Map {
     /// Where `heard` was heard; `None` if it heard nothing the map knows, or the map is empty.
     pub fn locate(&self, heard: &[(BeaconId, f64)], config: &Config) -> Option<Estimate> {
         let (query, s_q) = self.prepare(heard);
-        match query.len() {
-            0 => None,
-            1 => self.proximity(query[0].0).or_else(|| self.estimate_from_neighbours(&query, s_q, config)),
-            _ => self.estimate_from_neighbours(&query, s_q, config),
+        if query.is_empty() {
+            return None;
         }
+        self.estimate_from_neighbours(&query, s_q, config)
     }
 
     /// [`Self::locate`] for many queries, spread over the machine's cores.
@@ -439,23 +430,13 @@ impl Map {
                 (n.index, w)
             })
             .collect();
-        let mut estimate = self.centroid(&members, Basis::Nearest)?;
+        let mut estimate = self.centroid(&members)?;
         estimate.neighbours = neighbours;
         Some(estimate)
     }
 
-    fn proximity(&self, b: u16) -> Option<Estimate> {
-        let cell = &self.cells[usize::from(b)];
-        let l = self.floor_dbfs;
-        let members: Vec<(usize, f64)> = cell
-            .iter()
-            .map(|&f| (f as usize, self.amplitude(f as usize, b).map_or(0.0, |a| f64::from(a) - l).max(1e-6)))
-            .collect();
-        self.centroid(&members, Basis::Proximity)
-    }
-
     /// The weighted centroid of `members` on their (weighted) majority floor, with its RMS spread.
-    fn centroid(&self, members: &[(usize, f64)], basis: Basis) -> Option<Estimate> {
+    fn centroid(&self, members: &[(usize, f64)]) -> Option<Estimate> {
         let floor = if self.floor_names.len() == 1 {
             0
         } else {
@@ -488,7 +469,6 @@ impl Map {
             floor: self.floor_names[floor].clone(),
             neighbours: Vec::new(),
             uncertainty_m: spread.sqrt(),
-            basis,
         })
     }
 }

@@ -92,20 +92,18 @@ fn distance_counts_the_floor_for_beacons_heard_by_one_side_only() {
     assert!((n[0].distance_db - d1).abs() < 1e-4 && (n[1].distance_db - d0).abs() < 1e-4, "{n:?}");
 }
 
+/// One lamp heard: placed by its amplitude among all fingerprints (weighted kNN), not at its cell's centroid.
+/// A room the other tests do not use, with the detection threshold high enough that a quarter of the queries
+/// hear one lamp; the median error of those was 1.55 m at the cell's centroid, 0.81 m now.
 #[test]
-fn one_beacon_heard_falls_back_to_its_cell_and_nothing_heard_gives_nothing() {
-    let scene = SurveyScene::default();
+fn one_beacon_heard_is_placed_by_its_amplitude() {
+    let scene = SurveyScene { width_m: 12.0, depth_m: 9.0, detection_dbfs: -45.0, seed: 5, ..SurveyScene::default() };
     let survey = scene.survey();
     let map = Map::from_survey(&survey, DEFAULT_FLOOR_DBFS);
-    let lamps = scene.lamps();
-    let (id, led) = lamps[4];
-    let est = map.locate(&[(id, -25.0)], &Config::default()).unwrap();
-    assert_eq!(est.basis, Basis::Proximity);
-    let (x, y, _) = est.position_m;
-    // The centroid of the lamp's cell lies near the lamp: within a third of the lamp spacing (10/3 m).
-    let off = ((x - led.position_m[0]).powi(2) + (y - led.position_m[1]).powi(2)).sqrt();
-    assert!(off < 1.1, "{off} m from the lamp");
-    assert!(est.uncertainty_m > 0.5, "a cell is wide: {}", est.uncertainty_m);
+    let one: Vec<_> = scene.queries(3000).into_iter().filter(|q| q.heard.len() == 1).collect();
+    assert!(one.len() > 500, "{} one-lamp queries", one.len());
+    let e = errors(&map, &one, &Config { method: Method::Wknn, k: 4 });
+    assert!(e[e.len() / 2] <= 1.0, "median {:.2} m over {} one-lamp queries", e[e.len() / 2], e.len());
     assert!(map.locate(&[], &Config::default()).is_none());
     assert!(map.locate(&[(BeaconId::Manchester(0x7777), -20.0)], &Config::default()).is_none());
 }
