@@ -194,18 +194,25 @@ fn load_streaming(path: &Path, name: &str) -> Result<Option<Survey>, SurveyError
     let open_line = line_no;
     let mut fingerprints = Vec::new();
     let (mut text, mut spans) = (String::new(), Vec::<(usize, std::ops::Range<usize>)>::new());
+    // The first bad fingerprint line is kept, not returned at once: as in [`load_str`], an error in the rest
+    // of the survey is the one reported, wherever it lies.
+    let mut bad_line = None;
     let mut flush = |text: &mut String, spans: &mut Vec<(usize, std::ops::Range<usize>)>| {
-        if fingerprints.capacity() == 0 && !spans.is_empty() {
-            // Room for the whole list at the first batch's bytes a line (growing by doubling would hold the
-            // old and the new list at once: half again the memory, at the worst moment).
-            let per_line = (text.len() / spans.len()).max(1) as u64;
-            fingerprints.reserve((file_len / per_line).min(1 << 28) as usize * 21 / 20 + 16);
+        if bad_line.is_none() {
+            if fingerprints.capacity() == 0 && !spans.is_empty() {
+                // Room for the whole list at the first batch's bytes a line (growing by doubling would hold
+                // the old and the new list at once: half again the memory, at the worst moment).
+                let per_line = (text.len() / spans.len()).max(1) as u64;
+                fingerprints.reserve((file_len / per_line).min(1 << 28) as usize * 21 / 20 + 16);
+            }
+            let lines: Vec<(usize, &str)> = spans.iter().map(|(n, r)| (*n, &text[r.clone()])).collect();
+            match parse_lines(&lines, name) {
+                Ok(batch) => fingerprints.extend(batch),
+                Err(e) => bad_line = Some(e),
+            }
         }
-        let lines: Vec<(usize, &str)> = spans.iter().map(|(n, r)| (*n, &text[r.clone()])).collect();
-        let parsed = parse_lines(&lines, name);
         text.clear();
         spans.clear();
-        parsed.map(|batch| fingerprints.extend(batch))
     };
     loop {
         let start = text.len();
@@ -227,13 +234,16 @@ fn load_streaming(path: &Path, name: &str) -> Result<Option<Survey>, SurveyError
         }
         spans.push((line_no, start..start + line.len()));
         if spans.len() >= BATCH_LINES {
-            flush(&mut text, &mut spans)?;
+            flush(&mut text, &mut spans);
         }
     }
-    flush(&mut text, &mut spans)?;
+    flush(&mut text, &mut spans);
     let mut tail = String::new();
     std::io::Read::read_to_string(&mut reader, &mut tail).map_err(read_err)?;
     let mut survey = parse_rest(head, &tail, (open_line, line_no), name)?;
+    if let Some(e) = bad_line {
+        return Err(e);
+    }
     if fingerprints.capacity() > fingerprints.len() + fingerprints.len() / 10 + 16 {
         fingerprints.shrink_to_fit();
     }

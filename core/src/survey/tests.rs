@@ -407,6 +407,10 @@ fn the_streamed_file_loader_reads_what_the_text_loader_reads() {
         ("hand-indented", text.replace("\n        (", "\n       (")),
         ("bad value in the list", text.replacen("y_m: 2.0", "y_m: two", 1)),
         ("bad value before the list", text.replacen("mode: manchester,", "mode: morse,", 1)),
+        (
+            "bad values in and before the list",
+            text.replacen("mode: manchester,", "mode: morse,", 1).replacen("y_m: 2.0", "y_m: two", 1),
+        ),
         ("unknown field after the list", format!("{}    extra: 1,\n)\n", text.trim_end().trim_end_matches(')'))),
         ("unclosed list", text.replacen("\n    ],", "\n", 1)),
         ("newer", text.replacen("version: 2", "version: 3", 1)),
