@@ -409,7 +409,9 @@ fn a_heard_beacon_the_survey_lacks_is_offered_and_placed_by_a_click() {
     h.run_steps(2);
     let beacons = &h.state().doc.survey.beacons;
     let index = beacons.iter().position(|b| b.id == new).expect("added");
-    assert_eq!(beacons[index].rate_hz.map(f64::round), Some(4000.0), "at the rate it was heard");
+    // At the rate the decoder measured, a few seconds in: within 0.1 % of the simulated 4000 chips/s.
+    let rate = beacons[index].rate_hz.expect("the rate it was heard at");
+    assert!((rate - 4000.0).abs() < 4.0, "at the rate it was heard: {rate}");
     assert!(beacons[index].position_m.is_none());
 
     // Its Place button, then a click on the plan.
