@@ -477,9 +477,7 @@ impl Drop for Capture {
                 // plugin deadlocks when its server dies): dropping the stream would join that thread and
                 // hang the window or the command, so the stream is let go instead.
                 Some(stream) if self.stalled.load(Ordering::Relaxed) => std::mem::forget(stream),
-                Some(stream) => {
-                    let _ = stream.pause();
-                }
+                Some(stream) => close_within(stream, STREAM_CLOSE_LIMIT),
                 None => {}
             },
             Producer::Thread(thread) => {
@@ -491,6 +489,24 @@ impl Drop for Capture {
         if let Some(handle) = self.decode.take() {
             let _ = handle.join();
         }
+    }
+}
+
+/// How long dropping a capture waits for its device's stream to close.
+const STREAM_CLOSE_LIMIT: Duration = Duration::from_millis(500);
+
+/// Pauses and drops `stream` on a thread of its own, waiting at most `limit`: a device that died within the
+/// last 3 s (before the capture counted it as failed) may hold its driver's thread stuck, and then the
+/// window or the command goes on without it rather than hang.
+fn close_within(stream: cpal::Stream, limit: Duration) {
+    let (done_tx, done) = sync_channel::<()>(1);
+    let spawned = std::thread::Builder::new().name("stream closer".into()).spawn(move || {
+        let _ = stream.pause();
+        drop(stream);
+        let _ = done_tx.send(());
+    });
+    if spawned.is_ok() && done.recv_timeout(limit).is_err() {
+        log::warn!("the input stream did not close within {} ms; left to its driver", limit.as_millis());
     }
 }
 

@@ -50,9 +50,11 @@ pub fn parse(text: &str) -> Result<WideTable, SurveyError> {
         .trim(::csv::Trim::All)
         .from_reader(text.as_bytes());
     let mut records = reader.records();
-    let line_of = |r: &::csv::StringRecord| r.position().map_or(1, |p| p.line() as usize);
+    // Lines counted from the byte offset, on error only: the csv crate counts `\n` alone, and a file of
+    // lone `\r` endings would name line 1 for everything.
+    let line_of = |r: &::csv::StringRecord| r.position().map_or(1, |p| line_at(text, p.byte()));
     let read_err = |e: ::csv::Error| {
-        let line = e.position().map_or(1, |p| p.line() as usize);
+        let line = e.position().map_or(1, |p| line_at(text, p.byte()));
         err(line, Escaped(&e.to_string()).to_string())
     };
     let header = loop {
@@ -86,13 +88,13 @@ pub fn parse(text: &str) -> Result<WideTable, SurveyError> {
     let mut rows = Vec::new();
     for record in records {
         let record = record.map_err(read_err)?;
-        let n = line_of(&record);
         if record.iter().all(str::is_empty) && record.len() <= 1 {
             continue;
         }
         let cells: Vec<&str> = record.iter().collect();
+        let n = || line_of(&record);
         if cells.len() != names.len() {
-            return Err(err(n, format!("{} cells, the header has {}", cells.len(), names.len())));
+            return Err(err(n(), format!("{} cells, the header has {}", cells.len(), names.len())));
         }
         let number = |i: usize| -> Result<Option<f64>, SurveyError> {
             if cells[i].is_empty() {
@@ -102,20 +104,34 @@ pub fn parse(text: &str) -> Result<WideTable, SurveyError> {
                 Ok(v) if v.is_finite() => Ok(Some(v)),
                 _ => {
                     let shown: String = cells[i].chars().take(40).collect();
-                    Err(err(n, format!("{}: {shown:?} is not a finite number", names[i])))
+                    Err(err(n(), format!("{}: {shown:?} is not a finite number", names[i])))
                 }
             }
         };
         let position_m = match (number(0)?, number(1)?, number(2)?) {
             (Some(x), Some(y), Some(z)) => Some((x, y, z)),
             (None, None, None) => None,
-            _ => return Err(err(n, "x_m, y_m and z_m must be all given or all empty".into())),
+            _ => return Err(err(n(), "x_m, y_m and z_m must be all given or all empty".into())),
         };
         let floor = has_floor.then(|| cells[3].to_owned());
         let amplitudes_dbfs = (first_beacon..cells.len()).map(number).collect::<Result<_, _>>()?;
         rows.push(WideRow { position_m, floor, amplitudes_dbfs });
     }
     Ok(WideTable { beacons, has_floor, rows })
+}
+
+/// The line (from 1) of the record read from byte `at` of `text`, a line ending in `\n`, `\r\n` or a lone `\r`.
+fn line_at(text: &str, at: u64) -> usize {
+    // A record's position is where its reading began, before the blank lines it skipped.
+    let bytes = text.as_bytes();
+    let mut at = (at as usize).min(bytes.len());
+    while at < bytes.len() && matches!(bytes[at], b'\n' | b'\r') {
+        at += 1;
+    }
+    let head = &bytes[..at];
+    let lone_cr =
+        head.windows(2).filter(|w| w[0] == b'\r' && w[1] != b'\n').count() + usize::from(head.last() == Some(&b'\r'));
+    1 + head.iter().filter(|&&b| b == b'\n').count() + lone_cr
 }
 
 /// A survey from a table of known positions: one fingerprint a row, the beacons from the header, the floors

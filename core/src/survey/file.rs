@@ -4,8 +4,8 @@
 //! `NAME.ron.bak`; then the temporary file is renamed over `NAME.ron` (a rename within a folder is atomic),
 //! and the folder is synced. A failure at any step leaves `NAME.ron` as it was and removes the temporary file.
 //! The copy goes to `NAME.ron.bak.tmp`, is synced and renamed, so the `.bak` too is always a whole file. A
-//! save killed half-way leaves a `.tmp` beside a whole `NAME.ron`; the next [`load`] removes it (in the window,
-//! the journal still holds the edits that save was writing).
+//! save killed half-way leaves a `.tmp` beside a whole `NAME.ron`; the next [`load`] removes it once it is a
+//! minute old (in the window, the journal still holds the edits that save was writing).
 //!
 //! Load refuses what it does not understand rather than drop it: an unknown field (a misspelled
 //! `fingerprintz:` would otherwise load as an empty list, and the next save make the loss permanent) is an
@@ -104,13 +104,19 @@ fn sibling(path: &Path, suffix: &str) -> PathBuf {
 pub fn load(path: &Path) -> Result<Survey, SurveyError> {
     let name = path.display().to_string();
     let read_err = |cause| SurveyError::Read { path: name.clone(), cause };
-    let streamed = load_streaming(path, &name)?;
+    // A pipe or a device cannot be read twice: read it whole.
+    let regular = std::fs::metadata(path).is_ok_and(|m| m.is_file());
+    let streamed = if regular { load_streaming(path, &name)? } else { None };
     let survey = match streamed {
         Some(survey) => survey,
         None => load_str(&std::fs::read_to_string(path).map_err(read_err)?, &name)?,
     };
+    // What a killed save left; one younger than a minute may be another program's save in progress.
     for leftover in [sibling(path, "tmp"), sibling(path, "bak.tmp")] {
-        if leftover.is_file() {
+        let stale = std::fs::metadata(&leftover)
+            .and_then(|m| m.modified())
+            .is_ok_and(|t| t.elapsed().is_ok_and(|age| age > LEFTOVER_AGE));
+        if stale {
             let _ = std::fs::remove_file(leftover);
         }
     }
@@ -129,10 +135,15 @@ pub fn load_str(text: &str, path: &str) -> Result<Survey, SurveyError> {
     let mut survey = match split_fingerprints(text) {
         Some(parts) => {
             let mut survey = parse_rest(parts.head, parts.tail, parts.list_lines, path)?;
+            check_parsed_version(&survey, path)?;
             survey.fingerprints = parse_lines(&parts.lines, path)?;
             survey
         }
-        None => ron::from_str(text).map_err(|e| parse_error(&e, path, 0, 0))?,
+        None => {
+            let survey: Survey = ron::from_str(text).map_err(|e| parse_error(&e, path, 0, 0))?;
+            check_parsed_version(&survey, path)?;
+            survey
+        }
     };
     survey.version = SURVEY_VERSION;
     Ok(survey)
@@ -150,6 +161,21 @@ fn check_version(text: &str, path: &str) -> Result<(), SurveyError> {
     }
 }
 
+/// The version as parsed, wherever it stood in the file (the text scan of [`check_version`] reads only the
+/// start): a newer survey is never loaded, and so never saved back as this version.
+fn check_parsed_version(survey: &Survey, path: &str) -> Result<(), SurveyError> {
+    match survey.version {
+        0 => Err(SurveyError::Version { path: path.to_owned(), found: "0".into() }),
+        v if v > SURVEY_VERSION => {
+            Err(SurveyError::NewerVersion { path: path.to_owned(), found: v, supported: SURVEY_VERSION })
+        }
+        _ => Ok(()),
+    }
+}
+
+/// How old a `.tmp` beside a survey must be before [`load`] counts it as a killed save's and removes it.
+const LEFTOVER_AGE: std::time::Duration = std::time::Duration::from_secs(60);
+
 /// The list's opening and closing lines as [`to_ron`] writes them.
 const LIST_OPEN_LINE: &str = "    fingerprints: [";
 const LIST_CLOSE_LINE: &str = "    ],";
@@ -158,11 +184,6 @@ const BATCH_LINES: usize = 1 << 16;
 /// The most text before the fingerprint list that [`load_streaming`] reads before it gives the file to the
 /// plain parser.
 const HEAD_LIMIT_BYTES: usize = 1 << 24;
-
-/// One line of a file, without its line ending.
-fn trim_line_end(line: &str) -> &str {
-    line.trim_end_matches(['\n', '\r'])
-}
 
 /// Whether `line` is a fingerprint as [`to_ron`] writes it: `        (x_m: ..., heard: [...]),`.
 fn is_fingerprint_line(line: &str) -> bool {
@@ -184,7 +205,8 @@ fn load_streaming(path: &Path, name: &str) -> Result<Option<Survey>, SurveyError
             return Ok(None);
         }
         line_no += 1;
-        if trim_line_end(&head[start..]) == LIST_OPEN_LINE {
+        // As `split_fingerprints` finds it: a whole line, after at least one other.
+        if line_no > 1 && head[start..].strip_suffix('\n') == Some(LIST_OPEN_LINE) {
             head.truncate(start);
             break;
         }
@@ -199,15 +221,18 @@ fn load_streaming(path: &Path, name: &str) -> Result<Option<Survey>, SurveyError
     let mut bad_line = None;
     let mut flush = |text: &mut String, spans: &mut Vec<(usize, std::ops::Range<usize>)>| {
         if bad_line.is_none() {
-            if fingerprints.capacity() == 0 && !spans.is_empty() {
-                // Room for the whole list at the first batch's bytes a line (growing by doubling would hold
-                // the old and the new list at once: half again the memory, at the worst moment).
-                let per_line = (text.len() / spans.len()).max(1) as u64;
-                fingerprints.reserve((file_len / per_line).min(1 << 28) as usize * 21 / 20 + 16);
-            }
             let lines: Vec<(usize, &str)> = spans.iter().map(|(n, r)| (*n, &text[r.clone()])).collect();
             match parse_lines(&lines, name) {
-                Ok(batch) => fingerprints.extend(batch),
+                Ok(batch) => {
+                    if fingerprints.capacity() == 0 && !spans.is_empty() {
+                        // Room for the whole list at this first batch's bytes a line, now that they are known
+                        // to be fingerprints (growing by doubling would hold the old and the new list at once:
+                        // half again the memory, at the worst moment).
+                        let per_line = (text.len() / spans.len()).max(64) as u64;
+                        fingerprints.reserve((file_len / per_line).min(1 << 24) as usize * 21 / 20 + 16);
+                    }
+                    fingerprints.extend(batch);
+                }
                 Err(e) => bad_line = Some(e),
             }
         }
@@ -220,7 +245,9 @@ fn load_streaming(path: &Path, name: &str) -> Result<Option<Survey>, SurveyError
             return Ok(None); // an unclosed list: the plain parser says where
         }
         line_no += 1;
-        let line = trim_line_end(&text[start..]);
+        let Some(line) = text[start..].strip_suffix('\n') else {
+            return Ok(None); // the last line, unterminated: the plain parser reads it
+        };
         if line == LIST_CLOSE_LINE {
             text.truncate(start);
             break;
@@ -241,6 +268,7 @@ fn load_streaming(path: &Path, name: &str) -> Result<Option<Survey>, SurveyError
     let mut tail = String::new();
     std::io::Read::read_to_string(&mut reader, &mut tail).map_err(read_err)?;
     let mut survey = parse_rest(head, &tail, (open_line, line_no), name)?;
+    check_parsed_version(&survey, name)?;
     if let Some(e) = bad_line {
         return Err(e);
     }
@@ -341,14 +369,15 @@ struct Parts<'a> {
 fn split_fingerprints(text: &str) -> Option<Parts<'_>> {
     let open_at = text.find(&format!("\n{LIST_OPEN_LINE}\n"))? + 1;
     let body_start = open_at + LIST_OPEN_LINE.len() + 1;
-    let close_at = body_start + text[body_start..].find(&format!("\n{LIST_CLOSE_LINE}\n"))? + 1;
+    // From the line break that ends the opening line: an empty list closes on the next line.
+    let close_at = body_start + text[body_start - 1..].find(&format!("\n{LIST_CLOSE_LINE}\n"))?;
     let open_line = text[..open_at].matches('\n').count() + 1;
     let lines: Vec<(usize, &str)> = text
         .get(body_start..close_at.saturating_sub(1))
         .unwrap_or("")
         .split('\n')
         .enumerate()
-        .map(|(i, l)| (open_line + 1 + i, trim_line_end(l)))
+        .map(|(i, l)| (open_line + 1 + i, l))
         .filter(|(_, l)| !l.trim().is_empty())
         .collect();
     if !lines.iter().all(|(_, l)| is_fingerprint_line(l)) {

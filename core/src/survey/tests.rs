@@ -240,6 +240,11 @@ fn csv_reads_what_spreadsheets_write_and_refuses_a_header_without_rows() {
     let header_only = csv::parse("x_m,y_m,z_m,0x1234\n").unwrap();
     let e = csv::to_survey(&header_only, "empty").unwrap_err();
     assert!(e.to_string().contains("header but no rows"), "{e}");
+    for ending in ["\n", "\r\n", "\r"] {
+        let text = ["x_m,y_m,z_m,0x1234", "1,2,0,-30", "", "3,4,0,loud", ""].join(ending);
+        let e = csv::parse(&text).unwrap_err();
+        assert!(matches!(e, SurveyError::Csv { line: 4, .. }), "{ending:?}: {e}");
+    }
     let e = csv::parse("x_m,y_m,z_m\n1,2,\u{1b}[2J\n").unwrap_err().to_string();
     assert!(e.contains("line 2") && !e.contains('\u{1b}'), "{e}");
 }
@@ -377,6 +382,14 @@ fn what_a_killed_save_leaves_is_removed_at_the_next_open_and_the_backup_is_whole
     assert_eq!(load(&dir.join("office.ron.bak")).unwrap(), small());
     std::fs::write(dir.join("office.ron.tmp"), "(version: 2, name: \"half").unwrap();
     std::fs::write(dir.join("office.ron.bak.tmp"), "(vers").unwrap();
+    // Just written: perhaps another program's save in progress, so kept.
+    assert_eq!(load(&path).unwrap(), second);
+    assert!(dir.join("office.ron.tmp").exists());
+    let two_minutes_ago = std::time::SystemTime::now() - std::time::Duration::from_secs(120);
+    for name in ["office.ron.tmp", "office.ron.bak.tmp"] {
+        let file = std::fs::File::options().write(true).open(dir.join(name)).unwrap();
+        file.set_modified(two_minutes_ago).unwrap();
+    }
     assert_eq!(load(&path).unwrap(), second);
     assert!(!dir.join("office.ron.tmp").exists() && !dir.join("office.ron.bak.tmp").exists());
 }
@@ -413,6 +426,15 @@ fn the_streamed_file_loader_reads_what_the_text_loader_reads() {
         ),
         ("unknown field after the list", format!("{}    extra: 1,\n)\n", text.trim_end().trim_end_matches(')'))),
         ("unclosed list", text.replacen("\n    ],", "\n", 1)),
+        ("cut after the list's close", text[..text.find("\n    ],").unwrap() + 7].to_owned()),
+        (
+            "empty list over two lines",
+            text[..text.find("    fingerprints: [\n").unwrap()].to_owned() + "    fingerprints: [\n    ],\n)\n",
+        ),
+        (
+            "newer version after the list",
+            text.replacen("    version: 2,\n", "", 1).replacen("\n    ],\n", "\n    ],\n    version: 9,\n", 1),
+        ),
         ("newer", text.replacen("version: 2", "version: 3", 1)),
     ];
     let dir = scratch("streamed");
@@ -423,7 +445,7 @@ fn the_streamed_file_loader_reads_what_the_text_loader_reads() {
         match (load(&path), load_str(&variant, &name)) {
             (Ok(a), Ok(b)) => {
                 assert_eq!(a, b, "{what}");
-                assert_eq!(a.fingerprints.len(), 43, "{what}");
+                assert_eq!(a.fingerprints.len(), if what.starts_with("empty") { 0 } else { 43 }, "{what}");
             }
             (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{what}"),
             (a, b) => panic!("{what}: streamed {a:?}, in memory {b:?}"),
