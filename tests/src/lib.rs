@@ -81,6 +81,20 @@ pub mod pulse {
         }
     }
 
+    /// Leaves the server no source to move a capture to when its own goes away: unloads the fallback sink
+    /// (`module-always-sink`) and every null sink of these tests (`lumisurvey*`); the tests that need theirs
+    /// load them again.
+    pub fn remove_fallbacks() {
+        let _ = sh("pactl", &["unload-module", "module-always-sink"]);
+        let modules = Command::new("pactl").args(["list", "short", "modules"]).output().expect("pactl runs");
+        for line in String::from_utf8_lossy(&modules.stdout).lines() {
+            let fields: Vec<&str> = line.split('\t').collect();
+            if fields.len() >= 3 && fields[1] == "module-null-sink" && fields[2].contains("sink_name=lumisurvey") {
+                let _ = sh("pactl", &["unload-module", fields[0]]);
+            }
+        }
+    }
+
     /// A null sink named `name` (loaded unless there), its monitor the default source; the module's index
     /// when this call loaded it.
     pub fn null_sink_as_default_source(name: &str) -> Option<String> {

@@ -48,8 +48,8 @@ fn ended(mut child: Child, from: Instant, limit: Duration) -> (Option<i32>, Stri
 #[test]
 fn listen_fails_within_seconds_when_its_device_goes_away() {
     start_server();
-    // Without a fallback sink the server cannot move the stream elsewhere when its source goes.
-    let _ = sh("pactl", &["unload-module", "module-always-sink"]);
+    // With no other source the server cannot move the stream elsewhere when its own goes.
+    pulse::remove_fallbacks();
     let module = sink("lumisurvey_unplugged");
     let child = listen();
     let unplugged = Instant::now();

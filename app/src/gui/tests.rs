@@ -257,8 +257,16 @@ fn a_device_that_goes_away_shows_the_failure_and_offers_a_restart() {
             "cannot start PulseAudio (make test installs it)"
         );
     }
-    // Without a fallback sink the server cannot move the stream elsewhere when its source goes.
+    // With no other source the server cannot move the stream elsewhere when its own goes: no fallback sink,
+    // and none of the other tests' null sinks (they load theirs again).
     let _ = sh(&["unload-module", "module-always-sink"]);
+    let modules = sh(&["list", "short", "modules"]).map(|o| String::from_utf8_lossy(&o.stdout).into_owned());
+    for line in modules.unwrap_or_default().lines() {
+        let fields: Vec<&str> = line.split('\t').collect();
+        if fields.len() >= 3 && fields[1] == "module-null-sink" && fields[2].contains("sink_name=lumisurvey") {
+            let _ = sh(&["unload-module", fields[0]]);
+        }
+    }
     let sink = "lumisurvey_gui_unplugged";
     let module = sh(&["load-module", "module-null-sink", &format!("sink_name={sink}")]).expect("a null sink");
     let module = String::from_utf8_lossy(&module.stdout).trim().to_owned();
