@@ -152,19 +152,21 @@ pub fn load_str(text: &str, path: &str) -> Result<Survey, SurveyError> {
 /// Refuses a newer version, and a `version` that is no version at all, before the rest is parsed.
 fn check_version(text: &str, path: &str) -> Result<(), SurveyError> {
     match declared_version(text) {
-        Some(Ok(version)) if version > SURVEY_VERSION => {
-            Err(SurveyError::NewerVersion { path: path.to_owned(), found: version, supported: SURVEY_VERSION })
-        }
-        Some(Ok(0)) => Err(SurveyError::Version { path: path.to_owned(), found: "0".into() }),
+        Some(Ok(version)) => supported_version(version, path),
         Some(Err(found)) => Err(SurveyError::Version { path: path.to_owned(), found }),
-        Some(Ok(_)) | None => Ok(()),
+        None => Ok(()),
     }
 }
 
 /// The version as parsed, wherever it stood in the file (the text scan of [`check_version`] reads only the
 /// start): a newer survey is never loaded, and so never saved back as this version.
 fn check_parsed_version(survey: &Survey, path: &str) -> Result<(), SurveyError> {
-    match survey.version {
+    supported_version(survey.version, path)
+}
+
+/// Refuses version 0 (there is none) and any version newer than this code reads.
+fn supported_version(version: u32, path: &str) -> Result<(), SurveyError> {
+    match version {
         0 => Err(SurveyError::Version { path: path.to_owned(), found: "0".into() }),
         v if v > SURVEY_VERSION => {
             Err(SurveyError::NewerVersion { path: path.to_owned(), found: v, supported: SURVEY_VERSION })
