@@ -7,12 +7,15 @@
 //! - [`ber`]: frame error rates against signal strength, and the genie-aided bound.
 //! - [`survey`]: the fingerprint map: types, RON files, validation, CSV, merge.
 //! - [`localize`]: nearest-match localization (kNN, weighted kNN) over an inverted index.
+//!   [`localize::track`] follows a receiver through a recording.
+//! - [`parallel`]: work spread over the cores, results in order.
 //! - [`text`]: numbers and file bytes made safe for a one-line message.
 
 pub mod audio;
 pub mod ber;
 pub mod frame;
 pub mod localize;
+pub mod parallel;
 pub mod sim;
 pub mod survey;
 pub mod text;

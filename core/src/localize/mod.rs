@@ -30,6 +30,7 @@
 //! of the query's beacons, in order of `S_f`).
 
 mod kdtree;
+pub mod track;
 
 use std::cmp::Ordering;
 
@@ -407,15 +408,7 @@ impl Map {
 
     /// [`Self::locate`] for many queries, spread over the machine's cores.
     pub fn locate_all(&self, queries: &[Vec<(BeaconId, f64)>], config: &Config) -> Vec<Option<Estimate>> {
-        let threads = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get).clamp(1, 16);
-        let chunk = queries.len().div_ceil(threads).max(1);
-        std::thread::scope(|scope| {
-            let handles: Vec<_> = queries
-                .chunks(chunk)
-                .map(|part| scope.spawn(move || part.iter().map(|q| self.locate(q, config)).collect::<Vec<_>>()))
-                .collect();
-            handles.into_iter().flat_map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))).collect()
-        })
+        crate::parallel::map(queries, |_, q| self.locate(q, config))
     }
 
     fn estimate_from_neighbours(&self, query: &[(u16, f64)], s_q: f64, config: &Config) -> Option<Estimate> {
