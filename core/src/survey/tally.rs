@@ -20,6 +20,14 @@ struct Counts {
     bad: u32,
 }
 
+/// A beacon enters a fingerprint (or a tracked window) with at least this many good frames, about a tenth
+/// of a second of a lamp's 74 frames a second. Fewer are more likely a misreading than a lamp: where two
+/// same-rate lamps are about as strong, their sum can read as a third ID that passes its CRC, frame after
+/// frame while their phases hold. Measured on three rendered demo offices (seeds 1 to 3, 960 points of 2 s):
+/// such IDs reached at most 4 good frames; of the 856 real readings, 14 had 6 or fewer, all where two lamps
+/// collide. 8 keeps every other one and no false ID.
+pub const DEFAULT_MIN_FRAMES: u32 = 8;
+
 /// Detections gathered beacon by beacon.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Tally {
@@ -48,11 +56,17 @@ impl Tally {
         self.beacons.iter().map(|(&id, c)| (id, c.ok, c.bad))
     }
 
-    /// The beacons with at least one good frame, as a fingerprint records them, in ID order.
+    /// The beacons with at least [`DEFAULT_MIN_FRAMES`] good frames, as a fingerprint records them, in ID
+    /// order.
     pub fn heard(&self) -> Vec<Heard> {
+        self.heard_min(DEFAULT_MIN_FRAMES)
+    }
+
+    /// The beacons with at least `min_frames` good frames (at least one), in ID order.
+    pub fn heard_min(&self, min_frames: u32) -> Vec<Heard> {
         self.beacons
             .iter()
-            .filter(|(_, c)| c.ok > 0)
+            .filter(|(_, c)| c.ok >= min_frames.max(1))
             .map(|(&id, c)| {
                 let n = f64::from(c.ok);
                 let mean = c.sum_db / n;
@@ -96,14 +110,15 @@ pub fn spread_walk(
     tallies
         .into_iter()
         .enumerate()
-        .filter(|(_, t)| !t.is_empty())
-        .map(|(i, tally)| {
+        .map(|(i, tally)| (i, tally.heard()))
+        .filter(|(_, heard)| !heard.is_empty())
+        .map(|(i, heard)| {
             let fraction = (i as f64 + 0.5) / spans as f64;
             let at = |a: f64, b: f64| a + (b - a) * fraction;
             WalkSpan {
                 position_m: (at(start_m.0, end_m.0), at(start_m.1, end_m.1)),
                 t_s: (t0 + i as f64 * span_s, t0 + (i + 1) as f64 * span_s),
-                heard: tally.heard(),
+                heard,
             }
         })
         .collect()
@@ -132,7 +147,8 @@ mod tests {
         }
         tally.add(&detection(5.0, 5, -90.0, false));
         tally.add(&detection(6.0, 7, -90.0, false));
-        let heard = tally.heard();
+        assert!(tally.heard().is_empty(), "four good frames are fewer than DEFAULT_MIN_FRAMES");
+        let heard = tally.heard_min(1);
         assert_eq!(heard.len(), 1, "a beacon with only failed frames is not heard");
         let h = &heard[0];
         assert!((h.mean_dbfs + 30.0).abs() < 1e-9);
