@@ -42,8 +42,8 @@ fn ui_frame(c: &mut Criterion) {
 fn survey_frame(c: &mut Criterion) {
     let mut group = c.benchmark_group("ui frame, survey view, live 48 kHz capture");
     let dir = std::env::temp_dir().join("lumisurvey-bench-ui");
-    let large = SurveyScene { grid_m: (80.0f64 / 10_000.0).sqrt(), ..SurveyScene::default() }.survey();
-    for (name, survey) in [("demo, 320 fingerprints", None), ("10,000 fingerprints", Some(large))] {
+    let large = SurveyScene { grid_m: (80.0f64 / 10_000.0).sqrt(), ..SurveyScene::default() }.ideal_survey();
+    for (name, survey) in [("demo, 282 fingerprints", None), ("10,000 fingerprints", Some(large))] {
         let ctx = egui::Context::default();
         let settings = Settings { source: SourceKind::Simulated, view: View::Survey, ..Settings::default() };
         let mut app = LumiApp::with_data_dir(settings, dir.clone());

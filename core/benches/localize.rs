@@ -25,14 +25,14 @@ fn campus(points: usize) -> SurveyScene {
 }
 
 fn queries(scene: &SurveyScene, n: usize) -> Vec<SimulatedQuery> {
-    scene.queries(n)
+    scene.ideal_queries(n)
 }
 
 fn query_time(c: &mut Criterion) {
     let mut group = c.benchmark_group("localize: one query, wknn k=4");
     for points in [1_000usize, 100_000, 1_000_000] {
         let scene = campus(points);
-        let survey = scene.survey();
+        let survey = scene.ideal_survey();
         let heard: usize = survey.fingerprints.iter().map(|f| f.heard.len()).sum();
         eprintln!(
             "{} fingerprints, {:.1} beacons heard a point",
@@ -62,7 +62,7 @@ fn whole_job(c: &mut Criterion) {
     let mut group = c.benchmark_group("localize: build 1e5 + 10,000 queries, knn k=5");
     group.sample_size(10);
     for (name, scene) in [("campus", campus(100_000)), ("office", office)] {
-        let survey = scene.survey();
+        let survey = scene.ideal_survey();
         let qs: Vec<_> = queries(&scene, 10_000).into_iter().map(|q| q.heard).collect();
         let config = Config { method: Method::Knn, k: 5 };
         group.bench_function(format!("whole job, {name}"), |b| {
@@ -85,7 +85,7 @@ fn ron_files(c: &mut Criterion) {
     let mut group = c.benchmark_group("survey RON");
     group.sample_size(10);
     for points in [100_000usize, 1_000_000] {
-        let survey: Survey = campus(points).survey();
+        let survey: Survey = campus(points).ideal_survey();
         let text = survey::to_ron(&survey).expect("RON");
         eprintln!("{} fingerprints: {:.0} MB of RON", survey.fingerprints.len(), text.len() as f64 / 1e6);
         let dir = std::env::temp_dir().join(format!("lumisurvey-bench-ron-{}", std::process::id()));

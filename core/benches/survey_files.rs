@@ -58,7 +58,7 @@ fn campus_load(c: &mut Criterion) {
     std::fs::create_dir_all(&dir).expect("a folder");
     let path = dir.join("campus.ron");
     {
-        let survey = scene.survey();
+        let survey = scene.ideal_survey();
         survey::save(&path, &survey).expect("saved");
     }
     let bytes = std::fs::metadata(&path).map_or(0, |m| m.len());
@@ -93,7 +93,7 @@ fn merge(c: &mut Criterion) {
         (1..=60_000u16).map(|i| survey::SurveyBeacon::new(BeaconId::Manchester(i))).collect();
     let day = |seed| {
         let mut s =
-            SurveyScene { width_m: 200.0, depth_m: 200.0, grid_m: 0.5, seed, ..SurveyScene::default() }.survey();
+            SurveyScene { width_m: 200.0, depth_m: 200.0, grid_m: 0.5, seed, ..SurveyScene::default() }.ideal_survey();
         s.beacons.extend(beacons.iter().skip(0x0200).cloned());
         s
     };

@@ -1,27 +1,56 @@
 //! The demo survey the app opens first, `surveys/demo.ron`, and its floor plan, `assets/demo_floor.png`:
 //! `make demo` rewrites both (`--ignored`); the plain test checks the committed survey is the simulator's.
+//!
+//! The demo is recorded as a photodiode hears it: every grid point a 2 s capture of all six lamps summed,
+//! decoded by the production decoder (`SurveyScene::rendered_survey`).
+
+use std::sync::atomic::AtomicU64;
 
 use lumisurvey_core::sim::SurveyScene;
 use lumisurvey_core::survey;
 use lumisurvey_tests::workspace_root;
 use plotters::prelude::*;
 
-/// The demo: the default scene (10 x 8 m office, 6 lamps, 0.5 m grid, 2 dB noise), with its plan.
+/// The demo: the default scene (10 x 8 m office, 6 lamps, 0.5 m grid, 2 s a point), with its plan.
 fn demo() -> survey::Survey {
-    let mut s = SurveyScene::default().survey();
+    let mut s = SurveyScene::default().rendered_survey().expect("the default scene decodes");
+    name_it(&mut s);
+    s
+}
+
+fn name_it(s: &mut survey::Survey) {
     s.name = "demo office".into();
     s.floors[0].plan = Some("../assets/demo_floor.png".into());
-    s
 }
 
 #[test]
 fn the_committed_demo_survey_is_the_simulators() {
     let path = workspace_root().join("surveys/demo.ron");
     let committed = survey::load(&path).expect("surveys/demo.ron loads");
-    assert_eq!(committed, demo(), "surveys/demo.ron differs from the simulator's: run make demo");
     assert!(survey::validate(&committed).is_empty(), "{:?}", survey::validate(&committed));
     let plan = workspace_root().join("surveys").join(committed.floors[0].plan.as_deref().unwrap_or_default());
     assert!(plan.exists(), "{} is missing", plan.display());
+    // Rendering all 320 points takes a while in the test profile: every fifteenth is rendered again and
+    // compared, and the rest of the survey (floors, beacons, notes) must be the simulator's exactly.
+    let scene = SurveyScene::default();
+    let grid = scene.grid();
+    let picked: Vec<usize> = (0..grid.len()).step_by(15).collect();
+    let heard = scene.rendered_points(&picked, &AtomicU64::new(0)).expect("the default scene decodes");
+    for (&i, heard) in picked.iter().zip(heard) {
+        let at = grid[i];
+        let found = committed.fingerprints.iter().find(|f| (f.x_m, f.y_m) == at);
+        match found {
+            Some(f) => assert_eq!(f.heard, heard, "the fingerprint at {at:?} differs: run make demo"),
+            None => assert!(heard.is_empty(), "no fingerprint at {at:?}, but it hears {heard:?}: run make demo"),
+        }
+    }
+    let mut bare = committed.clone();
+    bare.fingerprints.clear();
+    let mut expected = scene.empty_survey();
+    expected.notes = bare.notes.clone();
+    name_it(&mut expected);
+    assert_eq!(bare, expected, "surveys/demo.ron's floors or beacons differ from the simulator's: run make demo");
+    assert!(bare.notes.contains("rendered"), "{}", bare.notes);
 }
 
 #[test]

@@ -273,7 +273,8 @@ fn the_app_killed_after_accepting_a_fingerprint_offers_it_back_on_the_next_start
     let (survey, applied) = lumisurvey_core::survey::journal::replay(&recovered, None).expect("an untitled base");
     assert_eq!((applied, recovered.edits.len()), (1, 1), "{first_log}");
     let tagged = survey.fingerprints.last().expect("a fingerprint");
-    assert_eq!(survey.fingerprints.len(), 321, "the demo's 320 and the new one");
+    let demo = lumisurvey_core::survey::load(&lumisurvey_tests::workspace_root().join("surveys/demo.ron")).unwrap();
+    assert_eq!(survey.fingerprints.len(), demo.fingerprints.len() + 1, "the demo's and the new one");
     let lamp_5 = tagged.heard.iter().find(|h| h.id.to_string() == "0x0105").expect("lamp 5 heard");
     assert!(lamp_5.frames_ok >= 100, "a 2 s dwell of 13.5 ms frames: {lamp_5:?}");
     assert!((0.0..=10.0).contains(&tagged.x_m) && (0.0..=8.0).contains(&tagged.y_m), "on the plan: {tagged:?}");

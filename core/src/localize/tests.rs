@@ -18,9 +18,9 @@ fn errors(map: &Map, queries: &[crate::sim::SimulatedQuery], config: &Config) ->
 fn the_simulated_office_localizes_within_the_target() {
     // 10 x 8 m, 6 lamps, a 0.5 m grid, 2 dB noise: weighted kNN's median error at most 0.35 m.
     let scene = SurveyScene::default();
-    let map = Map::from_survey(&scene.survey(), DEFAULT_FLOOR_DBFS);
+    let map = Map::from_survey(&scene.ideal_survey(), DEFAULT_FLOOR_DBFS);
     assert_eq!(map.len(), 20 * 16);
-    let queries = scene.queries(500);
+    let queries = scene.ideal_queries(500);
     let wknn = errors(&map, &queries, &Config { method: Method::Wknn, k: 4 });
     let knn = errors(&map, &queries, &Config { method: Method::Knn, k: 4 });
     let median = |e: &[f64]| e[e.len() / 2];
@@ -98,9 +98,9 @@ fn distance_counts_the_floor_for_beacons_heard_by_one_side_only() {
 #[test]
 fn one_beacon_heard_is_placed_by_its_amplitude() {
     let scene = SurveyScene { width_m: 12.0, depth_m: 9.0, detection_dbfs: -45.0, seed: 5, ..SurveyScene::default() };
-    let survey = scene.survey();
+    let survey = scene.ideal_survey();
     let map = Map::from_survey(&survey, DEFAULT_FLOOR_DBFS);
-    let one: Vec<_> = scene.queries(3000).into_iter().filter(|q| q.heard.len() == 1).collect();
+    let one: Vec<_> = scene.ideal_queries(3000).into_iter().filter(|q| q.heard.len() == 1).collect();
     assert!(one.len() > 500, "{} one-lamp queries", one.len());
     let e = errors(&map, &one, &Config { method: Method::Wknn, k: 4 });
     assert!(e[e.len() / 2] <= 1.0, "median {:.2} m over {} one-lamp queries", e[e.len() / 2], e.len());

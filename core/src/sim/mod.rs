@@ -27,7 +27,7 @@ pub use live::{LiveScene, SWING_AT_1M_DBFS};
 pub use optics::{Led, Photodiode, Pose, Vec3, channel_gain, received_swing_v, shot_noise_rms_v};
 pub use rng::Rng;
 pub use soundcard::{HighPass, LowPass};
-pub use survey::{SimulatedQuery, SurveyScene};
+pub use survey::{Recording, SimulatedQuery, SurveyScene};
 
 use crate::frame::{BeaconId, DEFAULT_CHIP_RATE_HZ, MANCHESTER_FRAME_CHIPS, beacon_chips};
 

@@ -1,16 +1,62 @@
-//! A simulated survey: lamps on a ceiling, a receiver carried over a grid, and what it hears at each point,
-//! by the Lambertian channel of [`super::optics`] and a noise in dB; plus query points at random places with
-//! their true positions.
+//! A simulated survey: lamps on a ceiling, a receiver carried over a grid, and what it hears at each point;
+//! walks through the same room; query points with their true positions.
 //!
 //! Lamp `k` of `N` hangs at the centre of cell `k` of the most nearly square `cols x rows >= N` grid over the
-//! room, pointing down (60 degrees half-power, 1 W); the photodiode faces up at `receiver_z_m`. Each value is
-//! `20 log10(swing / full scale)` plus Gaussian noise of `noise_db`, to 0.01 dB; a beacon whose value falls
-//! below `detection_dbfs` is not heard.
+//! room, pointing down (60 degrees half-power, 1 W), sending Manchester ID `0x0101 + k` on its own clock (an
+//! error drawn once a lamp from `+-clock_spread_ppm`); the photodiode faces up at `receiver_z_m`.
+//!
+//! Two ways of hearing:
+//! - **Rendered** ([`SurveyScene::rendered_survey`]), what one photodiode really hears: at each point a
+//!   `dwell_s` capture of the *sum* of every lamp (each on its own clock, starting at a random place in its
+//!   frame) through the sound card (AC coupling, anti-alias filter, 16-bit ADC) with the ambient light's shot
+//!   noise and the amplifier's own, decoded by the production decoder and tallied as the window tallies a
+//!   tag ([`crate::survey::tally`]). Same-rate OOK lamps hide each other: where one lamp is much the
+//!   strongest it alone is heard; where two are within about 3 dB often neither is.
+//! - **Ideal** ([`SurveyScene::ideal_survey`]), a per-lamp model kept for comparison and for maps too large
+//!   to record: every lamp heard by itself at `20 log10(swing / full scale)` plus Gaussian noise of
+//!   `noise_db`, to 0.01 dB, if that is at least `detection_dbfs`. No photodiode hears this.
+//!
+//! Every random draw comes from the scene's seed, forked a stream per purpose and a point per index, so a
+//! point renders the same whatever order (or thread) renders it.
 
-use super::optics::{Led, Photodiode, Pose, received_swing_v};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use super::optics::{Led, Photodiode, Pose, received_swing_v, shot_noise_rms_v};
 use super::rng::Rng;
+use super::{Beacon, Capture, Envelope, Source, Walk};
+use crate::audio::{DecodeError, DecoderConfig, Detection, RobustDecoder, ValidConfig};
 use crate::frame::BeaconId;
+use crate::survey::tally::Tally;
 use crate::survey::{Fingerprint, Floor, Heard, Name, PlanTransform, Receiver, Survey, SurveyBeacon};
+
+/// How a rendered point is recorded and decoded.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recording {
+    pub sample_rate_hz: f64,
+    /// Seconds recorded at each grid point.
+    pub dwell_s: f64,
+    /// Daylight and other light on the photodiode, amperes: its shot noise is white.
+    pub ambient_photocurrent_a: f64,
+    /// The amplifier's and the ADC's own noise, volts RMS at the ADC's input.
+    pub amplifier_noise_v: f64,
+    /// Each lamp's clock error is drawn uniformly from `+-clock_spread_ppm`.
+    pub clock_spread_ppm: f64,
+    /// A beacon enters a fingerprint with at least this many good frames.
+    pub min_frames: u32,
+}
+
+impl Default for Recording {
+    fn default() -> Self {
+        Self {
+            sample_rate_hz: 48_000.0,
+            dwell_s: 2.0,
+            ambient_photocurrent_a: 10e-6,
+            amplifier_noise_v: 3e-4,
+            clock_spread_ppm: 5_000.0,
+            min_frames: crate::survey::tally::DEFAULT_MIN_FRAMES,
+        }
+    }
+}
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct SurveyScene {
@@ -20,10 +66,13 @@ pub struct SurveyScene {
     pub receiver_z_m: f64,
     pub beacons: usize,
     pub grid_m: f64,
+    /// The ideal model's noise on each level, dB.
     pub noise_db: f64,
     /// The sound card's full scale at its input, volts.
     pub full_scale_v: f64,
+    /// The ideal model's detection threshold, dBFS.
     pub detection_dbfs: f64,
+    pub recording: Recording,
     pub seed: u64,
 }
 
@@ -39,6 +88,7 @@ impl Default for SurveyScene {
             noise_db: 2.0,
             full_scale_v: 1.0,
             detection_dbfs: -70.0,
+            recording: Recording::default(),
             seed: 1,
         }
     }
@@ -50,6 +100,14 @@ pub struct SimulatedQuery {
     pub position_m: (f64, f64, f64),
     pub heard: Vec<(BeaconId, f64)>,
 }
+
+/// Random-draw streams of a scene's seed.
+const STREAM_IDEAL_SURVEY: u64 = 10;
+const STREAM_IDEAL_QUERIES: u64 = 11;
+const STREAM_CLOCKS: u64 = 12;
+const STREAM_POINTS: u64 = 13;
+const STREAM_QUERY_POINTS: u64 = 14;
+const STREAM_WALK: u64 = 15;
 
 impl SurveyScene {
     /// The lamps: their IDs (`0x0101`, `0x0102`, ...) and where they hang.
@@ -67,8 +125,132 @@ impl SurveyScene {
             .collect()
     }
 
-    /// What a receiver at `(x, y)` hears, noise drawn from `rng`.
-    fn hear(&self, lamps: &[(BeaconId, Led)], x: f64, y: f64, rng: &mut Rng) -> Vec<(BeaconId, f64)> {
+    /// The lamps with what each one's micro-controller sends: its ID, on its own clock.
+    pub fn lamp_beacons(&self) -> Vec<(Led, Beacon)> {
+        let mut rng = Rng::new(self.seed).fork(STREAM_CLOCKS);
+        let spread = self.recording.clock_spread_ppm;
+        self.lamps()
+            .into_iter()
+            .map(|(id, led)| (led, Beacon { clock_ppm: rng.range(-spread, spread), ..Beacon::new(id) }))
+            .collect()
+    }
+
+    /// The white noise of a recording a sample, full-scale units: the ambient light's shot noise over the
+    /// sound card's band and the amplifier's noise, added in power.
+    pub fn noise_rms(&self) -> f64 {
+        let r = &self.recording;
+        let shot = shot_noise_rms_v(r.ambient_photocurrent_a, r.sample_rate_hz / 2.0, &Photodiode::default());
+        shot.hypot(r.amplifier_noise_v) / self.full_scale_v
+    }
+
+    /// `seconds` at a still receiver at `at_m`: every lamp summed at the photodiode, each starting at a random
+    /// place in its period.
+    pub fn capture_at(&self, lamps: &[(Led, Beacon)], at_m: (f64, f64), seconds: f64, rng: &mut Rng) -> Capture {
+        let pose = Pose::facing_up([at_m.0, at_m.1, self.receiver_z_m]);
+        let pd = Photodiode::default();
+        let mut capture = Capture::new(self.recording.sample_rate_hz, seconds, rng.next_u64());
+        capture.sources = lamps
+            .iter()
+            .map(|(led, beacon)| {
+                let swing = received_swing_v(led, &pd, &pose, beacon.depth) / self.full_scale_v;
+                let start_chip = rng.range(0.0, beacon.period_chips().len() as f64);
+                Source { beacon: Beacon { start_chip, ..beacon.clone() }, amplitude: Envelope::constant(swing) }
+            })
+            .collect();
+        capture.noise_rms = self.noise_rms();
+        capture
+    }
+
+    /// The decoder a recording of this scene is decoded with: the production decoder, Manchester, at the
+    /// lamps' nominal chip rate.
+    pub fn decoder_config(&self) -> Result<ValidConfig, DecodeError> {
+        DecoderConfig::new(self.recording.sample_rate_hz).check()
+    }
+
+    /// What a dwell at `at_m` hears: the capture rendered and decoded, its frames tallied.
+    fn record(&self, config: &ValidConfig, lamps: &[(Led, Beacon)], at_m: (f64, f64), rng: &mut Rng) -> Tally {
+        let samples = self.capture_at(lamps, at_m, self.recording.dwell_s, rng).render();
+        let mut detections: Vec<Detection> = Vec::new();
+        RobustDecoder::new(config).push(&samples, &mut detections);
+        let mut tally = Tally::default();
+        for d in &detections {
+            tally.add(d);
+        }
+        tally
+    }
+
+    /// The surveyed points: every `grid_m` over the room, from half a step in from the walls.
+    pub fn grid(&self) -> Vec<(f64, f64)> {
+        let step = self.grid_m.max(1e-3);
+        let (nx, ny) = ((self.width_m / step).floor() as usize, (self.depth_m / step).floor() as usize);
+        (0..ny.max(1))
+            .flat_map(|j| (0..nx.max(1)).map(move |i| ((i as f64 + 0.5) * step, (j as f64 + 0.5) * step)))
+            .collect()
+    }
+
+    /// The survey as a photodiode records it: each grid point rendered and decoded (see the module's docs);
+    /// a point that heard nothing makes no fingerprint, as a tag that heard nothing makes none.
+    pub fn rendered_survey(&self) -> Result<Survey, DecodeError> {
+        self.rendered_survey_counting(&AtomicU64::new(0))
+    }
+
+    /// [`Self::rendered_survey`], counting the points done into `done` as it goes (for a progress bar), spread
+    /// over the machine's cores.
+    pub fn rendered_survey_counting(&self, done: &AtomicU64) -> Result<Survey, DecodeError> {
+        let grid = self.grid();
+        let all: Vec<usize> = (0..grid.len()).collect();
+        let heard = self.rendered_points(&all, done)?;
+        let r = &self.recording;
+        let mut survey = self.base_survey(format!(
+            "Simulated by lumisurvey, rendered: a {} x {} m room, {} lamps on a {} m ceiling (clocks within +-{} ppm), receiver at {} m, a {} m grid, {} s recorded at each point at {} Hz and decoded, seed {}.",
+            self.width_m,
+            self.depth_m,
+            self.beacons,
+            self.ceiling_m,
+            r.clock_spread_ppm,
+            self.receiver_z_m,
+            self.grid_m,
+            r.dwell_s,
+            r.sample_rate_hz,
+            self.seed
+        ));
+        let (floor, receiver, time) = (Name::from("0"), Name::from("simulated"), Name::from(&survey.created));
+        survey.fingerprints = grid
+            .iter()
+            .zip(heard)
+            .filter(|(_, heard)| !heard.is_empty())
+            .map(|(&(x, y), heard)| Fingerprint {
+                x_m: x,
+                y_m: y,
+                z_m: self.receiver_z_m,
+                floor: floor.clone(),
+                heading_deg: None,
+                time: time.clone(),
+                receiver: receiver.clone(),
+                dwell_s: r.dwell_s,
+                heard,
+            })
+            .collect();
+        Ok(survey)
+    }
+
+    /// What grid points `indices` (of [`Self::grid`]) hear, rendered and decoded: each point's draws depend on
+    /// its index alone, so a point hears the same alone or in the whole survey.
+    pub fn rendered_points(&self, indices: &[usize], done: &AtomicU64) -> Result<Vec<Vec<Heard>>, DecodeError> {
+        let config = self.decoder_config()?;
+        let lamps = self.lamp_beacons();
+        let grid = self.grid();
+        Ok(crate::parallel::map(indices, |_, &i| {
+            let Some(&at) = grid.get(i) else { return Vec::new() };
+            let mut rng = Rng::new(self.seed).fork(STREAM_POINTS).fork(i as u64);
+            let heard = self.record(&config, &lamps, at, &mut rng).heard_min(self.recording.min_frames);
+            done.fetch_add(1, Ordering::Relaxed);
+            heard
+        }))
+    }
+
+    /// The ideal model's hearing at `(x, y)`: each lamp by itself, noise drawn from `rng`.
+    fn hear_ideally(&self, lamps: &[(BeaconId, Led)], x: f64, y: f64, rng: &mut Rng) -> Vec<(BeaconId, f64)> {
         let pd = Photodiode::default();
         let pose = Pose::facing_up([x, y, self.receiver_z_m]);
         lamps
@@ -82,24 +264,54 @@ impl SurveyScene {
             .collect()
     }
 
-    /// The survey: a fingerprint every `grid_m` over the room (from half a step in from the walls).
-    pub fn survey(&self) -> Survey {
+    /// The survey by the ideal per-lamp model (see the module's docs): a fingerprint every grid point.
+    pub fn ideal_survey(&self) -> Survey {
         let lamps = self.lamps();
-        let mut rng = Rng::new(self.seed).fork(10);
+        let mut rng = Rng::new(self.seed).fork(STREAM_IDEAL_SURVEY);
+        let mut survey = self.base_survey(format!(
+            "Simulated by lumisurvey: a {} x {} m room, {} lamps on a {} m ceiling, receiver at {} m, a {} m grid, {} dB noise, seed {}.",
+            self.width_m, self.depth_m, self.beacons, self.ceiling_m, self.receiver_z_m, self.grid_m, self.noise_db, self.seed
+        ));
+        let (floor, receiver, time) = (Name::from("0"), Name::from("simulated"), Name::from(&survey.created));
+        survey.fingerprints = self
+            .grid()
+            .into_iter()
+            .map(|(x, y)| Fingerprint {
+                x_m: x,
+                y_m: y,
+                z_m: self.receiver_z_m,
+                floor: floor.clone(),
+                heading_deg: None,
+                time: time.clone(),
+                receiver: receiver.clone(),
+                dwell_s: 2.0,
+                heard: self
+                    .hear_ideally(&lamps, x, y, &mut rng)
+                    .into_iter()
+                    .map(|(id, mean_dbfs)| Heard {
+                        id,
+                        mean_dbfs,
+                        std_db: self.noise_db,
+                        frames_ok: 148,
+                        frames_bad: 0,
+                    })
+                    .collect(),
+            })
+            .collect();
+        survey
+    }
+
+    /// The survey's floor, beacons and receiver, with no fingerprints yet.
+    fn base_survey(&self, notes: String) -> Survey {
+        Survey { notes, ..self.empty_survey() }
+    }
+
+    /// The survey's floor (a plan of 50 pixels a metre), its lamps as beacons and its receiver: every
+    /// simulated survey of this scene before its fingerprints and notes.
+    pub fn empty_survey(&self) -> Survey {
         let mut survey = Survey::new("simulated office");
         survey.created = "2026-01-01T00:00:00Z".into();
         survey.modified = survey.created.clone();
-        survey.notes = format!(
-            "Simulated by lumisurvey: a {} x {} m room, {} lamps on a {} m ceiling, receiver at {} m, a {} m grid, {} dB noise, seed {}.",
-            self.width_m,
-            self.depth_m,
-            self.beacons,
-            self.ceiling_m,
-            self.receiver_z_m,
-            self.grid_m,
-            self.noise_db,
-            self.seed
-        );
         let scale = 50.0;
         survey.floors.push(Floor {
             id: "0".into(),
@@ -113,7 +325,8 @@ impl SurveyScene {
             },
             plan_size_px: Some(((scale * self.width_m + 80.0) as u32, (scale * self.depth_m + 80.0) as u32)),
         });
-        survey.beacons = lamps
+        survey.beacons = self
+            .lamps()
             .iter()
             .enumerate()
             .map(|(k, (id, led))| SurveyBeacon {
@@ -129,50 +342,164 @@ impl SurveyScene {
             name: "simulated".into(),
             photodiode: "BPW34-class, 7.5 mm2, 0.21 A/W".into(),
             gain_v_per_a: Some(1e6),
-            sample_rate_hz: Some(48_000.0),
+            sample_rate_hz: Some(self.recording.sample_rate_hz),
         });
-        let step = self.grid_m.max(1e-3);
-        let (nx, ny) = ((self.width_m / step).floor() as usize, (self.depth_m / step).floor() as usize);
-        let (floor, receiver, time) = (Name::from("0"), Name::from("simulated"), Name::from(&survey.created));
-        for j in 0..ny.max(1) {
-            for i in 0..nx.max(1) {
-                let (x, y) = ((i as f64 + 0.5) * step, (j as f64 + 0.5) * step);
-                let heard = self.hear(&lamps, x, y, &mut rng);
-                survey.fingerprints.push(Fingerprint {
-                    x_m: x,
-                    y_m: y,
-                    z_m: self.receiver_z_m,
-                    floor: floor.clone(),
-                    heading_deg: None,
-                    time: time.clone(),
-                    receiver: receiver.clone(),
-                    dwell_s: 2.0,
-                    heard: heard
-                        .into_iter()
-                        .map(|(id, mean_dbfs)| Heard {
-                            id,
-                            mean_dbfs,
-                            std_db: self.noise_db,
-                            frames_ok: 148,
-                            frames_bad: 0,
-                        })
-                        .collect(),
-                });
-            }
-        }
         survey
     }
 
-    /// `count` query points, uniformly at random over the room.
-    pub fn queries(&self, count: usize) -> Vec<SimulatedQuery> {
+    /// `count` query points uniformly at random over the room, heard by the ideal model.
+    pub fn ideal_queries(&self, count: usize) -> Vec<SimulatedQuery> {
         let lamps = self.lamps();
-        let mut rng = Rng::new(self.seed).fork(11);
+        let mut rng = Rng::new(self.seed).fork(STREAM_IDEAL_QUERIES);
         (0..count)
             .map(|_| {
                 let (x, y) = (rng.uniform() * self.width_m, rng.uniform() * self.depth_m);
-                let heard = self.hear(&lamps, x, y, &mut rng);
+                let heard = self.hear_ideally(&lamps, x, y, &mut rng);
                 SimulatedQuery { position_m: (x, y, self.receiver_z_m), heard }
             })
             .collect()
+    }
+
+    /// `count` query points uniformly at random over the room, each a dwell rendered and decoded as a grid
+    /// point is (each beacon's mean level over its good frames).
+    pub fn rendered_queries(&self, count: usize) -> Result<Vec<SimulatedQuery>, DecodeError> {
+        let config = self.decoder_config()?;
+        let lamps = self.lamp_beacons();
+        let mut rng = Rng::new(self.seed).fork(STREAM_QUERY_POINTS);
+        let spots: Vec<(f64, f64)> =
+            (0..count).map(|_| (rng.uniform() * self.width_m, rng.uniform() * self.depth_m)).collect();
+        Ok(crate::parallel::map(&spots, |i, &at| {
+            let mut rng = Rng::new(self.seed).fork(STREAM_QUERY_POINTS).fork(i as u64 + 1);
+            let heard = self.record(&config, &lamps, at, &mut rng).heard_min(self.recording.min_frames);
+            SimulatedQuery {
+                position_m: (at.0, at.1, self.receiver_z_m),
+                heard: heard.iter().map(|h| (h.id, h.mean_dbfs)).collect(),
+            }
+        }))
+    }
+
+    /// A walk through the room for `seconds` at `speed_mps`, from a random spot through random waypoints at
+    /// least half a metre in from the walls (drawn from the scene's seed and `walk_seed`), under this scene's
+    /// lamps, each starting at a random place in its period.
+    pub fn random_walk(&self, seconds: f64, speed_mps: f64, walk_seed: u64) -> Walk {
+        let mut rng = Rng::new(self.seed).fork(STREAM_WALK).fork(walk_seed);
+        let inset = (self.width_m.min(self.depth_m) / 4.0).min(0.5);
+        let spot = |rng: &mut Rng| {
+            [rng.range(inset, self.width_m - inset), rng.range(inset, self.depth_m - inset), self.receiver_z_m]
+        };
+        let mut at = spot(&mut rng);
+        let (mut t, mut path) = (0.0, vec![(0.0, Pose::facing_up(at))]);
+        while t < seconds && speed_mps > 0.0 {
+            let next = spot(&mut rng);
+            let length = (next[0] - at[0]).hypot(next[1] - at[1]);
+            if length < 1e-6 {
+                continue;
+            }
+            t += length / speed_mps;
+            path.push((t, Pose::facing_up(next)));
+            at = next;
+        }
+        let lamps = self
+            .lamp_beacons()
+            .into_iter()
+            .map(|(led, beacon)| {
+                let start_chip = rng.range(0.0, beacon.period_chips().len() as f64);
+                (led, Beacon { start_chip, ..beacon })
+            })
+            .collect();
+        Walk {
+            lamps,
+            photodiode: Photodiode::default(),
+            path,
+            full_scale_v: self.full_scale_v,
+            ambient_photocurrent_a: self.recording.ambient_photocurrent_a,
+        }
+    }
+
+    /// `seconds` of `walk` as this scene's sound card records it: every lamp summed at the moving photodiode
+    /// (the levels followed every 10 ms), with the scene's noise.
+    pub fn walk_capture(&self, walk: &Walk, seconds: f64, seed: u64) -> Capture {
+        let mut capture = Capture::new(self.recording.sample_rate_hz, seconds, seed);
+        capture.sources = walk.sources(seconds, 0.01);
+        capture.noise_rms = self.noise_rms();
+        capture
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The level lamp `led` swings at the ADC at `(x, y)`, dBFS.
+    fn true_dbfs(scene: &SurveyScene, led: &Led, (x, y): (f64, f64)) -> f64 {
+        let pose = Pose::facing_up([x, y, scene.receiver_z_m]);
+        20.0 * (received_swing_v(led, &Photodiode::default(), &pose, 1.0) / scene.full_scale_v).log10()
+    }
+
+    #[test]
+    fn one_photodiode_under_same_rate_lamps_hears_about_one_at_a_time() {
+        // The default office (10 x 8 m, six Manchester lamps at 4000 chips/s) on a 1 m grid: 80 points.
+        let scene = SurveyScene { grid_m: 1.0, ..SurveyScene::default() };
+        let survey = scene.rendered_survey().unwrap();
+        let grid = scene.grid();
+        assert_eq!(grid.len(), 80);
+        let lamps = scene.lamps();
+        let (mut one, mut more) = (0, 0);
+        for f in &survey.fingerprints {
+            match f.heard.len() {
+                1 => one += 1,
+                _ => more += 1,
+            }
+            let levels: Vec<(BeaconId, f64)> =
+                lamps.iter().map(|(id, led)| (*id, true_dbfs(&scene, led, (f.x_m, f.y_m)))).collect();
+            let strongest = levels.iter().map(|l| l.1).fold(f64::MIN, f64::max);
+            for h in &f.heard {
+                // Never a lamp that is not there; each one heard is the strongest or close to it, at its level.
+                let truth = levels.iter().find(|l| l.0 == h.id).map(|l| l.1).expect("a lamp of the room");
+                assert!(truth > strongest - 6.0, "{} at ({}, {}): {truth:.1} vs {strongest:.1}", h.id, f.x_m, f.y_m);
+                // Within 2.5 dB: the others' interference lowers the measured swing by up to 1.7 dB here.
+                assert!((h.mean_dbfs - truth).abs() < 2.5, "{}: heard {:.2}, swings {truth:.2}", h.id, h.mean_dbfs);
+            }
+        }
+        let none = grid.len() - survey.fingerprints.len();
+        // Measured: 71 one lamp, 9 none, 0 more (seed 1).
+        assert!(one >= 60, "{one} points heard one lamp, {none} none, {more} more");
+        assert!((3..=20).contains(&none), "{none} points heard nothing");
+        assert!(more <= 4, "{more} points heard more than one lamp");
+    }
+
+    #[test]
+    fn a_point_renders_the_same_alone_or_in_a_survey() {
+        let scene = SurveyScene { width_m: 3.0, depth_m: 2.0, grid_m: 1.0, beacons: 2, ..SurveyScene::default() };
+        let survey = scene.rendered_survey().unwrap();
+        assert_eq!(survey, scene.rendered_survey().unwrap());
+        let config = scene.decoder_config().unwrap();
+        let lamps = scene.lamp_beacons();
+        for (i, &at) in scene.grid().iter().enumerate() {
+            let mut rng = Rng::new(scene.seed).fork(STREAM_POINTS).fork(i as u64);
+            let heard = scene.record(&config, &lamps, at, &mut rng).heard_min(scene.recording.min_frames);
+            match survey.fingerprints.iter().find(|f| (f.x_m, f.y_m) == at) {
+                Some(f) => assert_eq!(f.heard, heard),
+                None => assert!(heard.is_empty()),
+            }
+        }
+        assert!(!survey.fingerprints.is_empty());
+        // Lamps on their own clocks, within the spread.
+        assert!(lamps.iter().all(|(_, b)| b.clock_ppm.abs() <= scene.recording.clock_spread_ppm));
+        assert_ne!(lamps[0].1.clock_ppm, lamps[1].1.clock_ppm);
+    }
+
+    #[test]
+    fn a_walk_stays_in_the_room_at_its_speed() {
+        let scene = SurveyScene::default();
+        let walk = scene.random_walk(30.0, 0.8, 3);
+        assert!(walk.path.last().unwrap().0 >= 30.0);
+        for pair in walk.path.windows(2) {
+            let ((t0, a), (t1, b)) = (pair[0], pair[1]);
+            let d = (b.position_m[0] - a.position_m[0]).hypot(b.position_m[1] - a.position_m[1]);
+            assert!((d / (t1 - t0) - 0.8).abs() < 1e-9);
+            assert!((0.5..=9.5).contains(&b.position_m[0]) && (0.5..=7.5).contains(&b.position_m[1]));
+        }
+        assert_eq!(walk.lamps.len(), 6);
     }
 }
