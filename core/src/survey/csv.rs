@@ -181,6 +181,15 @@ pub fn to_survey(table: &WideTable, name: &str) -> Result<Survey, SurveyError> {
 
 /// The wide CSV text of a survey's fingerprints: beacons in ID order (the survey's, then any heard but not
 /// listed), with a floor column.
+/// A text cell as CSV writes it: quoted (with quotes doubled) where it holds a comma, a quote or a line end.
+pub fn field(text: &str) -> std::borrow::Cow<'_, str> {
+    if text.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", text.replace('"', "\"\"")).into()
+    } else {
+        text.into()
+    }
+}
+
 pub fn from_survey(survey: &Survey) -> String {
     let mut beacons: Vec<BeaconId> = survey.beacons.iter().map(|b| b.id).collect();
     for f in &survey.fingerprints {
@@ -198,7 +207,7 @@ pub fn from_survey(survey: &Survey) -> String {
     }
     out.push('\n');
     for f in &survey.fingerprints {
-        out.push_str(&format!("{},{},{},{}", f.x_m, f.y_m, f.z_m, f.floor));
+        out.push_str(&format!("{},{},{},{}", f.x_m, f.y_m, f.z_m, field(&f.floor)));
         for &id in &beacons {
             out.push(',');
             if let Some(a) = f.amplitude_dbfs(id) {
