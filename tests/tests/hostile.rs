@@ -85,12 +85,19 @@ fn absurd_numbers_are_refused_with_their_range_before_anything_is_allocated() {
         (vec!["simulate", "survey", o[0], o[1], "--detection-dbfs", "nan"], "not a finite number"),
         (vec!["simulate", "survey", o[0], o[1], "--query-count", "100000000000"], "1..=1000000"),
         (vec!["localize", "--survey", wav, "--query", wav, "-k", "0"], "1..=1000"),
+        (vec!["simulate", "survey", o[0], o[1], "--noise-db", "3"], "--ideal"),
+        (vec!["track", "--survey", wav, wav, "--step-s", "0"], "outside 0.01 to 3600"),
+        (vec!["track", "--survey", wav, wav, "--window-s", "nan"], "not a finite number"),
     ] {
         refused(&args, 2, what);
     }
     for (args, what) in [
         (vec!["simulate", "survey", o[0], o[1], "--grid-m", "0.01", "--room", "100x100"], "at most 2000000"),
-        (vec!["simulate", "survey", o[0], o[1], "--beacons", "10000", "--room", "100x100"], "pairs to simulate"),
+        (
+            vec!["simulate", "survey", o[0], o[1], "--beacons", "10000", "--room", "100x100", "--ideal"],
+            "pairs to simulate",
+        ),
+        (vec!["simulate", "survey", o[0], o[1], "--beacons", "100", "--room", "100x100"], "lamp-samples to render"),
         (vec!["simulate", "survey", o[0], o[1], "--grid-m", "20"], "wider than the room"),
         (vec!["simulate", "audio", o[0], o[1], "--clock-ppm", "150000", "--drift-ppm", "100000"], "200000 ppm"),
         (vec!["simulate", "audio", o[0], o[1], "--seconds", "3600", "--sample-rate", "384000", "--float"], "5.5 GB"),

@@ -45,6 +45,7 @@ fn the_simulated_office_localizes_through_the_command_line() {
         "6",
         "--grid-m",
         "0.5",
+        "--ideal",
         "--noise-db",
         "2",
         "--queries",
@@ -99,7 +100,7 @@ fn import_export_validate_and_merge() {
     assert!(validate.ends_with("0 error(s), 0 warning(s)\n"), "{validate}");
     let merged = dir.join("merged.ron");
     let other = dir.join("other.ron");
-    ok(&["simulate", "survey", "-o", p(&other), "--room", "2x2", "--grid-m", "1"]);
+    ok(&["simulate", "survey", "-o", p(&other), "--room", "2x2", "--grid-m", "1", "--ideal"]);
     ok(&["survey", "merge", p(&s), p(&other), "-o", p(&merged)]);
     assert!(ok(&["survey", "info", p(&merged)]).contains("7 fingerprints"));
 

@@ -3,11 +3,11 @@
 use std::path::PathBuf;
 
 use clap::{Args as ClapArgs, ValueEnum};
+use lumisurvey_core::audio::PaperDecoder;
 use lumisurvey_core::audio::wav::WavReader;
-use lumisurvey_core::audio::{PaperDecoder, RobustDecoder};
 use lumisurvey_core::frame::Mode;
 
-use super::report::{DecodeOptions, print_report};
+use super::report::{DecodeOptions, ReportOptions, decode_wav, print_report};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum DecoderKind {
@@ -26,11 +26,13 @@ pub struct Args {
     decoder: DecoderKind,
     #[command(flatten)]
     options: DecodeOptions,
+    #[command(flatten)]
+    report: ReportOptions,
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let options = &args.options;
-    let mut reader = WavReader::open(&args.file, options.channel())?;
+    let reader = WavReader::open(&args.file, options.channel())?;
     let wav = *reader.info();
     if wav.channels > 1 {
         note!("note: decoding channel {} of {} (choose with --channel N)", wav.channel, wav.channels);
@@ -44,22 +46,12 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     }
     let report = match args.decoder {
         DecoderKind::Robust => {
-            // Streamed a block at a time: memory stays small however long the file.
-            let mut decoder = RobustDecoder::new(&config);
-            let (mut detections, mut block, mut samples) = (Vec::new(), Vec::with_capacity(1 << 16), 0);
-            loop {
-                block.clear();
-                let n = reader.read_into(&mut block, 1 << 16)?;
-                if n == 0 {
-                    break;
-                }
-                samples += n;
-                decoder.push(&block, &mut detections);
-            }
-            decoder.report(samples, detections)
+            drop(reader);
+            let decoded = decode_wav(&args.file, options, &|_| {})?;
+            decoded.decoder.report(decoded.samples, decoded.detections)
         }
         DecoderKind::Paper => PaperDecoder::new(&config)?.decode(&reader.read_all()?.samples),
     };
     let source = format!("{} ({})", args.file.display(), wav.format);
-    print_report(&report, options, wav.channels, &source)
+    print_report(&report, options, args.report.json, wav.channels, &source)
 }

@@ -10,7 +10,7 @@ use lumisurvey_core::frame::BeaconId;
 use lumisurvey_core::sim::{AudioScenario, Beacon};
 
 use super::args::number;
-use super::report::{DecodeOptions, print_report};
+use super::report::{DecodeOptions, ReportOptions, print_report};
 use crate::capture::{Capture, CaptureConfig, CaptureEvent, Source};
 
 #[derive(Debug, ClapArgs)]
@@ -30,6 +30,8 @@ pub struct Args {
     simulate: Option<BeaconId>,
     #[command(flatten)]
     options: DecodeOptions,
+    #[command(flatten)]
+    report: ReportOptions,
 }
 
 /// How long to wait for the first sample: sound servers take a second or two to start a stream.
@@ -86,7 +88,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
                 if dropped > 0 {
                     note!("note: {dropped} samples were dropped: the decoder fell behind the device");
                 }
-                return print_report(&report, &args.options, channels, &device);
+                return print_report(&report, &args.options, args.report.json, channels, &device);
             }
         }
     }

@@ -20,9 +20,12 @@ mod decode_audio;
 mod devices;
 mod listen;
 mod localize;
+mod progress;
 mod report;
 mod simulate;
 mod survey;
+mod survey_build;
+mod track;
 
 use std::ffi::OsString;
 use std::process::ExitCode;
@@ -77,11 +80,13 @@ enum Command {
     Listen(listen::Args),
     /// List the input devices.
     Devices,
-    /// Survey files: import and export CSV, info, validate, merge.
+    /// Survey files: import and export CSV, info, validate, build from recordings, merge.
     #[command(subcommand)]
     Survey(survey::SurveyCommand),
     /// Where each query of a CSV file was heard, from a survey.
     Localize(localize::Args),
+    /// Where a receiver was through a recording, every step, from a survey.
+    Track(track::Args),
 }
 
 /// Runs the command line given by `args` (the program name first).
@@ -100,6 +105,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> ExitC
         Some(Command::Devices) => devices::run(),
         Some(Command::Survey(cmd)) => survey::run(cmd),
         Some(Command::Localize(args)) => localize::run(&args),
+        Some(Command::Track(args)) => track::run(&args),
         None => {
             use crate::gui::{Overrides, SourceKind};
             let source = cli.window.source.map(|s| match s {

@@ -1,4 +1,5 @@
-//! What `decode-audio` and `listen` share: the decoder options and the way a report is printed.
+//! What the decoding commands share: the decoder options, a WAV file decoded a block at a time, and the
+//! way a report is printed.
 
 use anyhow::Context;
 use clap::Args;
@@ -25,6 +26,11 @@ pub struct DecodeOptions {
     /// The amplifier inverts (more light, lower sample); manchester finds out by itself.
     #[arg(long)]
     pub invert: bool,
+}
+
+/// A report's form on standard output.
+#[derive(Debug, Clone, Args)]
+pub struct ReportOptions {
     /// Print the report as JSON on standard output.
     #[arg(long)]
     pub json: bool,
@@ -65,8 +71,14 @@ struct JsonReport<'a> {
 }
 
 /// Prints `report` as JSON, or as a short summary under the line `source`.
-pub fn print_report(report: &Report, options: &DecodeOptions, channels: usize, source: &str) -> anyhow::Result<()> {
-    if options.json {
+pub fn print_report(
+    report: &Report,
+    options: &DecodeOptions,
+    json: bool,
+    channels: usize,
+    source: &str,
+) -> anyhow::Result<()> {
+    if json {
         let json = JsonReport { report, channel: options.channel(), channels };
         say!("{}", serde_json::to_string(&json).context("writing JSON")?);
         return Ok(());
@@ -102,4 +114,43 @@ pub fn print_report(report: &Report, options: &DecodeOptions, channels: usize, s
         );
     }
     Ok(())
+}
+
+/// A WAV recording decoded by the production decoder, a block at a time (memory stays small however long
+/// the file): its detections and how long it is.
+#[derive(Debug)]
+pub struct Decoded {
+    pub detections: Vec<lumisurvey_core::audio::Detection>,
+    pub samples: usize,
+    pub info: lumisurvey_core::audio::wav::WavInfo,
+    /// The decoder as it ended (its measured chip rate is the report's).
+    pub decoder: lumisurvey_core::audio::RobustDecoder,
+}
+
+impl Decoded {
+    pub fn duration_s(&self) -> f64 {
+        self.samples as f64 / f64::from(self.info.sample_rate_hz)
+    }
+}
+
+/// Decodes `path` with `options`, calling `progress` with the samples read so far.
+pub fn decode_wav(path: &std::path::Path, options: &DecodeOptions, progress: &dyn Fn(u64)) -> anyhow::Result<Decoded> {
+    use lumisurvey_core::audio::RobustDecoder;
+    use lumisurvey_core::audio::wav::WavReader;
+    let mut reader = WavReader::open(path, options.channel())?;
+    let info = *reader.info();
+    let config = options.decoder_config(f64::from(info.sample_rate_hz)).check()?;
+    let mut decoder = RobustDecoder::new(&config);
+    let (mut detections, mut block, mut samples) = (Vec::new(), Vec::with_capacity(1 << 16), 0);
+    loop {
+        block.clear();
+        let n = reader.read_into(&mut block, 1 << 16)?;
+        if n == 0 {
+            break;
+        }
+        samples += n;
+        decoder.push(&block, &mut detections);
+        progress(samples as u64);
+    }
+    Ok(Decoded { detections, samples, info, decoder })
 }

@@ -1,5 +1,7 @@
 //! `lumisurvey simulate audio`: a WAV of one beacon as the photodiode on a sound card would record it.
-//! `lumisurvey simulate survey`: a surveyed room with lamps on its ceiling, and query points.
+//! `lumisurvey simulate survey`: a surveyed room with lamps on its ceiling, and query points; by default each
+//! point recorded (every lamp summed at the photodiode) and decoded, `--ideal` by the per-lamp model.
+//! `lumisurvey simulate walk`: a WAV of a receiver walking through that room, and where it was.
 
 use std::path::PathBuf;
 
@@ -17,8 +19,46 @@ use lumisurvey_core::text::{Compact, Escaped};
 pub enum Simulate {
     /// A WAV of one beacon through the optical channel, photodiode and sound card.
     Audio(AudioArgs),
-    /// A survey of a room with lamps on its ceiling (Lambertian channel, dB noise), and query points.
+    /// A survey of a room with lamps on its ceiling, each point recorded and decoded, and query points.
     Survey(SurveyArgs),
+    /// A WAV of a receiver walking through that room under its lamps, and the path it took.
+    Walk(WalkArgs),
+}
+
+/// The simulated room, as `simulate survey` and `simulate walk` take it: the same options give the same
+/// lamps on the same clocks.
+#[derive(Debug, Clone, Args)]
+pub struct RoomArgs {
+    /// The room's width and depth, metres.
+    #[arg(long, value_name = "WxH", default_value = "10x8")]
+    room: String,
+    /// Lamps on the ceiling, on the most nearly square grid.
+    #[arg(long, value_name = "N", default_value_t = 6, value_parser = clap::value_parser!(u16).range(1..=10_000))]
+    beacons: u16,
+    /// The room's seed: the lamps' clocks and every noise.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    seed: u64,
+}
+
+impl RoomArgs {
+    /// The scene these options describe, with the room's sides checked.
+    fn scene(&self) -> anyhow::Result<lumisurvey_core::sim::SurveyScene> {
+        let Some((w, h)) =
+            self.room.split_once(['x', 'X']).and_then(|(w, h)| Some((w.parse::<f64>().ok()?, h.parse::<f64>().ok()?)))
+        else {
+            bail!("--room {:?} is not WIDTHxDEPTH in metres, as 10x8", self.room);
+        };
+        if !(w.is_finite() && h.is_finite() && (1.0..=10_000.0).contains(&w) && (1.0..=10_000.0).contains(&h)) {
+            bail!("--room {}: both sides must be from 1 m to 10 km", Escaped(&self.room));
+        }
+        Ok(lumisurvey_core::sim::SurveyScene {
+            width_m: w,
+            depth_m: h,
+            beacons: usize::from(self.beacons),
+            seed: self.seed,
+            ..Default::default()
+        })
+    }
 }
 
 #[derive(Debug, Args)]
@@ -26,29 +66,50 @@ pub struct SurveyArgs {
     /// The survey to write (RON).
     #[arg(short = 'o', long = "output", value_name = "S.ron")]
     output: PathBuf,
-    /// The room's width and depth, metres.
-    #[arg(long, value_name = "WxH", default_value = "10x8")]
-    room: String,
-    /// Lamps on the ceiling, on the most nearly square grid.
-    #[arg(long, value_name = "N", default_value_t = 6, value_parser = clap::value_parser!(u16).range(1..=10_000))]
-    beacons: u16,
+    #[command(flatten)]
+    room: RoomArgs,
     /// Spacing of the surveyed grid, metres.
     #[arg(long, value_name = "G", default_value_t = 0.5, value_parser = number(0.01, 1000.0))]
     grid_m: f64,
-    /// Standard deviation of the noise on each amplitude, dB.
-    #[arg(long, value_name = "D", default_value_t = 2.0, value_parser = number(0.0, 30.0))]
-    noise_db: f64,
-    /// A beacon weaker than this at a point is not heard there, dBFS.
-    #[arg(long, value_name = "DBFS", default_value_t = -70.0, allow_negative_numbers = true, value_parser = number(-200.0, 0.0))]
-    detection_dbfs: f64,
+    /// Seconds recorded at each point (not with --ideal).
+    #[arg(long, value_name = "S", default_value_t = 2.0, value_parser = number(0.1, 60.0), conflicts_with = "ideal")]
+    dwell_s: f64,
+    /// Each lamp heard by itself (its channel's level plus --noise-db), as no photodiode hears them: for
+    /// comparison, and for maps too large to record.
+    #[arg(long)]
+    ideal: bool,
+    /// With --ideal: the standard deviation of the noise on each amplitude, dB (default 2).
+    #[arg(long, value_name = "D", requires = "ideal", value_parser = number(0.0, 30.0))]
+    noise_db: Option<f64>,
+    /// With --ideal: a beacon weaker than this at a point is not heard there, dBFS (default -70).
+    #[arg(long, value_name = "DBFS", requires = "ideal", allow_negative_numbers = true, value_parser = number(-200.0, 0.0))]
+    detection_dbfs: Option<f64>,
     /// Also write query points at random places, with their true positions, as wide CSV.
     #[arg(long, value_name = "Q.csv")]
     queries: Option<PathBuf>,
     /// How many query points.
     #[arg(long, value_name = "N", default_value_t = 200, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     query_count: u32,
+}
+
+#[derive(Debug, Args)]
+pub struct WalkArgs {
+    /// The WAV file to write (16-bit, 48 kHz).
+    #[arg(short = 'o', long = "output", value_name = "OUT.wav")]
+    output: PathBuf,
+    /// Also write where the receiver was every 0.1 s: `t_s,x_m,y_m,z_m`.
+    #[arg(long, value_name = "T.csv")]
+    truth: Option<PathBuf>,
+    #[command(flatten)]
+    room: RoomArgs,
+    #[arg(long, value_name = "S", default_value_t = 60.0, value_parser = number(1.0, 3600.0))]
+    seconds: f64,
+    /// Walking speed, metres a second.
+    #[arg(long, value_name = "M/S", default_value_t = 0.8, value_parser = number(0.05, 5.0))]
+    speed_mps: f64,
+    /// The path's seed (the room's is --seed).
     #[arg(long, value_name = "N", default_value_t = 1)]
-    seed: u64,
+    walk_seed: u64,
 }
 
 #[derive(Debug, Args)]
@@ -104,6 +165,7 @@ pub fn run(cmd: Simulate) -> anyhow::Result<()> {
     match cmd {
         Simulate::Audio(args) => audio(&args),
         Simulate::Survey(args) => survey(&args),
+        Simulate::Walk(args) => walk(&args),
     }
 }
 
@@ -175,18 +237,7 @@ fn audio(args: &AudioArgs) -> anyhow::Result<()> {
             bytes / 1e9
         );
     }
-    let mut out =
-        WavRecorder::create_as(&args.output, args.sample_rate, format).context("writing the simulated capture")?;
-    let mut renderer = capture.renderer();
-    let mut block = vec![0.0f32; 1 << 16];
-    let mut written = 0;
-    while written < total {
-        let n = block.len().min(total - written);
-        renderer.fill(&mut block[..n]);
-        out.write(&block[..n]).context("writing the simulated capture")?;
-        written += n;
-    }
-    out.finish().context("writing the simulated capture")?;
+    write_capture(&capture, &args.output, format)?;
     note!(
         "wrote {}: {total} samples at {} Hz ({} s), beacon {id}, {format}",
         args.output.display(),
@@ -196,21 +247,43 @@ fn audio(args: &AudioArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Renders `capture` into `path` a block at a time: an hour at 384 kHz needs no more memory than a second.
+fn write_capture(
+    capture: &lumisurvey_core::sim::Capture,
+    path: &std::path::Path,
+    format: SampleFormat,
+) -> anyhow::Result<()> {
+    let total = capture.samples();
+    let sample_rate = capture.sample_rate_hz.round() as u32;
+    let mut out = WavRecorder::create_as(path, sample_rate, format).context("writing the simulated capture")?;
+    let mut renderer = capture.renderer();
+    let mut block = vec![0.0f32; 1 << 16];
+    let mut written = 0;
+    super::progress::counted("rendering", total as u64, |done| -> anyhow::Result<()> {
+        while written < total {
+            let n = block.len().min(total - written);
+            renderer.fill(&mut block[..n]);
+            out.write(&block[..n]).context("writing the simulated capture")?;
+            written += n;
+            done.store(written as u64, std::sync::atomic::Ordering::Relaxed);
+        }
+        Ok(())
+    })?;
+    out.finish().context("writing the simulated capture")?;
+    Ok(())
+}
+
 /// The most grid points `simulate survey` makes: a million fingerprints, a campus.
 const MAX_SURVEY_POINTS: f64 = 2e6;
-/// The most point-beacon pairs it computes (a few seconds' work, and what memory holds).
+/// The most point-beacon pairs the ideal model computes (a few seconds' work, and what memory holds).
 const MAX_SURVEY_PAIRS: f64 = 5e7;
+/// The most lamp-samples a rendered survey renders (points and queries x lamps x samples a dwell): about
+/// ten minutes on two cores.
+const MAX_RENDERED_SAMPLES: f64 = 1e11;
 
 fn survey(args: &SurveyArgs) -> anyhow::Result<()> {
-    use lumisurvey_core::sim::SurveyScene;
-    let Some((w, h)) =
-        args.room.split_once(['x', 'X']).and_then(|(w, h)| Some((w.parse::<f64>().ok()?, h.parse::<f64>().ok()?)))
-    else {
-        bail!("--room {:?} is not WIDTHxDEPTH in metres, as 10x8", args.room);
-    };
-    if !(w.is_finite() && h.is_finite() && (1.0..=10_000.0).contains(&w) && (1.0..=10_000.0).contains(&h)) {
-        bail!("--room {}: both sides must be from 1 m to 10 km", Escaped(&args.room));
-    }
+    let mut scene = args.room.scene()?;
+    let (w, h) = (scene.width_m, scene.depth_m);
     if args.grid_m > w.min(h) {
         bail!(
             "--grid-m {} is wider than the room's {} m side: no point would lie inside it",
@@ -226,55 +299,108 @@ fn survey(args: &SurveyArgs) -> anyhow::Result<()> {
             Compact(points)
         );
     }
-    let work = points.max(f64::from(args.query_count)) * f64::from(args.beacons);
-    if work > MAX_SURVEY_PAIRS {
+    let queries = if args.queries.is_some() { f64::from(args.query_count) } else { 0.0 };
+    let beacons = f64::from(args.room.beacons);
+    let work = points.max(queries) * beacons;
+    if args.ideal && work > MAX_SURVEY_PAIRS {
         bail!(
             "{} points (or queries) x {} beacons is {} pairs to simulate; at most {} are (a larger --grid-m or fewer --beacons)",
-            Compact(points.max(f64::from(args.query_count))),
-            args.beacons,
+            Compact(points.max(queries)),
+            args.room.beacons,
             Compact(work),
             Compact(MAX_SURVEY_PAIRS)
         );
     }
-    let scene = SurveyScene {
-        width_m: w,
-        depth_m: h,
-        beacons: usize::from(args.beacons),
-        grid_m: args.grid_m,
-        noise_db: args.noise_db,
-        detection_dbfs: args.detection_dbfs,
-        seed: args.seed,
-        ..SurveyScene::default()
+    let rendered = (points + queries) * beacons * args.dwell_s * scene.recording.sample_rate_hz;
+    if !args.ideal && rendered > MAX_RENDERED_SAMPLES {
+        bail!(
+            "recording {} points (and queries) for {} s each under {} lamps is {} lamp-samples to render; at most {} are (a larger --grid-m, a shorter --dwell-s, or --ideal)",
+            Compact(points + queries),
+            Compact(args.dwell_s),
+            args.room.beacons,
+            Compact(rendered),
+            Compact(MAX_RENDERED_SAMPLES)
+        );
+    }
+    scene.grid_m = args.grid_m;
+    scene.noise_db = args.noise_db.unwrap_or(scene.noise_db);
+    scene.detection_dbfs = args.detection_dbfs.unwrap_or(scene.detection_dbfs);
+    scene.recording.dwell_s = args.dwell_s;
+    let survey = if args.ideal {
+        scene.ideal_survey()
+    } else {
+        let total = scene.grid().len() as u64;
+        super::progress::counted("recording", total, |done| scene.rendered_survey_counting(done))?
     };
-    let survey = scene.survey();
     lumisurvey_core::survey::save(&args.output, &survey)?;
+    let heard_nothing = scene.grid().len() - survey.fingerprints.len();
     note!(
-        "wrote {}: {} fingerprints, {} beacons, a {w} x {h} m room",
+        "wrote {}: {} fingerprints, {} beacons, a {w} x {h} m room{}",
         args.output.display(),
         survey.fingerprints.len(),
-        survey.beacons.len()
+        survey.beacons.len(),
+        if heard_nothing > 0 { format!(" ({heard_nothing} points heard no beacon)") } else { String::new() }
     );
     if let Some(path) = &args.queries {
-        let queries = scene.queries(args.query_count as usize);
-        let ids: Vec<BeaconId> = survey.beacons.iter().map(|b| b.id).collect();
-        let mut text = String::from("x_m,y_m,z_m");
+        let count = args.query_count as usize;
+        let queries = if args.ideal { scene.ideal_queries(count) } else { scene.rendered_queries(count)? };
+        write_queries(path, &survey, &queries)?;
+    }
+    Ok(())
+}
+
+/// Query points as wide CSV, with their true positions.
+fn write_queries(
+    path: &std::path::Path,
+    survey: &lumisurvey_core::survey::Survey,
+    queries: &[lumisurvey_core::sim::SimulatedQuery],
+) -> anyhow::Result<()> {
+    let ids: Vec<BeaconId> = survey.beacons.iter().map(|b| b.id).collect();
+    let mut text = String::from("x_m,y_m,z_m");
+    for id in &ids {
+        text.push_str(&format!(",{id}"));
+    }
+    text.push('\n');
+    for q in queries {
+        let (x, y, z) = q.position_m;
+        text.push_str(&format!("{x},{y},{z}"));
         for id in &ids {
-            text.push_str(&format!(",{id}"));
+            text.push(',');
+            if let Some((_, a)) = q.heard.iter().find(|(h, _)| h == id) {
+                text.push_str(&format!("{a}"));
+            }
         }
         text.push('\n');
-        for q in &queries {
-            let (x, y, z) = q.position_m;
-            text.push_str(&format!("{x},{y},{z}"));
-            for id in &ids {
-                text.push(',');
-                if let Some((_, a)) = q.heard.iter().find(|(h, _)| h == id) {
-                    text.push_str(&format!("{a}"));
-                }
-            }
-            text.push('\n');
+    }
+    crate::files::write_atomically(path, text.as_bytes())?;
+    note!("wrote {}: {} queries with their true positions", path.display(), queries.len());
+    Ok(())
+}
+
+fn walk(args: &WalkArgs) -> anyhow::Result<()> {
+    let scene = args.room.scene()?;
+    let walk = scene.random_walk(args.seconds, args.speed_mps, args.walk_seed);
+    let capture = scene.walk_capture(&walk, args.seconds, args.room.seed ^ args.walk_seed.rotate_left(32));
+    write_capture(&capture, &args.output, SampleFormat::Int(16))?;
+    note!(
+        "wrote {}: {} s of a walk at {} m/s through a {} x {} m room under {} lamps",
+        args.output.display(),
+        args.seconds,
+        args.speed_mps,
+        scene.width_m,
+        scene.depth_m,
+        args.room.beacons
+    );
+    if let Some(path) = &args.truth {
+        let mut text = String::from("t_s,x_m,y_m,z_m\n");
+        let steps = (args.seconds * 10.0).round() as usize;
+        for i in 0..=steps {
+            let t = i as f64 / 10.0;
+            let [x, y, z] = walk.pose_at(t).position_m;
+            text.push_str(&format!("{t:.1},{x:.4},{y:.4},{z:.4}\n"));
         }
         crate::files::write_atomically(path, text.as_bytes())?;
-        note!("wrote {}: {} queries with their true positions", path.display(), queries.len());
+        note!("wrote {}: where the receiver was every 0.1 s", path.display());
     }
     Ok(())
 }

@@ -1,5 +1,5 @@
-//! `lumisurvey survey import|export|info|validate|merge`: survey files from and to CSV, what they hold, what
-//! is wrong with them, and two of them as one.
+//! `lumisurvey survey import|export|info|validate|build|merge`: survey files from and to CSV, what they hold,
+//! what is wrong with them, one built from recordings (`survey_build.rs`), and two of them as one.
 
 use std::path::PathBuf;
 
@@ -30,6 +30,8 @@ pub enum SurveyCommand {
     Info { survey: PathBuf },
     /// Every error and warning; the exit status is 1 if there is an error.
     Validate { survey: PathBuf },
+    /// A survey from recordings, one a surveyed point: each decoded and tallied as a tag in the window is.
+    Build(super::survey_build::BuildArgs),
     /// Two surveys of one building as one.
     Merge {
         first: PathBuf,
@@ -41,6 +43,7 @@ pub enum SurveyCommand {
 
 pub fn run(cmd: SurveyCommand) -> anyhow::Result<()> {
     match cmd {
+        SurveyCommand::Build(args) => super::survey_build::run(&args),
         SurveyCommand::Import { csv: path, output, name } => {
             let table = csv::read(&path)?;
             let name =

@@ -1,0 +1,180 @@
+//! `lumisurvey track`: where a receiver was through a recording, against a saved survey. The recording is
+//! decoded once; then every step the window of frames ending there is located (`core::localize::track`).
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::sync::atomic::Ordering;
+
+use anyhow::{Context, bail};
+use clap::Args as ClapArgs;
+use lumisurvey_core::localize::track::{Step, TrackConfig, track};
+use lumisurvey_core::localize::{Config, DEFAULT_FLOOR_DBFS, Map, Method};
+use lumisurvey_core::survey::tally::DEFAULT_MIN_FRAMES;
+use lumisurvey_core::survey::{self, Severity, validate};
+use lumisurvey_core::text::Compact;
+use serde::Serialize;
+
+use super::args::number;
+use super::report::{DecodeOptions, decode_wav};
+
+#[derive(Debug, ClapArgs)]
+pub struct Args {
+    /// The survey to locate against.
+    #[arg(long, value_name = "S.ron")]
+    survey: PathBuf,
+    /// The recording of the photodiode.
+    #[arg(value_name = "FILE.wav")]
+    file: PathBuf,
+    /// knn, or wknn (weighted by closeness in dB: the better of the two here).
+    #[arg(long, value_name = "M", default_value = "wknn")]
+    method: Method,
+    /// Neighbours.
+    #[arg(short = 'k', value_name = "N", default_value_t = 4, value_parser = clap::value_parser!(u16).range(1..=1000))]
+    k: u16,
+    /// Seconds of frames behind each estimate.
+    #[arg(long, value_name = "S", default_value_t = 2.0, value_parser = number(0.05, 3600.0))]
+    window_s: f64,
+    /// Seconds between estimates.
+    #[arg(long, value_name = "S", default_value_t = 0.5, value_parser = number(0.01, 3600.0))]
+    step_s: f64,
+    /// A beacon counts in a window with at least this many good frames there.
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_MIN_FRAMES, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    min_frames: u32,
+    /// The amplitude a beacon not heard counts as, dBFS.
+    #[arg(long, value_name = "DBFS", default_value_t = DEFAULT_FLOOR_DBFS, allow_negative_numbers = true, value_parser = number(-200.0, 0.0))]
+    floor_dbfs: f64,
+    #[command(flatten)]
+    decode: DecodeOptions,
+    /// Write a CSV row a step: its time, position, floor, uncertainty and the beacons used (the position
+    /// empty where nothing was heard). Without -o or --json the rows go to standard output.
+    #[arg(short = 'o', long = "output", value_name = "TRACK.csv")]
+    output: Option<PathBuf>,
+    /// Print the windows, the located steps' count and the located steps as JSON on standard output.
+    #[arg(long)]
+    json: bool,
+}
+
+/// The most steps a track makes (an hour at 2 ms steps).
+const MAX_STEPS: f64 = 2e6;
+
+pub fn run(args: &Args) -> anyhow::Result<()> {
+    let survey = survey::load(&args.survey)?;
+    let errors: Vec<_> = validate(&survey).into_iter().filter(|i| i.severity == Severity::Error).collect();
+    if let Some(first) = errors.first() {
+        bail!(
+            "{} has {} error(s) (`lumisurvey survey validate` lists them), the first: {}",
+            args.survey.display(),
+            errors.len(),
+            first.message
+        );
+    }
+    if survey.fingerprints.is_empty() {
+        bail!("{} holds no fingerprints to locate against", args.survey.display());
+    }
+    let frames = lumisurvey_core::audio::wav::WavReader::open(&args.file, args.decode.channel())?.info().frames;
+    let decoded = super::progress::counted("decoding", frames, |done| {
+        decode_wav(&args.file, &args.decode, &|n| done.store(n, Ordering::Relaxed))
+    })?;
+    let duration_s = decoded.duration_s();
+    if duration_s / args.step_s > MAX_STEPS {
+        bail!(
+            "{} s in steps of {} s is more than {} steps: a longer --step-s",
+            Compact(duration_s),
+            Compact(args.step_s),
+            Compact(MAX_STEPS)
+        );
+    }
+    let config = TrackConfig {
+        window_s: args.window_s,
+        step_s: args.step_s,
+        min_frames: args.min_frames,
+        locate: Config { method: args.method, k: usize::from(args.k) },
+    };
+    let map = Map::from_survey(&survey, args.floor_dbfs);
+    let steps = track(&map, &decoded.detections, duration_s, &config);
+    let located = steps.iter().filter(|s| s.estimate.is_some()).count();
+    note!(
+        "{}: {:.2} s, {} windows of {} s every {} s, {located} located ({:?}, k = {})",
+        args.file.display(),
+        duration_s,
+        steps.len(),
+        Compact(args.window_s),
+        Compact(args.step_s),
+        args.method,
+        args.k
+    );
+    if let Some(path) = &args.output {
+        crate::files::write_atomically(path, track_csv(&steps).as_bytes())?;
+        note!("wrote {}: {} rows", path.display(), steps.len());
+    }
+    if args.json {
+        say!("{}", serde_json::to_string(&json(&steps)).context("writing JSON")?);
+    } else if args.output.is_none() {
+        say!("{}", track_csv(&steps).trim_end());
+    }
+    Ok(())
+}
+
+/// A time on the step grid without the float's noise (1.5, not 1.5000000000000002).
+fn tidy(t_s: f64) -> f64 {
+    (t_s * 1e6).round() / 1e6
+}
+
+/// The beacons a step used, `;`-separated.
+fn beacons(step: &Step) -> String {
+    step.heard.iter().map(|(id, _)| id.to_string()).collect::<Vec<_>>().join(";")
+}
+
+fn track_csv(steps: &[Step]) -> String {
+    let mut out = String::from("t_s,x_m,y_m,z_m,floor,uncertainty_m,beacons\n");
+    for s in steps {
+        let t = tidy(s.t_s);
+        let _ = match &s.estimate {
+            Some(e) => {
+                let (x, y, z) = e.position_m;
+                let floor = lumisurvey_core::survey::csv::field(&e.floor);
+                writeln!(out, "{t},{x:.3},{y:.3},{z:.3},{floor},{:.3},{}", e.uncertainty_m, beacons(s))
+            }
+            None => writeln!(out, "{t},,,,,,{}", beacons(s)),
+        };
+    }
+    out
+}
+
+#[derive(Debug, Serialize)]
+struct JsonTrack<'a> {
+    windows: usize,
+    located: usize,
+    track: Vec<JsonStep<'a>>,
+}
+
+#[derive(Debug, Serialize)]
+struct JsonStep<'a> {
+    t_s: f64,
+    x_m: f64,
+    y_m: f64,
+    z_m: f64,
+    floor: &'a str,
+    uncertainty_m: f64,
+    beacons: Vec<String>,
+}
+
+fn json(steps: &[Step]) -> JsonTrack<'_> {
+    let track: Vec<JsonStep<'_>> = steps
+        .iter()
+        .filter_map(|s| {
+            let e = s.estimate.as_ref()?;
+            let r = |v: f64| (v * 1e4).round() / 1e4;
+            Some(JsonStep {
+                t_s: tidy(s.t_s),
+                x_m: r(e.position_m.0),
+                y_m: r(e.position_m.1),
+                z_m: r(e.position_m.2),
+                floor: &e.floor,
+                uncertainty_m: r(e.uncertainty_m),
+                beacons: s.heard.iter().map(|(id, _)| id.to_string()).collect(),
+            })
+        })
+        .collect();
+    JsonTrack { windows: steps.len(), located: track.len(), track }
+}
