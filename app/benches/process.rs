@@ -1,11 +1,14 @@
-//! The whole `lumisurvey decode-audio --json` process on a 60 s, 48 kHz, 16-bit WAV file: start, read, decode,
-//! print. Divide 60 s by the time for the multiple of real time.
+//! Whole processes, start to output:
+//! - `lumisurvey decode-audio --json` on a 60 s, 48 kHz, 16-bit WAV file: divide 60 s by the time for the
+//!   multiple of real time;
+//! - `lumisurvey track --json` of a 10 minute walk (48 kHz, 16-bit, six lamps summed) against a survey of
+//!   100,000 fingerprints (the office at a 2.81 cm grid, by the ideal model: recording that many is hours).
 
 use std::process::Command;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use lumisurvey_core::audio::wav::{SampleFormat, write_wav};
-use lumisurvey_core::sim::{AudioScenario, Beacon};
+use lumisurvey_core::sim::{AudioScenario, Beacon, SurveyScene};
 
 fn process(c: &mut Criterion) {
     let dir = std::env::temp_dir().join(format!("lumisurvey-bench-{}", std::process::id()));
@@ -20,6 +23,28 @@ fn process(c: &mut Criterion) {
     group.bench_function("decode-audio --json, 60 s file", |b| {
         b.iter(|| {
             let out = Command::new(exe).arg("decode-audio").arg(&wav).arg("--json").output().expect("the binary runs");
+            assert!(out.status.success());
+            out.stdout.len()
+        });
+    });
+    let scene = SurveyScene::default();
+    let walk_wav = dir.join("walk.wav");
+    let walk = scene.random_walk(600.0, 0.8, 1);
+    let samples = scene.walk_capture(&walk, 600.0, 1).render();
+    write_wav(&walk_wav, &samples, 48_000, SampleFormat::Int(16)).expect("the WAV written");
+    let survey_path = dir.join("office-100k.ron");
+    let big = SurveyScene { grid_m: (80.0f64 / 101_000.0).sqrt(), ..scene }.ideal_survey();
+    assert!(big.fingerprints.len() >= 100_000, "{}", big.fingerprints.len());
+    lumisurvey_core::survey::save(&survey_path, &big).expect("the survey written");
+    group.sample_size(10);
+    group.bench_function("track --json, 10 min walk, 100,000 fingerprints", |b| {
+        b.iter(|| {
+            let out = Command::new(exe)
+                .args(["track", "--json", "--survey"])
+                .arg(&survey_path)
+                .arg(&walk_wav)
+                .output()
+                .expect("the binary runs");
             assert!(out.status.success());
             out.stdout.len()
         });
