@@ -71,6 +71,72 @@ pub fn track(map: &Map, detections: &[Detection], duration_s: f64, config: &Trac
         .collect()
 }
 
+/// How long after a step's time it is taken: a frame that started just before it is decoded a frame later
+/// (13.5 ms at 4000 chips/s) and then crosses the capture's ring.
+pub const STEP_LAG_S: f64 = 0.1;
+
+/// A track made as a capture comes in: detections are pushed as the decoder finds them, and each step is
+/// taken once the capture's clock has passed its time by [`STEP_LAG_S`]. Only the last window of detections
+/// is kept, so a track of hours holds no more than one of seconds.
+#[derive(Debug, Clone)]
+pub struct LiveTracker {
+    config: TrackConfig,
+    recent: std::collections::VecDeque<Detection>,
+    next_step_s: f64,
+}
+
+impl LiveTracker {
+    /// A tracker whose first step comes one step after `start_s` on the capture's clock.
+    pub fn new(config: TrackConfig, start_s: f64) -> Self {
+        Self { config, recent: std::collections::VecDeque::new(), next_step_s: start_s + config.step_s.max(1e-3) }
+    }
+
+    pub fn config(&self) -> &TrackConfig {
+        &self.config
+    }
+
+    /// A new method, k, window or step, from the next step on.
+    pub fn set_config(&mut self, config: TrackConfig) {
+        self.config = config;
+    }
+
+    /// Takes the decoder's new detections (in any order).
+    pub fn push(&mut self, found: &[Detection]) {
+        for d in found {
+            let at = self.recent.partition_point(|r| r.t_s <= d.t_s);
+            self.recent.insert(at, *d);
+        }
+    }
+
+    /// The steps due by `now_s`, each located on `map`; older detections are let go.
+    pub fn advance(&mut self, now_s: f64, map: &Map) -> Vec<Step> {
+        let mut steps = Vec::new();
+        let step_s = self.config.step_s.max(1e-3);
+        // A capture that jumped (a WAV seeked) resumes stepping from now, not from every step it skipped.
+        if now_s - self.next_step_s > 10.0 * step_s.max(self.config.window_s) {
+            self.next_step_s = (now_s / step_s).floor() * step_s;
+        }
+        while self.next_step_s + STEP_LAG_S <= now_s {
+            let t = self.next_step_s;
+            let (a, b) = self.recent.as_slices();
+            let heard = if b.is_empty() {
+                window_query(a, t, self.config.window_s, self.config.min_frames)
+            } else {
+                let all: Vec<Detection> = self.recent.iter().copied().collect();
+                window_query(&all, t, self.config.window_s, self.config.min_frames)
+            };
+            let estimate = map.locate(&heard, &self.config.locate);
+            steps.push(Step { t_s: t, heard, estimate });
+            self.next_step_s += step_s;
+        }
+        let keep_from = self.next_step_s - self.config.window_s - step_s;
+        while self.recent.front().is_some_and(|d| d.t_s < keep_from) {
+            self.recent.pop_front();
+        }
+        steps
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -131,5 +197,36 @@ mod tests {
         assert_eq!(x(&steps[15]), Some(10.0));
         let nothing = track(&map, &[], 2.0, &TrackConfig::default());
         assert!(nothing.iter().all(|s| s.estimate.is_none() && s.heard.is_empty()));
+    }
+
+    #[test]
+    fn a_live_track_is_the_offline_track_whatever_the_chunking() {
+        let points = [((0.0, 0.0, 0.0), 1u16), ((10.0, 0.0, 0.0), 2)].map(|(position_m, id)| Point {
+            position_m,
+            floor: "0",
+            heard: vec![(BeaconId::Manchester(id), -30.0)],
+        });
+        let map = Map::new(points, DEFAULT_FLOOR_DBFS);
+        let detections: Vec<Detection> = (0..200)
+            .map(|i| {
+                detection(f64::from(i) * 0.05, if i % 3 == 0 || i > 120 { 2 } else { 1 }, -30.0 - f64::from(i % 7))
+            })
+            .collect();
+        let config = TrackConfig { window_s: 1.0, ..TrackConfig::default() };
+        let offline = track(&map, &detections, 10.0, &config);
+        let mut live = LiveTracker::new(config, 0.0);
+        let mut steps = Vec::new();
+        // Frames arrive 30 ms after they start; the window looks every 20, 40 or 60 ms and takes what came.
+        let (mut next, mut now, mut tick) = (0, 0.0, 0);
+        while now < 10.0 + STEP_LAG_S {
+            now = f64::min(now + [0.02, 0.04, 0.06][tick % 3], 10.0 + STEP_LAG_S);
+            tick += 1;
+            let ready = detections[next..].iter().take_while(|d| d.t_s + 0.03 <= now).count();
+            live.push(&detections[next..next + ready]);
+            next += ready;
+            steps.extend(live.advance(now, &map));
+        }
+        assert_eq!(steps, offline);
+        assert!(live.recent.len() < 40, "{} detections kept", live.recent.len());
     }
 }

@@ -101,6 +101,31 @@ pub struct SimulatedQuery {
     pub heard: Vec<(BeaconId, f64)>,
 }
 
+/// A path for `seconds` at `speed_mps` from a random spot through random waypoints in `area`
+/// (`(min x, min y, max x, max y)`), at height `z_m`, facing up.
+fn random_path(area: (f64, f64, f64, f64), z_m: f64, seconds: f64, speed_mps: f64, rng: &mut Rng) -> Vec<(f64, Pose)> {
+    let (x0, y0, x1, y1) = area;
+    let spot = |rng: &mut Rng| [rng.range(x0, x1.max(x0)), rng.range(y0, y1.max(y0)), z_m];
+    let mut at = spot(rng);
+    let (mut t, mut path) = (0.0, vec![(0.0, Pose::facing_up(at))]);
+    if x1 - x0 < 0.01 && y1 - y0 < 0.01 {
+        // A single spot: stand there.
+        path.push((seconds, Pose::facing_up(at)));
+        return path;
+    }
+    while t < seconds && speed_mps > 0.0 {
+        let next = spot(rng);
+        let length = (next[0] - at[0]).hypot(next[1] - at[1]);
+        if length < 1e-3 {
+            continue;
+        }
+        t += length / speed_mps;
+        path.push((t, Pose::facing_up(next)));
+        at = next;
+    }
+    path
+}
+
 /// Random-draw streams of a scene's seed.
 const STREAM_IDEAL_SURVEY: u64 = 10;
 const STREAM_IDEAL_QUERIES: u64 = 11;
@@ -384,23 +409,46 @@ impl SurveyScene {
     pub fn random_walk(&self, seconds: f64, speed_mps: f64, walk_seed: u64) -> Walk {
         let mut rng = Rng::new(self.seed).fork(STREAM_WALK).fork(walk_seed);
         let inset = (self.width_m.min(self.depth_m) / 4.0).min(0.5);
-        let spot = |rng: &mut Rng| {
-            [rng.range(inset, self.width_m - inset), rng.range(inset, self.depth_m - inset), self.receiver_z_m]
-        };
-        let mut at = spot(&mut rng);
-        let (mut t, mut path) = (0.0, vec![(0.0, Pose::facing_up(at))]);
-        while t < seconds && speed_mps > 0.0 {
-            let next = spot(&mut rng);
-            let length = (next[0] - at[0]).hypot(next[1] - at[1]);
-            if length < 1e-6 {
-                continue;
-            }
-            t += length / speed_mps;
-            path.push((t, Pose::facing_up(next)));
-            at = next;
+        let area = (inset, inset, self.width_m - inset, self.depth_m - inset);
+        let path = random_path(area, self.receiver_z_m, seconds, speed_mps, &mut rng);
+        self.walk(self.lamp_beacons(), path, &mut rng)
+    }
+
+    /// A walk through a surveyed room, for a survey that says where its lamps hang: each beacon with a
+    /// position simulated as this scene's lamps are (1 W, Lambertian, facing down, on its own clock), the path
+    /// through random waypoints over the fingerprints' extent at their median height. `None` if no beacon has
+    /// a position or there are no fingerprints. The levels are this simulator's, so they match a survey it
+    /// made (the demo's), not one recorded with other lamps.
+    pub fn walk_through(&self, survey: &Survey, seconds: f64, speed_mps: f64, walk_seed: u64) -> Option<Walk> {
+        let mut rng = Rng::new(self.seed).fork(STREAM_WALK).fork(walk_seed);
+        let spread = self.recording.clock_spread_ppm;
+        let lamps: Vec<(Led, Beacon)> = survey
+            .beacons
+            .iter()
+            .filter_map(|b| {
+                let (x, y, z) = b.position_m?;
+                let beacon = Beacon {
+                    chip_rate_hz: b.rate_hz.unwrap_or(crate::frame::DEFAULT_CHIP_RATE_HZ),
+                    clock_ppm: rng.range(-spread, spread),
+                    ..Beacon::new(b.id)
+                };
+                Some((Led::ceiling([x, y, z]), beacon))
+            })
+            .collect();
+        let area = survey.extent_m()?;
+        if lamps.is_empty() {
+            return None;
         }
-        let lamps = self
-            .lamp_beacons()
+        let mut heights: Vec<f64> = survey.fingerprints.iter().map(|f| f.z_m).collect();
+        heights.sort_by(f64::total_cmp);
+        let z = heights[heights.len() / 2];
+        let path = random_path(area, z, seconds, speed_mps, &mut rng);
+        Some(self.walk(lamps, path, &mut rng))
+    }
+
+    /// A walk along `path` under `lamps`, each starting at a random place in its period.
+    fn walk(&self, lamps: Vec<(Led, Beacon)>, path: Vec<(f64, Pose)>, rng: &mut Rng) -> Walk {
+        let lamps = lamps
             .into_iter()
             .map(|(led, beacon)| {
                 let start_chip = rng.range(0.0, beacon.period_chips().len() as f64);
@@ -501,5 +549,13 @@ mod tests {
             assert!((0.5..=9.5).contains(&b.position_m[0]) && (0.5..=7.5).contains(&b.position_m[1]));
         }
         assert_eq!(walk.lamps.len(), 6);
+        // Through a survey: its positioned lamps, over its fingerprints.
+        let demo = scene.ideal_survey();
+        let through = scene.walk_through(&demo, 30.0, 0.8, 3).expect("the demo's lamps have positions");
+        assert_eq!(through.lamps.len(), 6);
+        assert!(through.path.iter().all(|(_, p)| (0.25..=9.75).contains(&p.position_m[0])));
+        let mut bare = demo.clone();
+        bare.beacons.iter_mut().for_each(|b| b.position_m = None);
+        assert!(scene.walk_through(&bare, 30.0, 0.8, 3).is_none());
     }
 }
