@@ -31,8 +31,20 @@ impl std::fmt::Display for Issue {
 pub fn validate(survey: &Survey) -> Vec<Issue> {
     let mut issues = Vec::new();
     let mut error = |message: String| issues.push(Issue { severity: Severity::Error, message });
-    let finite = |v: f64| v.is_finite();
+    floor_errors(survey, &mut error);
+    beacon_and_receiver_errors(survey, &mut error);
+    fingerprint_errors(survey, &mut error);
+    let mut warn = |message: String| issues.push(Issue { severity: Severity::Warning, message });
+    warnings(survey, &mut warn);
+    issues.sort_by_key(|i| i.severity);
+    issues
+}
 
+fn finite(v: f64) -> bool {
+    v.is_finite()
+}
+
+fn floor_errors(survey: &Survey, error: &mut impl FnMut(String)) {
     let mut seen = BTreeSet::new();
     for f in &survey.floors {
         if !seen.insert(f.id.as_str()) {
@@ -46,6 +58,9 @@ pub fn validate(survey: &Survey) -> Vec<Issue> {
             error(format!("floor {:?} has a plan origin or rotation that is not a finite number", f.id));
         }
     }
+}
+
+fn beacon_and_receiver_errors(survey: &Survey, error: &mut impl FnMut(String)) {
     let mut seen = BTreeSet::new();
     for b in &survey.beacons {
         if !seen.insert(b.id) {
@@ -67,6 +82,9 @@ pub fn validate(survey: &Survey) -> Vec<Issue> {
             error(format!("receiver {:?} is listed twice", r.name));
         }
     }
+}
+
+fn fingerprint_errors(survey: &Survey, error: &mut impl FnMut(String)) {
     for (i, f) in survey.fingerprints.iter().enumerate() {
         if !(finite(f.x_m) && finite(f.y_m) && finite(f.z_m)) {
             error(format!("fingerprint #{i} has a position that is not a finite number"));
@@ -87,8 +105,9 @@ pub fn validate(survey: &Survey) -> Vec<Issue> {
             }
         }
     }
+}
 
-    let mut warn = |message: String| issues.push(Issue { severity: Severity::Warning, message });
+fn warnings(survey: &Survey, warn: &mut impl FnMut(String)) {
     let heard: BTreeSet<_> = survey.fingerprints.iter().flat_map(|f| f.heard.iter().map(|h| h.id)).collect();
     for b in &survey.beacons {
         if !heard.contains(&b.id) {
@@ -118,6 +137,4 @@ pub fn validate(survey: &Survey) -> Vec<Issue> {
             }
         }
     }
-    issues.sort_by_key(|i| i.severity);
-    issues
 }
