@@ -298,6 +298,115 @@ const EVENT_QUEUE: usize = 256;
 /// before the first sample).
 pub const DEVICE_STALL_LIMIT: Duration = Duration::from_secs(3);
 
+/// A source opened: what produces its samples, what it is called, its format, and for a simulated source
+/// its settings channel and clock.
+struct Opened {
+    producer: Producer,
+    name: String,
+    sample_rate_hz: u32,
+    channels: u16,
+    simulation: Option<SyncSender<sim::Capture>>,
+    clock: Option<(Instant, f64)>,
+}
+
+/// Opens `config`'s source so that it pushes its samples into `ring_in`.
+fn open_source(
+    config: &CaptureConfig,
+    ring_in: rtrb::Producer<f32>,
+    (stop, dropped): (&Arc<AtomicBool>, &Arc<AtomicU64>),
+    events_tx: &SyncSender<CaptureEvent>,
+    waker: Option<&Waker>,
+) -> anyhow::Result<Opened> {
+    match &config.source {
+        Source::Device { name, sample_rate_hz } => {
+            let (stream, name, rate, channels) = open_device(
+                name.as_deref(),
+                *sample_rate_hz,
+                config.channel,
+                (ring_in, Arc::clone(dropped)),
+                events_tx.clone(),
+                waker.cloned(),
+            )?;
+            let producer = Producer::Device(Some(stream));
+            Ok(Opened { producer, name, sample_rate_hz: rate, channels, simulation: None, clock: None })
+        }
+        Source::Simulated(capture) => {
+            if config.channel != 0 {
+                bail!("the simulated beacon has one channel, 0; channel {} asked for", config.channel);
+            }
+            start_simulator(capture, ring_in, (stop, dropped))
+        }
+        Source::Wav(wav) => {
+            if config.channel != 0 {
+                bail!("a WAV source plays the channel it was loaded with; channel {} asked for", config.channel);
+            }
+            start_wav_player(wav, ring_in, (stop, dropped))
+        }
+    }
+}
+
+/// A thread named `simulator` renders `capture` in real time; new settings come over the returned channel.
+fn start_simulator(
+    capture: &sim::Capture,
+    ring_in: rtrb::Producer<f32>,
+    (stop, dropped): (&Arc<AtomicBool>, &Arc<AtomicU64>),
+) -> anyhow::Result<Opened> {
+    let rate = capture.sample_rate_hz.round() as u32;
+    let renderer = capture.renderer();
+    let (stop, dropped) = (Arc::clone(stop), Arc::clone(dropped));
+    let (settings_tx, settings) = sync_channel(4);
+    let started = Instant::now();
+    let thread = std::thread::Builder::new()
+        .name("simulator".into())
+        .spawn(move || {
+            let mut renderer = renderer;
+            let mut render = |out: &mut [f32]| {
+                if let Some(new) = settings.try_iter().last() {
+                    update_renderer(&mut renderer, new);
+                }
+                renderer.fill(out);
+                out.len()
+            };
+            play_in_real_time(&mut render, f64::from(rate), started, ring_in, &stop, &dropped);
+        })
+        .context("starting the simulator thread")?;
+    Ok(Opened {
+        producer: Producer::Thread(Some(thread)),
+        name: "the simulated beacon".to_owned(),
+        sample_rate_hz: rate,
+        channels: 1,
+        simulation: Some(settings_tx),
+        clock: Some((started, f64::from(rate))),
+    })
+}
+
+/// A thread named `wav player` plays `wav` in real time, under its player's pause, loop and seek.
+fn start_wav_player(
+    wav: &WavSource,
+    ring_in: rtrb::Producer<f32>,
+    (stop, dropped): (&Arc<AtomicBool>, &Arc<AtomicU64>),
+) -> anyhow::Result<Opened> {
+    let (rate, samples, player) = (wav.sample_rate_hz, Arc::clone(&wav.samples), Arc::clone(&wav.player));
+    let (stop, dropped) = (Arc::clone(stop), Arc::clone(dropped));
+    let thread = std::thread::Builder::new()
+        .name("wav player".into())
+        .spawn(move || {
+            let mut render = |out: &mut [f32]| replay(&samples, &player, out);
+            play_in_real_time(&mut render, f64::from(rate), Instant::now(), ring_in, &stop, &dropped);
+        })
+        .context("starting the WAV player thread")?;
+    let name =
+        wav.path.file_name().map_or_else(|| wav.path.display().to_string(), |n| n.to_string_lossy().into_owned());
+    Ok(Opened {
+        producer: Producer::Thread(Some(thread)),
+        name,
+        sample_rate_hz: rate,
+        channels: 1,
+        simulation: None,
+        clock: None,
+    })
+}
+
 impl Capture {
     /// Opens the source and starts capturing and decoding; `waker` is called after each event is sent.
     pub fn start(config: &CaptureConfig, waker: Option<Waker>) -> anyhow::Result<Self> {
@@ -305,67 +414,8 @@ impl Capture {
         let dropped = Arc::new(AtomicU64::new(0));
         let stop = Arc::new(AtomicBool::new(false));
         let (events_tx, events) = sync_channel(EVENT_QUEUE);
-        let mut simulation = None;
-        let mut clock = None;
-        let (producer, name, sample_rate_hz, channels) = match &config.source {
-            Source::Device { name, sample_rate_hz } => {
-                let (stream, name, rate, channels) = open_device(
-                    name.as_deref(),
-                    *sample_rate_hz,
-                    config.channel,
-                    (ring_in, Arc::clone(&dropped)),
-                    events_tx.clone(),
-                    waker.clone(),
-                )?;
-                (Producer::Device(Some(stream)), name, rate, channels)
-            }
-            Source::Simulated(capture) => {
-                if config.channel != 0 {
-                    bail!("the simulated beacon has one channel, 0; channel {} asked for", config.channel);
-                }
-                let rate = capture.sample_rate_hz.round() as u32;
-                let renderer = capture.renderer();
-                let (stop, dropped) = (Arc::clone(&stop), Arc::clone(&dropped));
-                let (settings_tx, settings) = sync_channel(4);
-                simulation = Some(settings_tx);
-                let started = Instant::now();
-                clock = Some((started, f64::from(rate)));
-                let thread = std::thread::Builder::new()
-                    .name("simulator".into())
-                    .spawn(move || {
-                        let mut renderer = renderer;
-                        let mut render = |out: &mut [f32]| {
-                            if let Some(new) = settings.try_iter().last() {
-                                update_renderer(&mut renderer, new);
-                            }
-                            renderer.fill(out);
-                            out.len()
-                        };
-                        play_in_real_time(&mut render, f64::from(rate), started, ring_in, &stop, &dropped);
-                    })
-                    .context("starting the simulator thread")?;
-                (Producer::Thread(Some(thread)), "the simulated beacon".to_owned(), rate, 1)
-            }
-            Source::Wav(wav) => {
-                if config.channel != 0 {
-                    bail!("a WAV source plays the channel it was loaded with; channel {} asked for", config.channel);
-                }
-                let (rate, samples, player) = (wav.sample_rate_hz, Arc::clone(&wav.samples), Arc::clone(&wav.player));
-                let (stop, dropped) = (Arc::clone(&stop), Arc::clone(&dropped));
-                let thread = std::thread::Builder::new()
-                    .name("wav player".into())
-                    .spawn(move || {
-                        let mut render = |out: &mut [f32]| replay(&samples, &player, out);
-                        play_in_real_time(&mut render, f64::from(rate), Instant::now(), ring_in, &stop, &dropped);
-                    })
-                    .context("starting the WAV player thread")?;
-                let name = wav
-                    .path
-                    .file_name()
-                    .map_or_else(|| wav.path.display().to_string(), |n| n.to_string_lossy().into_owned());
-                (Producer::Thread(Some(thread)), name, rate, 1)
-            }
-        };
+        let Opened { producer, name, sample_rate_hz, channels, simulation, clock } =
+            open_source(config, ring_in, (&stop, &dropped), &events_tx, waker.as_ref())?;
         let decoder_config = DecoderConfig { sample_rate_hz: f64::from(sample_rate_hz), ..config.decoder }
             .check()
             .map_err(|e| anyhow!(e))?;
