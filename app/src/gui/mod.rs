@@ -5,20 +5,23 @@
 //! Two views share the window: Live (the signal, or frozen, the debugger) and Survey (the floor plan and
 //! the surveying panel); the source panel and the table of beacons heard stay with both.
 
-mod beacons_panel;
-mod debugger_panel;
-pub mod document;
-mod live_panel;
-pub mod plan_panel;
+mod panels;
+mod session;
 mod settings;
-mod source_panel;
-mod status_bar;
-mod survey_panel;
-mod surveying;
-mod tagging;
 mod theme;
-mod view;
-mod waveform;
+mod views;
+mod widgets;
+
+use panels::beacons as beacons_panel;
+use panels::source as source_panel;
+use panels::status_bar;
+use session::data as view;
+use views::live as live_panel;
+use views::live::debugger as debugger_panel;
+pub use views::survey::document;
+use views::survey::panel as survey_panel;
+pub use views::survey::plan as plan_panel;
+use views::survey::tagging;
 
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};

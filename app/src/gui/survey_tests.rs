@@ -86,7 +86,7 @@ fn tag_and_accept(harness: &mut Harness<'_, LumiApp>) {
     harness.run_steps(2);
     assert!(harness.state().tagging.is_some(), "tagging started");
     run_until(harness, Duration::from_secs(20), |app| {
-        app.tagging.as_ref().is_some_and(super::tagging::Tagging::is_done)
+        app.tagging.as_ref().is_some_and(super::views::survey::tagging::Tagging::is_done)
     });
     harness.run_steps(2);
     harness.get_by_label_contains("Accept (1)").click();
@@ -167,7 +167,7 @@ fn undo_removes_the_last_fingerprint_and_redo_brings_it_back() {
     assert!(h.state().tagging.is_none());
     h.key_press(egui::Key::T);
     run_until(&mut h, Duration::from_secs(20), |app| {
-        app.tagging.as_ref().is_some_and(super::tagging::Tagging::is_done)
+        app.tagging.as_ref().is_some_and(super::views::survey::tagging::Tagging::is_done)
     });
     h.key_press(egui::Key::Enter);
     h.run_steps(2);

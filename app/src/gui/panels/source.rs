@@ -5,9 +5,9 @@ use std::path::PathBuf;
 
 use lumisurvey_core::frame::{CHIP_RATE_RANGE_HZ, Mode};
 
-use super::Command;
-use super::settings::{Settings, SourceKind};
 use crate::capture::{DeviceInfo, WavSource};
+use crate::gui::Command;
+use crate::gui::settings::{Settings, SourceKind};
 
 /// Sample rates offered, where the device supports them.
 const COMMON_RATES_HZ: [u32; 8] = [8_000, 16_000, 22_050, 32_000, 44_100, 48_000, 96_000, 192_000];
@@ -133,7 +133,7 @@ fn device_ui(
             &[][..]
         }
         Some(Err(e)) => {
-            ui.colored_label(super::theme::Palette::of(ui).warning, e);
+            ui.colored_label(crate::gui::theme::Palette::of(ui).warning, e);
             &[][..]
         }
         Some(Ok(list)) => list.as_slice(),
@@ -188,7 +188,7 @@ fn simulated_ui(ui: &mut egui::Ui, settings: &mut Settings) -> Option<Command> {
         restart = true;
     }
     if let Err(e) = sim.parse_ids() {
-        ui.colored_label(super::theme::Palette::of(ui).warning, e);
+        ui.colored_label(crate::gui::theme::Palette::of(ui).warning, e);
     }
     changed |= ui
         .add(egui::Slider::new(&mut sim.distance_m, 0.3..=10.0).logarithmic(true).suffix(" m").text("distance"))

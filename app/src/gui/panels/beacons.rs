@@ -5,9 +5,9 @@ use std::collections::BTreeMap;
 
 use lumisurvey_core::frame::BeaconId;
 
-use super::Command;
-use super::theme::Palette;
-use super::view::BeaconTable;
+use crate::gui::Command;
+use crate::gui::session::data::BeaconTable;
+use crate::gui::theme::Palette;
 
 /// The amplitude bar's scale, dBFS.
 const BAR_RANGE_DBFS: (f64, f64) = (-70.0, 0.0);

@@ -6,8 +6,8 @@
 use egui_plot::{HoverPosition, Line, Plot, PlotPoint, PlotPoints, PlotResponse, Polygon, Text, VLine};
 use lumisurvey_core::audio::FrameMark;
 
-use super::theme::Palette;
-use super::view::{Window, envelope};
+use crate::gui::session::data::{Window, envelope};
+use crate::gui::theme::Palette;
 
 /// Chips are drawn when each gets at least this many pixels.
 const MIN_PX_PER_CHIP: f64 = 3.0;

@@ -1,16 +1,22 @@
 //! The app's surveying half: the survey view (plan and panel), the survey commands, and the two prompts
 //! that keep work from being lost (recover a journal at start; save before quitting or replacing).
 
+pub mod document;
+pub mod panel;
+pub mod plan;
+pub mod tagging;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use lumisurvey_core::frame::BeaconId;
 use lumisurvey_core::survey::{Change, Edit, Floor, PlanTransform, Receiver, Survey};
 
-use super::document::{self, Document};
-use super::plan_panel::decode_plan;
-use super::tagging::{Kind, Tagging};
-use super::{Command, DialogPurpose, LumiApp, SourceKind, Then, UnsavedAnswer, View, survey_panel};
+use self::document::Document;
+use self::panel as survey_panel;
+use crate::gui::views::survey::plan::decode_plan;
+use crate::gui::views::survey::tagging::{Kind, Tagging};
+use crate::gui::{Command, DialogPurpose, LumiApp, SourceKind, Then, UnsavedAnswer, View};
 
 impl LumiApp {
     /// The open survey's beacon labels, for the table of beacons heard.
@@ -18,7 +24,7 @@ impl LumiApp {
         self.doc.survey.beacons.iter().filter(|b| !b.label.is_empty()).map(|b| (b.id, b.label.clone())).collect()
     }
 
-    pub(super) fn survey_view_ui(&mut self, ui: &mut egui::Ui, commands: &mut Vec<Command>) {
+    pub(crate) fn survey_view_ui(&mut self, ui: &mut egui::Ui, commands: &mut Vec<Command>) {
         let now_s = self.live.end_s();
         egui::Panel::right("survey").resizable(true).default_size(380.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
@@ -48,7 +54,7 @@ impl LumiApp {
     }
 
     /// The recovery prompt, the unsaved-changes prompt, and the window's close button.
-    pub(super) fn prompts_ui(&mut self, ctx: &egui::Context, commands: &mut Vec<Command>) {
+    pub(crate) fn prompts_ui(&mut self, ctx: &egui::Context, commands: &mut Vec<Command>) {
         if ctx.input(|i| i.viewport().close_requested()) && self.doc.dirty && !self.allow_close {
             ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
             self.unsaved_prompt = Some(Then::Quit);
@@ -192,7 +198,7 @@ impl LumiApp {
             ),
         };
         let rate = rate.or(match &self.status {
-            super::Status::Running { sample_rate_hz, .. } => Some(f64::from(*sample_rate_hz)),
+            crate::gui::Status::Running { sample_rate_hz, .. } => Some(f64::from(*sample_rate_hz)),
             _ => None,
         });
         Receiver { name, photodiode: String::new(), gain_v_per_a: None, sample_rate_hz: rate }
@@ -204,7 +210,7 @@ impl LumiApp {
         }
     }
 
-    pub(super) fn apply_survey(&mut self, command: Command) {
+    pub(crate) fn apply_survey(&mut self, command: Command) {
         match command {
             Command::NewSurvey => self.unless_unsaved(Then::New),
             Command::ChooseOpenSurvey => self.run(Then::ChooseOpen),

@@ -1,8 +1,8 @@
 //! The status bar: the capture's state (and its restart after a failure), dropped samples (always shown),
 //! the UI's frame time and the detection delay, and the last notice.
 
-use super::theme::Palette;
-use super::{Command, LumiApp, Status};
+use crate::gui::theme::Palette;
+use crate::gui::{Command, LumiApp, Status};
 
 pub fn ui(ui: &mut egui::Ui, app: &LumiApp, commands: &mut Vec<Command>) {
     let palette = Palette::of(ui);

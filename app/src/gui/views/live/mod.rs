@@ -1,11 +1,13 @@
 //! The live view: the scrolling waveform with the decoder's chips and frames over it, the window length,
 //! the level meter with its clipping light, the measured chip rate, freeze and record.
 
-use super::Command;
-use super::settings::{Settings, WINDOW_RANGE_S};
-use super::theme::Palette;
-use super::view::{BeaconTable, Meter, Window};
-use super::waveform::{PlotOptions, waveform_ui};
+pub mod debugger;
+
+use crate::gui::Command;
+use crate::gui::session::data::{BeaconTable, Meter, Window};
+use crate::gui::settings::{Settings, WINDOW_RANGE_S};
+use crate::gui::theme::Palette;
+use crate::gui::widgets::waveform::{PlotOptions, waveform_ui};
 
 /// The meter's scale, dBFS.
 const METER_FLOOR_DBFS: f64 = -60.0;

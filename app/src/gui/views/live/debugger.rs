@@ -5,11 +5,11 @@
 use egui_plot::{Line, Plot, PlotPoints, VLine};
 use lumisurvey_core::frame::Mode;
 
-use super::Command;
-use super::live_panel::format_duration;
-use super::theme::Palette;
-use super::view::Frozen;
-use super::waveform::{PlotOptions, waveform_ui};
+use crate::gui::Command;
+use crate::gui::session::data::Frozen;
+use crate::gui::theme::Palette;
+use crate::gui::views::live::format_duration;
+use crate::gui::widgets::waveform::{PlotOptions, waveform_ui};
 
 /// The debugger's own state: where the cursors are.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

@@ -6,13 +6,13 @@
 use lumisurvey_core::frame::BeaconId;
 use lumisurvey_core::survey::{Change, Edit, SurveyBeacon};
 
-use super::Command;
-use super::document::Document;
-use super::plan_panel::{ClickMode, PlanPanel};
-use super::settings::Settings;
-use super::tagging::{Kind, Tagging};
-use super::theme::Palette;
-use super::view::BeaconTable;
+use crate::gui::Command;
+use crate::gui::session::data::BeaconTable;
+use crate::gui::settings::Settings;
+use crate::gui::theme::Palette;
+use crate::gui::views::survey::document::Document;
+use crate::gui::views::survey::plan::{ClickMode, PlanPanel};
+use crate::gui::views::survey::tagging::{Kind, Tagging};
 
 /// What the panel keeps between frames: text being typed.
 #[derive(Debug, Default)]
@@ -150,7 +150,10 @@ impl SurveyPanel {
                     if ui.button("Apply").clicked() {
                         let f = lumisurvey_core::survey::Floor { plan_from_floor: new, ..floor.clone() };
                         commands.push(Command::Edit(Edit::replace_floor(&doc.survey, "calibrate the scale", index, f)));
-                        *c = super::plan_panel::Calibration { distance_m: c.distance_m, ..Default::default() };
+                        *c = crate::gui::views::survey::plan::Calibration {
+                            distance_m: c.distance_m,
+                            ..Default::default()
+                        };
                     }
                 }
             });

@@ -13,7 +13,7 @@ use lumisurvey_core::survey::{self, Edit, History, Survey};
 
 /// The plan of the embedded demo survey, for when it is opened from the binary rather than from a file.
 const DEMO_PLAN_PATH: &str = "../assets/demo_floor.png";
-const DEMO_PLAN_PNG: &[u8] = include_bytes!("../../../assets/demo_floor.png");
+const DEMO_PLAN_PNG: &[u8] = include_bytes!("../../../../../assets/demo_floor.png");
 
 #[derive(Debug)]
 pub struct Document {

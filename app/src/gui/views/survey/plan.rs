@@ -12,9 +12,9 @@ use lumisurvey_core::localize::DEFAULT_FLOOR_DBFS;
 use lumisurvey_core::survey::coverage::{Grid, strength_grid};
 use lumisurvey_core::survey::{Edit, Fingerprint, Floor, PlanTransform};
 
-use super::Command;
-use super::document::Document;
-use super::theme::{Palette, heat};
+use crate::gui::Command;
+use crate::gui::theme::{Palette, heat};
+use crate::gui::views::survey::document::Document;
 
 /// The largest plan drawn at full resolution, pixels a side; a larger one is drawn scaled down.
 const MAX_TEXTURE_SIDE: u32 = 4096;

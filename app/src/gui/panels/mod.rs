@@ -1,0 +1,5 @@
+//! Panels.
+
+pub mod beacons;
+pub mod source;
+pub mod status_bar;

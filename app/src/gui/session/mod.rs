@@ -1,0 +1,3 @@
+//! The capture.
+
+pub mod data;

@@ -1,0 +1,4 @@
+//! The views.
+
+pub mod live;
+pub mod survey;
