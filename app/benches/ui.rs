@@ -1,13 +1,13 @@
 //! The window's CPU time a frame: `logic` (events, the copy of the capture's last seconds, the meter) and
 //! `ui` (layout of every panel, the waveform decimated to the plot's width), plus egui's tessellation into
 //! triangles, with a live 48 kHz simulated capture running behind it. The GPU's part is not counted. The
-//! survey view is measured on the demo survey and on a survey of 10,000 fingerprints, a heatmap drawn.
+//! survey view is measured on the demo survey and on a survey of 10,000 fingerprints, a heatmap drawn (worked
+//! out once by its job, off the UI thread, then drawn from its texture every frame).
 
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use lumisurvey::gui::document::Document;
-use lumisurvey::gui::{Command, LumiApp, Settings, SourceKind, View};
+use lumisurvey::gui::{LumiApp, SessionCommand, Settings, SourceKind, ViewId};
 use lumisurvey_core::sim::SurveyScene;
 
 fn frame(ctx: &egui::Context, app: &mut LumiApp) -> usize {
@@ -28,7 +28,7 @@ fn ui_frame(c: &mut Criterion) {
         let ctx = egui::Context::default();
         let settings = Settings { source: SourceKind::Simulated, window_s, ..Settings::default() };
         let mut app = LumiApp::with_data_dir(settings, std::env::temp_dir().join("lumisurvey-bench-ui"));
-        app.apply(Command::Start);
+        app.apply(SessionCommand::Start);
         // Fill the view before measuring.
         std::thread::sleep(Duration::from_secs_f64(window_s + 0.5));
         for _ in 0..10 {
@@ -45,16 +45,14 @@ fn survey_frame(c: &mut Criterion) {
     let large = SurveyScene { grid_m: (80.0f64 / 10_000.0).sqrt(), ..SurveyScene::default() }.survey();
     for (name, survey) in [("demo, 320 fingerprints", None), ("10,000 fingerprints", Some(large))] {
         let ctx = egui::Context::default();
-        let settings = Settings { source: SourceKind::Simulated, view: View::Survey, ..Settings::default() };
+        let settings = Settings { source: SourceKind::Simulated, view: ViewId::Survey, ..Settings::default() };
         let mut app = LumiApp::with_data_dir(settings, dir.clone());
         if let Some(mut survey) = survey {
             // The demo's floor and plan, the larger survey's fingerprints.
-            survey.floors.clone_from(&app.doc.survey.floors);
-            app.doc = Document::new(survey, None, dir.clone());
-            app.plan.reset(&app.doc);
-            app.plan.heat_beacon = app.doc.survey.beacons.first().map(|b| b.id);
+            survey.floors.clone_from(&app.survey().doc().survey.floors);
+            app.open_unsaved_survey(survey);
         }
-        app.apply(Command::Start);
+        app.apply(SessionCommand::Start);
         std::thread::sleep(Duration::from_millis(500));
         for _ in 0..10 {
             frame(&ctx, &mut app);

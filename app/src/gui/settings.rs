@@ -8,7 +8,8 @@ use lumisurvey_core::frame::{BeaconId, DEFAULT_CHIP_RATE_HZ, DEFAULT_PATTERN_BIT
 use lumisurvey_core::sim::LiveScene;
 use serde::{Deserialize, Serialize};
 
-use super::theme::Theme;
+use crate::gui::theme::Theme;
+use crate::gui::views::ViewId;
 
 /// Where the samples come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -32,16 +33,6 @@ impl SourceKind {
             Self::Wav => "WAV file",
         }
     }
-}
-
-/// What the middle of the window shows.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-pub enum View {
-    /// The live signal (or, frozen, the debugger).
-    #[default]
-    Live,
-    /// The floor plan, for surveying.
-    Survey,
 }
 
 /// How many recent surveys the File menu lists.
@@ -125,7 +116,7 @@ pub struct Settings {
     pub theme: Theme,
     /// Where recordings and exports go; `None` for the folder the app was started in.
     pub export_dir: Option<PathBuf>,
-    pub view: View,
+    pub view: ViewId,
     /// The survey open last; `None` for the embedded demo.
     pub survey_path: Option<PathBuf>,
     /// Most recent first.
@@ -155,7 +146,7 @@ impl Default for Settings {
             window_s: 0.02,
             theme: Theme::Dark,
             export_dir: None,
-            view: View::Live,
+            view: ViewId::Live,
             survey_path: None,
             recent_surveys: Vec::new(),
             dwell_s: 2.0,

@@ -10,7 +10,7 @@ use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use lumisurvey_core::frame::BeaconId;
 
-use super::{Command, LumiApp, Settings, SourceKind, View};
+use super::{LumiApp, SessionCommand, Settings, SourceKind, SurveyCommand, ViewId};
 
 const LAMP_5: BeaconId = BeaconId::Manchester(0x0105);
 
@@ -23,7 +23,7 @@ fn scratch(name: &str) -> PathBuf {
 
 fn survey_settings() -> Settings {
     let mut settings =
-        Settings { source: SourceKind::Simulated, view: View::Survey, dwell_s: 1.0, ..Settings::default() };
+        Settings { source: SourceKind::Simulated, view: ViewId::Survey, dwell_s: 1.0, ..Settings::default() };
     settings.sim.ids = "0x0105".into();
     settings
 }
@@ -41,7 +41,7 @@ fn harness(settings: Settings, data_dir: &Path) -> Harness<'static, LumiApp> {
 fn run_until(harness: &mut Harness<'_, LumiApp>, limit: Duration, done: impl Fn(&LumiApp) -> bool) {
     let start = Instant::now();
     while !done(harness.state()) {
-        assert!(start.elapsed() < limit, "not done after {limit:?}; notice {:?}", harness.state().notice);
+        assert!(start.elapsed() < limit, "not done after {limit:?}; notice {:?}", harness.state().notice());
         harness.step();
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -49,13 +49,13 @@ fn run_until(harness: &mut Harness<'_, LumiApp>, limit: Duration, done: impl Fn(
 
 /// Starts the simulated beacon and waits for its first frames.
 fn start_listening(harness: &mut Harness<'_, LumiApp>) {
-    harness.state_mut().apply(Command::Start);
-    run_until(harness, Duration::from_secs(20), |app| app.table.rows.contains_key(&LAMP_5));
+    harness.state_mut().apply(SessionCommand::Start);
+    run_until(harness, Duration::from_secs(20), |app| app.session().table().rows.contains_key(&LAMP_5));
 }
 
 /// A click on the plan at floor point `at_m`, through the plot's own transform.
 fn click_plan(harness: &mut Harness<'_, LumiApp>, at_m: (f64, f64)) {
-    let transform = harness.state().plan.transform.expect("the plan was drawn");
+    let transform = harness.state().survey().plan().transform.expect("the plan was drawn");
     let pos = transform.position_from_point(&egui_plot::PlotPoint::new(at_m.0, at_m.1));
     harness.hover_at(pos);
     harness.run_steps(1);
@@ -81,17 +81,17 @@ fn tag_typed_spot(harness: &mut Harness<'_, LumiApp>, at_m: (f64, f64)) {
 }
 
 fn tag_and_accept(harness: &mut Harness<'_, LumiApp>) {
-    let before = harness.state().doc.survey.fingerprints.len();
+    let before = harness.state().survey().doc().survey.fingerprints.len();
     harness.get_by_role_and_label(Role::Button, "Tag here").click();
     harness.run_steps(2);
-    assert!(harness.state().tagging.is_some(), "tagging started");
+    assert!(harness.state().survey().tagging().is_some(), "tagging started");
     run_until(harness, Duration::from_secs(20), |app| {
-        app.tagging.as_ref().is_some_and(super::views::survey::tagging::Tagging::is_done)
+        app.survey().tagging().is_some_and(super::views::survey::tagging::Tagging::is_done)
     });
     harness.run_steps(2);
     harness.get_by_label_contains("Accept (1)").click();
     harness.run_steps(2);
-    assert_eq!(harness.state().doc.survey.fingerprints.len(), before + 1);
+    assert_eq!(harness.state().survey().doc().survey.fingerprints.len(), before + 1);
 }
 
 #[test]
@@ -100,34 +100,34 @@ fn two_tagged_spots_are_saved_and_reopen_with_their_beacons_and_strengths() {
     let mut h = harness(survey_settings(), &dir);
     h.run_steps(3);
     start_listening(&mut h);
-    let demo = h.state().doc.survey.fingerprints.len();
+    let demo = h.state().survey().doc().survey.fingerprints.len();
 
     // The first spot picked on the plan, the beacon 2 m away.
     h.get_by_role_and_label(Role::Button, "Pick on plan").click();
     h.run_steps(2);
     click_plan(&mut h, (2.0, 3.0));
-    let spot = h.state().tag_spot.expect("the click set the spot");
+    let spot = h.state().survey().tag_spot().expect("the click set the spot");
     assert!((spot.0 - 2.0).abs() < 0.05 && (spot.1 - 3.0).abs() < 0.05, "{spot:?}");
     tag_and_accept(&mut h);
 
     // The second spot typed, the beacon moved to 4 m: 12 dB weaker (the light, and so the photocurrent,
     // falls as 1 / d^2).
-    h.state_mut().settings.sim.distance_m = 4.0;
-    h.state_mut().apply(Command::UpdateSimulation);
+    h.state_mut().settings_mut().sim.distance_m = 4.0;
+    h.state_mut().apply(SessionCommand::UpdateSimulation);
     tag_typed_spot(&mut h, (6.5, 5.0));
-    assert!(h.state().doc.dirty);
+    assert!(h.state().survey().doc().dirty);
 
     let path = dir.join("day 1.ron");
-    h.state_mut().apply(Command::SaveSurveyAs(path.clone()));
+    h.state_mut().apply(SurveyCommand::SaveAs(path.clone()));
     h.run_steps(2);
-    assert!(!h.state().doc.dirty, "{:?}", h.state().notice);
+    assert!(!h.state().survey().doc().dirty, "{:?}", h.state().notice);
     assert!(!dir.join("untitled.ron.journal").exists(), "a save removes the journal");
     drop(h);
 
     let reopened = harness(Settings { survey_path: Some(path.clone()), ..survey_settings() }, &dir);
     let app = reopened.state();
-    assert!(app.recovery.is_none());
-    let fps = &app.doc.survey.fingerprints;
+    assert!(!app.survey().offers_recovery());
+    let fps = &app.survey().doc().survey.fingerprints;
     assert_eq!(fps.len(), demo + 2);
     let expected = [((2.0, 3.0), -26.0), ((6.5, 5.0), -38.0)];
     for (f, ((x, y), dbfs)) in fps[demo..].iter().zip(expected) {
@@ -141,11 +141,11 @@ fn two_tagged_spots_are_saved_and_reopen_with_their_beacons_and_strengths() {
         assert_eq!(f.receiver, "simulated");
         assert!((f.dwell_s - 1.0).abs() < 1e-9 && (f.z_m - 0.8).abs() < 1e-9);
     }
-    assert!(app.doc.survey.receivers.iter().any(|r| r.name == "simulated"));
+    assert!(app.survey().doc().survey.receivers.iter().any(|r| r.name == "simulated"));
     // The embedded demo's plan went beside the saved survey, and opens from there.
-    assert_eq!(app.doc.survey.floors[0].plan.as_deref(), Some("demo_floor.png"));
+    assert_eq!(app.survey().doc().survey.floors[0].plan.as_deref(), Some("demo_floor.png"));
     assert!(dir.join("demo_floor.png").exists());
-    assert!(app.doc.plan_bytes("demo_floor.png").is_ok());
+    assert!(app.survey().doc().plan_bytes("demo_floor.png").is_ok());
 }
 
 #[test]
@@ -154,63 +154,63 @@ fn undo_removes_the_last_fingerprint_and_redo_brings_it_back() {
     let mut h = harness(survey_settings(), &dir);
     h.run_steps(3);
     start_listening(&mut h);
-    let demo = h.state().doc.survey.fingerprints.len();
+    let demo = h.state().survey().doc().survey.fingerprints.len();
     tag_typed_spot(&mut h, (3.0, 3.0));
     tag_typed_spot(&mut h, (4.0, 3.0));
-    assert_eq!(h.state().doc.survey.fingerprints.len(), demo + 2);
+    assert_eq!(h.state().survey().doc().survey.fingerprints.len(), demo + 2);
     // From the keyboard: T tags the spot, Esc discards, T again and Enter accepts.
     h.key_press(egui::Key::T);
     h.run_steps(2);
-    assert!(h.state().tagging.is_some());
+    assert!(h.state().survey().tagging().is_some());
     h.key_press(egui::Key::Escape);
     h.run_steps(2);
-    assert!(h.state().tagging.is_none());
+    assert!(h.state().survey().tagging().is_none());
     h.key_press(egui::Key::T);
     run_until(&mut h, Duration::from_secs(20), |app| {
-        app.tagging.as_ref().is_some_and(super::views::survey::tagging::Tagging::is_done)
+        app.survey().tagging().is_some_and(super::views::survey::tagging::Tagging::is_done)
     });
     h.key_press(egui::Key::Enter);
     h.run_steps(2);
-    assert_eq!(h.state().doc.survey.fingerprints.len(), demo + 3);
+    assert_eq!(h.state().survey().doc().survey.fingerprints.len(), demo + 3);
     undo(&mut h);
 
     undo(&mut h);
-    let fps = &h.state().doc.survey.fingerprints;
+    let fps = &h.state().survey().doc().survey.fingerprints;
     assert_eq!(fps.len(), demo + 1);
     assert!((fps[demo].x_m - 3.0).abs() < 1e-9, "the last one went");
 
     h.key_press_modifiers(egui::Modifiers::COMMAND | egui::Modifiers::SHIFT, egui::Key::Z);
     h.run_steps(2);
-    assert_eq!(h.state().doc.survey.fingerprints.len(), demo + 2);
+    assert_eq!(h.state().survey().doc().survey.fingerprints.len(), demo + 2);
 
     // Select the new fingerprint by clicking it, delete it with the Delete key, undo brings it back.
     click_plan(&mut h, (4.0, 3.0));
-    assert_eq!(h.state().plan.selected, Some(demo + 1));
+    assert_eq!(h.state().survey().plan().selected, Some(demo + 1));
     h.key_press(egui::Key::Delete);
     h.run_steps(2);
-    assert_eq!(h.state().doc.survey.fingerprints.len(), demo + 1);
+    assert_eq!(h.state().survey().doc().survey.fingerprints.len(), demo + 1);
     undo(&mut h);
-    assert_eq!(h.state().doc.survey.fingerprints.len(), demo + 2);
+    assert_eq!(h.state().survey().doc().survey.fingerprints.len(), demo + 2);
 }
 
 #[test]
 fn calibrating_the_scale_gives_the_typed_distance_back() {
     let dir = scratch("calibrate");
-    let mut h = harness(Settings { view: View::Survey, ..Settings::default() }, &dir);
+    let mut h = harness(Settings { view: ViewId::Survey, ..Settings::default() }, &dir);
     h.run_steps(3);
     h.get_by_role_and_label(Role::Button, "Calibrate scale").click();
     h.run_steps(2);
     let (a, b): ((f64, f64), (f64, f64)) = ((1.0, 1.0), (7.0, 5.0));
     click_plan(&mut h, a);
     click_plan(&mut h, b);
-    let c = h.state().plan.calibration.clone();
+    let c = h.state().survey().plan().calibration.clone();
     let (a_px, b_px) = (c.a_px.expect("A picked"), c.b_px.expect("B picked"));
     h.get_by_role_and_label(Role::SpinButton, "A to B is").set_value_accesskit(12.5);
     h.run_steps(2);
     h.get_by_role_and_label(Role::Button, "Apply").click();
     h.run_steps(2);
 
-    let floor = &h.state().doc.survey.floors[0];
+    let floor = &h.state().survey().doc().survey.floors[0];
     let t = floor.plan_from_floor;
     let (pa, pb) = (t.floor_from_plan(a_px.0, a_px.1), t.floor_from_plan(b_px.0, b_px.1));
     let measured = (pb.0 - pa.0).hypot(pb.1 - pa.1);
@@ -219,7 +219,7 @@ fn calibrating_the_scale_gives_the_typed_distance_back() {
     let old: f64 = (b.0 - a.0).hypot(b.1 - a.1);
     assert!((t.scale_px_per_m - 50.0 * old / 12.5).abs() < 0.5, "scale {}", t.scale_px_per_m);
     undo(&mut h);
-    assert_eq!(h.state().doc.survey.floors[0].plan_from_floor.scale_px_per_m, 50.0);
+    assert_eq!(h.state().survey().doc().survey.floors[0].plan_from_floor.scale_px_per_m, 50.0);
 }
 
 /// Set by the kill test for the child process it starts (this test binary again, running only
@@ -263,24 +263,24 @@ fn a_killed_app_recovers_its_accepted_fingerprint() {
 
     let mut h = harness(survey_settings(), &dir);
     h.run_steps(3);
-    assert!(h.state().recovery.is_some(), "the next start offers the journal");
-    let demo = h.state().doc.survey.fingerprints.len();
+    assert!(h.state().survey().offers_recovery(), "the next start offers the journal");
+    let demo = h.state().survey().doc().survey.fingerprints.len();
     // Ctrl+Z while the offer waits changes nothing (and does not touch the journal).
     undo(&mut h);
-    assert!(h.state().recovery.is_some());
+    assert!(h.state().survey().offers_recovery());
     h.get_by_role_and_label(Role::Button, "Recover").click();
     h.run_steps(2);
     let app = h.state();
-    assert!(app.recovery.is_none());
-    assert_eq!(app.doc.survey.fingerprints.len(), demo + 1);
-    let f = app.doc.survey.fingerprints.last().unwrap();
+    assert!(!app.survey().offers_recovery());
+    assert_eq!(app.survey().doc().survey.fingerprints.len(), demo + 1);
+    let f = app.survey().doc().survey.fingerprints.last().unwrap();
     assert!((f.x_m - 2.5).abs() < 1e-9 && (f.y_m - 4.5).abs() < 1e-9);
     assert_eq!(f.heard[0].id, LAMP_5);
     assert!(f.heard[0].frames_ok >= 50, "{f:?}");
-    assert!(app.doc.dirty, "recovered work is unsaved until saved");
+    assert!(app.survey().doc().dirty, "recovered work is unsaved until saved");
     // Undo reaches back across the crash.
     undo(&mut h);
-    assert_eq!(h.state().doc.survey.fingerprints.len(), demo);
+    assert_eq!(h.state().survey().doc().survey.fingerprints.len(), demo);
 }
 
 #[test]
@@ -289,15 +289,15 @@ fn a_walk_spreads_its_fingerprints_between_start_and_end() {
     let mut h = harness(survey_settings(), &dir);
     h.run_steps(3);
     start_listening(&mut h);
-    let demo = h.state().doc.survey.fingerprints.len();
+    let demo = h.state().survey().doc().survey.fingerprints.len();
     h.get_by_role_and_label(Role::SpinButton, "Spot x").set_value_accesskit(1.0);
     h.get_by_role_and_label(Role::SpinButton, "Spot y").set_value_accesskit(1.0);
     h.run_steps(2);
     h.get_by_role_and_label(Role::Button, "Start walk here").click();
     h.run_steps(2);
-    let start_s = h.state().tagging.as_ref().expect("walking").start_s;
+    let start_s = h.state().survey().tagging().expect("walking").start_s;
     // Walk 4 m in 2 s of samples, then end at the typed spot.
-    run_until(&mut h, Duration::from_secs(20), |app| app.live.end_s() > start_s + 2.0);
+    run_until(&mut h, Duration::from_secs(20), |app| app.session().now_s() > start_s + 2.0);
     h.get_by_role_and_label(Role::SpinButton, "Spot x").set_value_accesskit(5.0);
     h.run_steps(2);
     h.get_by_role_and_label(Role::Button, "End walk at the spot").click();
@@ -305,7 +305,7 @@ fn a_walk_spreads_its_fingerprints_between_start_and_end() {
     // A fingerprint every 0.5 m: 8 of them, at 1.25, 1.75, ... 4.75 m.
     h.get_by_label_contains("Accept (8)").click();
     h.run_steps(2);
-    let fps = &h.state().doc.survey.fingerprints[demo..];
+    let fps = &h.state().survey().doc().survey.fingerprints[demo..];
     assert_eq!(fps.len(), 8);
     for (i, f) in fps.iter().enumerate() {
         let x = 1.25 + 0.5 * i as f64;
@@ -316,36 +316,36 @@ fn a_walk_spreads_its_fingerprints_between_start_and_end() {
     }
     // One undo takes the whole walk back.
     undo(&mut h);
-    assert_eq!(h.state().doc.survey.fingerprints.len(), demo);
+    assert_eq!(h.state().survey().doc().survey.fingerprints.len(), demo);
 }
 
 #[test]
 fn unsaved_changes_are_asked_about_before_a_new_survey() {
     let dir = scratch("unsaved");
-    let mut h = harness(Settings { view: View::Survey, ..Settings::default() }, &dir);
+    let mut h = harness(Settings { view: ViewId::Survey, ..Settings::default() }, &dir);
     h.run_steps(3);
-    h.state_mut().apply(Command::DeleteSelected); // nothing selected: no change
-    h.state_mut().plan.selected = Some(0);
-    h.state_mut().apply(Command::DeleteSelected);
+    h.state_mut().apply(SurveyCommand::DeleteSelected); // nothing selected: no change
+    h.state_mut().survey_mut().select(Some(0));
+    h.state_mut().apply(SurveyCommand::DeleteSelected);
     h.run_steps(2);
-    assert!(h.state().doc.dirty);
-    let left = h.state().doc.survey.fingerprints.len();
+    assert!(h.state().survey().doc().dirty);
+    let left = h.state().survey().doc().survey.fingerprints.len();
 
     h.get_by_role_and_label(Role::Button, "New").click();
     // A new window is laid out unseen on its first frame.
     h.run_steps(4);
-    assert_eq!(h.state().unsaved_prompt, Some(super::Then::New));
+    assert_eq!(h.state().survey().unsaved_prompt(), Some(&super::Then::New));
     h.get_by_role_and_label(Role::Button, "Don't save");
     h.get_by_role_and_label(Role::Button, "Cancel").click();
     h.run_steps(2);
-    assert_eq!(h.state().doc.survey.fingerprints.len(), left, "Cancel keeps the survey");
+    assert_eq!(h.state().survey().doc().survey.fingerprints.len(), left, "Cancel keeps the survey");
 
     h.get_by_role_and_label(Role::Button, "New").click();
     h.run_steps(4);
     h.get_by_role_and_label(Role::Button, "Don't save").click();
     h.run_steps(2);
     let app = h.state();
-    assert!(app.doc.survey.fingerprints.is_empty() && !app.doc.dirty);
+    assert!(app.survey().doc().survey.fingerprints.is_empty() && !app.survey().doc().dirty);
     assert!(!dir.join("untitled.ron.journal").exists(), "the discarded work's journal is gone");
 }
 
@@ -358,39 +358,39 @@ fn a_floor_is_added_from_a_plan_and_a_broken_image_is_a_message() {
     let broken = dir.join("broken.png");
     std::fs::write(&broken, b"\x89PNG\r\n\x1a\n not really").unwrap();
 
-    let mut h = harness(Settings { view: View::Survey, ..Settings::default() }, &dir);
+    let mut h = harness(Settings { view: ViewId::Survey, ..Settings::default() }, &dir);
     h.run_steps(3);
-    h.state_mut().apply(Command::AddFloor(broken));
+    h.state_mut().apply(SurveyCommand::AddFloor(broken));
     h.run_steps(2);
     let app = h.state();
-    assert_eq!(app.doc.survey.floors.len(), 1);
-    let (message, is_error) = app.notice.clone().expect("a message");
-    assert!(is_error && message.contains("PNG"), "{message}");
+    assert_eq!(app.survey().doc().survey.floors.len(), 1);
+    let notice = app.notice().expect("a message");
+    assert!(notice.is_error && notice.text.contains("PNG"), "{notice:?}");
 
-    h.state_mut().apply(Command::AddFloor(png));
+    h.state_mut().apply(SurveyCommand::AddFloor(png));
     h.run_steps(3);
     let app = h.state();
-    assert_eq!(app.doc.survey.floors.len(), 2);
-    let floor = &app.doc.survey.floors[1];
+    assert_eq!(app.survey().doc().survey.floors.len(), 2);
+    let floor = &app.survey().doc().survey.floors[1];
     assert_eq!((floor.name.as_str(), floor.plan_size_px), ("level 2", Some((400, 300))));
-    assert_eq!(app.plan.floor, floor.id, "the new floor is shown");
-    assert!(app.plan.plan_error(floor).is_none());
+    assert_eq!(app.survey().plan().floor, floor.id, "the new floor is shown");
+    assert!(app.survey().plan().plan_error(floor).is_none());
 }
 
 #[test]
 fn closing_the_window_with_unsaved_changes_asks_first() {
     let dir = scratch("quit");
-    let mut h = harness(Settings { view: View::Survey, ..Settings::default() }, &dir);
+    let mut h = harness(Settings { view: ViewId::Survey, ..Settings::default() }, &dir);
     h.run_steps(3);
-    h.state_mut().plan.selected = Some(0);
-    h.state_mut().apply(Command::DeleteSelected);
+    h.state_mut().survey_mut().select(Some(0));
+    h.state_mut().apply(SurveyCommand::DeleteSelected);
     h.input_mut().viewports.entry(egui::ViewportId::ROOT).or_default().events.push(egui::ViewportEvent::Close);
     h.run_steps(4);
-    assert_eq!(h.state().unsaved_prompt, Some(super::Then::Quit));
+    assert_eq!(h.state().survey().unsaved_prompt(), Some(&super::Then::Quit));
     h.get_by_role_and_label(Role::Button, "Cancel").click();
     h.run_steps(2);
     let app = h.state();
-    assert!(app.unsaved_prompt.is_none() && app.doc.dirty, "Cancel stays, the work kept");
+    assert!(app.survey().unsaved_prompt().is_none() && app.survey().doc().dirty, "Cancel stays, the work kept");
     assert!(dir.join("untitled.ron.journal").exists(), "and journaled");
 }
 
@@ -401,13 +401,13 @@ fn a_heard_beacon_the_survey_lacks_is_offered_and_placed_by_a_click() {
     settings.sim.ids = "0x2a5c".into();
     let mut h = harness(settings, &dir);
     h.run_steps(3);
-    h.state_mut().apply(Command::Start);
+    h.state_mut().apply(SessionCommand::Start);
     let new: BeaconId = "0x2a5c".parse().unwrap();
-    run_until(&mut h, Duration::from_secs(20), |app| app.table.rows.contains_key(&new));
+    run_until(&mut h, Duration::from_secs(20), |app| app.session().table().rows.contains_key(&new));
     h.run_steps(2);
     h.get_by_role_and_label(Role::Button, "Add 0x2a5c").click();
     h.run_steps(2);
-    let beacons = &h.state().doc.survey.beacons;
+    let beacons = &h.state().survey().doc().survey.beacons;
     let index = beacons.iter().position(|b| b.id == new).expect("added");
     // At the rate the decoder measured, a few seconds in: within 0.1 % of the simulated 4000 chips/s.
     let rate = beacons[index].rate_hz.expect("the rate it was heard at");
@@ -418,24 +418,24 @@ fn a_heard_beacon_the_survey_lacks_is_offered_and_placed_by_a_click() {
     h.get_all_by_role_and_label(Role::Button, "Place").nth(index).expect("a Place button a beacon").click();
     h.run_steps(2);
     click_plan(&mut h, (3.0, 4.0));
-    let (x, y, _) = h.state().doc.survey.beacons[index].position_m.expect("placed");
+    let (x, y, _) = h.state().survey().doc().survey.beacons[index].position_m.expect("placed");
     assert!((x - 3.0).abs() < 0.05 && (y - 4.0).abs() < 0.05, "({x}, {y})");
     undo(&mut h);
-    assert!(h.state().doc.survey.beacons[index].position_m.is_none());
+    assert!(h.state().survey().doc().survey.beacons[index].position_m.is_none());
     undo(&mut h);
-    assert!(h.state().doc.survey.beacon(new).is_none());
+    assert!(h.state().survey().doc().survey.beacon(new).is_none());
 }
 
 #[test]
 fn setting_the_origin_makes_the_clicked_point_zero() {
     let dir = scratch("origin");
-    let mut h = harness(Settings { view: View::Survey, ..Settings::default() }, &dir);
+    let mut h = harness(Settings { view: ViewId::Survey, ..Settings::default() }, &dir);
     h.run_steps(3);
-    let before = h.state().doc.survey.floors[0].plan_from_floor;
+    let before = h.state().survey().doc().survey.floors[0].plan_from_floor;
     h.get_by_role_and_label(Role::Button, "Set origin").click();
     h.run_steps(2);
     click_plan(&mut h, (2.0, 1.5));
-    let after = h.state().doc.survey.floors[0].plan_from_floor;
+    let after = h.state().survey().doc().survey.floors[0].plan_from_floor;
     // The pixel that was (2, 1.5) m is now (0, 0); the scale is unchanged.
     let px = before.plan_from_floor(2.0, 1.5);
     let (x, y) = after.floor_from_plan(px.0, px.1);

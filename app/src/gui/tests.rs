@@ -7,7 +7,7 @@ use egui::accesskit::Role;
 use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT, Queryable};
 
-use super::{LumiApp, Settings, SourceKind};
+use super::{LumiApp, SessionCommand, Settings, SourceKind};
 
 fn harness(settings: Settings) -> Harness<'static, LumiApp> {
     Harness::builder().with_size(egui::vec2(1280.0, 800.0)).build_ui_state(
@@ -28,10 +28,15 @@ fn harness(settings: Settings) -> Harness<'static, LumiApp> {
 fn run_until(harness: &mut Harness<'_, LumiApp>, limit: Duration, done: impl Fn(&Harness<'_, LumiApp>) -> bool) {
     let start = Instant::now();
     while !done(harness) {
-        assert!(start.elapsed() < limit, "not done after {limit:?}; status {:?}", harness.state().status);
+        assert!(start.elapsed() < limit, "not done after {limit:?}; status {:?}", harness.state().session().status());
         harness.step();
         std::thread::sleep(Duration::from_millis(20));
     }
+}
+
+/// The frozen window's frames are found (the analysis job is done).
+fn analysed(h: &Harness<'_, LumiApp>) -> bool {
+    h.state().live().frozen().is_some_and(|f| f.analysis.is_some())
 }
 
 #[test]
@@ -44,19 +49,19 @@ fn choosing_the_simulated_source_shows_its_id_in_the_table() {
     harness.get_by_role_and_label(Role::RadioButton, "Simulated beacon").click();
     run_until(&mut harness, Duration::from_secs(20), |h| h.query_by_label("0x2a5c").is_some());
     let app = harness.state();
-    assert_eq!(app.settings.source, SourceKind::Simulated);
-    let row = app.table.rows.values().next().unwrap();
-    assert!(!app.labels().contains_key(&"0x2a5c".parse().unwrap()));
+    assert_eq!(app.settings().source, SourceKind::Simulated);
+    let row = app.session().table().rows.values().next().unwrap();
+    assert!(!app.survey().labels().contains_key(&"0x2a5c".parse().unwrap()));
     assert!(row.frames_ok >= 2, "{row:?}");
     // -26 dBFS at the default 2 m (SWING_AT_1M_DBFS - 12 dB), within 1.5 dB.
     assert!((row.amplitude_dbfs() + 26.0).abs() < 1.5, "{row:?}");
-    assert_eq!(app.dropped_samples(), 0);
+    assert_eq!(app.session().dropped_samples(), 0);
 }
 
 #[test]
 fn the_default_simulated_beacon_is_a_lamp_of_the_demo_survey_and_shows_its_label() {
     let mut harness = harness(Settings { source: SourceKind::Simulated, ..Settings::default() });
-    harness.state_mut().apply(super::Command::Start);
+    harness.state_mut().apply(SessionCommand::Start);
     run_until(&mut harness, Duration::from_secs(20), |h| h.query_by_label("0x0105").is_some());
     harness.get_by_label("lamp 5");
 }
@@ -65,15 +70,17 @@ fn the_default_simulated_beacon_is_a_lamp_of_the_demo_survey_and_shows_its_label
 fn freezing_and_moving_a_cursor_reads_the_time_between_cursors() {
     let settings = Settings { source: SourceKind::Simulated, window_s: 0.1, ..Settings::default() };
     let mut harness = harness(settings);
-    harness.state_mut().apply(super::Command::Start);
-    run_until(&mut harness, Duration::from_secs(20), |h| h.state().table.rows.values().any(|r| r.frames_ok >= 45));
+    harness.state_mut().apply(SessionCommand::Start);
+    run_until(&mut harness, Duration::from_secs(20), |h| {
+        h.state().session().table().rows.values().any(|r| r.frames_ok >= 45)
+    });
     harness.get_by_role_and_label(Role::Button, "Freeze").click();
-    harness.run_steps(2);
-    let frozen = harness.state().frozen.as_ref().expect("frozen");
+    run_until(&mut harness, Duration::from_secs(20), analysed);
+    let frozen = harness.state().live().frozen().expect("frozen");
     let start = frozen.window.start_s();
     assert!(frozen.window.samples.len() >= 24_000, "a freeze holds at least 0.5 s");
-    assert!(frozen.frames.len() >= 30, "0.5 s holds 37 frames of 13.5 ms: {}", frozen.frames.len());
-    assert!(frozen.frames.iter().all(|f| f.crc_ok));
+    assert!(frozen.frames().len() >= 30, "0.5 s holds 37 frames of 13.5 ms: {}", frozen.frames().len());
+    assert!(frozen.frames().iter().all(|f| f.crc_ok));
 
     // Cursor A 12.5 ms after the window's start, cursor B 37.5 ms after: 25 ms, 40 Hz, 1200 samples.
     harness.get_by_role_and_label(Role::SpinButton, "Cursor A").set_value_accesskit(start + 0.0125);
@@ -89,7 +96,7 @@ fn freezing_and_moving_a_cursor_reads_the_time_between_cursors() {
     // Resume goes back to the live view.
     harness.get_by_role_and_label(Role::Button, "Resume").click();
     harness.run_steps(2);
-    assert!(harness.state().frozen.is_none());
+    assert!(harness.state().live().frozen().is_none());
 }
 
 #[test]
@@ -97,13 +104,15 @@ fn guessing_the_chip_rate_of_a_frozen_window_finds_the_beacons_clock() {
     let mut settings = Settings { source: SourceKind::Simulated, window_s: 1.0, ..Settings::default() };
     settings.sim.clock_ppm = 12_000.0;
     let mut harness = harness(settings);
-    harness.state_mut().apply(super::Command::Start);
-    run_until(&mut harness, Duration::from_secs(20), |h| h.state().live.samples.len() >= 48_000);
+    harness.state_mut().apply(SessionCommand::Start);
+    run_until(&mut harness, Duration::from_secs(20), |h| h.state().session().window().samples.len() >= 48_000);
     harness.get_by_role_and_label(Role::Button, "Freeze").click();
     harness.run_steps(2);
     harness.get_by_role_and_label(Role::Button, "Guess chip rate").click();
-    harness.run_steps(2);
-    let guess = harness.state().frozen.as_ref().and_then(|f| f.guessed_chip_rate_hz).flatten().unwrap();
+    let guessed =
+        |h: &Harness<'_, LumiApp>| h.state().live().frozen().is_some_and(|f| f.guessed_chip_rate_hz.is_some());
+    run_until(&mut harness, Duration::from_secs(20), guessed);
+    let guess = harness.state().live().frozen().and_then(|f| f.guessed_chip_rate_hz).flatten().unwrap();
     // 4000 chips/s + 1.2 %, within 0.2 %.
     assert!((guess - 4048.0).abs() < 8.0, "{guess}");
 }
@@ -111,19 +120,19 @@ fn guessing_the_chip_rate_of_a_frozen_window_finds_the_beacons_clock() {
 #[test]
 fn a_missing_wav_file_is_a_message_not_a_crash() {
     let mut harness = harness(Settings { source: SourceKind::Wav, ..Settings::default() });
-    harness.state_mut().apply(super::Command::LoadWav("/nonexistent/capture.wav".into()));
+    harness.state_mut().apply(SessionCommand::LoadWav("/nonexistent/capture.wav".into()));
     harness.run_steps(2);
     let app = harness.state();
-    assert!(!app.is_capturing());
-    let (message, is_error) = app.notice.clone().unwrap();
-    assert!(is_error && message.contains("/nonexistent/capture.wav"), "{message}");
+    assert!(!app.session().is_capturing());
+    let notice = app.notice().unwrap();
+    assert!(notice.is_error && notice.text.contains("/nonexistent/capture.wav"), "{notice:?}");
 }
 
 #[test]
 fn file_names_carry_the_utc_time() {
     let t = std::time::UNIX_EPOCH + Duration::from_secs(1_765_730_000); // 2025-12-14 16:33:20 UTC
-    assert_eq!(super::utc_stamp(t), "20251214-163320");
-    assert_eq!(super::utc_stamp(std::time::UNIX_EPOCH + Duration::from_secs(951_782_400)), "20000229-000000");
+    assert_eq!(super::session::utc_stamp(t), "20251214-163320");
+    assert_eq!(super::session::utc_stamp(std::time::UNIX_EPOCH + Duration::from_secs(951_782_400)), "20000229-000000");
 }
 
 #[test]
@@ -138,12 +147,12 @@ fn a_recording_and_the_exports_are_files_that_read_back() {
         Settings { source: SourceKind::Simulated, export_dir: Some(dir.clone()), window_s: 0.1, ..Settings::default() };
     settings.sim.ids = "0x1234".into();
     let mut harness = harness(settings);
-    harness.state_mut().apply(super::Command::Start);
-    run_until(&mut harness, Duration::from_secs(20), |h| !h.state().live.samples.is_empty());
+    harness.state_mut().apply(SessionCommand::Start);
+    run_until(&mut harness, Duration::from_secs(20), |h| !h.state().session().window().samples.is_empty());
     harness.get_by_role_and_label(Role::Button, "Record").click();
     harness.run_steps(2);
-    let from = harness.state().live.end_s();
-    run_until(&mut harness, Duration::from_secs(20), |h| h.state().live.end_s() > from + 1.0);
+    let from = harness.state().session().now_s();
+    run_until(&mut harness, Duration::from_secs(20), |h| h.state().session().now_s() > from + 1.0);
     harness.get_by_role_and_label(Role::Button, "Stop recording").click();
     harness.run_steps(2);
     let files = |suffix: &str| -> Vec<std::path::PathBuf> {
@@ -166,9 +175,9 @@ fn a_recording_and_the_exports_are_files_that_read_back() {
     assert_eq!(report.beacons[0].id.to_string(), "0x1234");
     assert!(report.beacons[0].frames_ok >= 60, "{:?}", report.beacons[0]);
 
-    run_until(&mut harness, Duration::from_secs(20), |h| h.state().live.end_s() > from + 1.6);
+    run_until(&mut harness, Duration::from_secs(20), |h| h.state().session().now_s() > from + 1.6);
     harness.get_by_role_and_label(Role::Button, "Freeze").click();
-    harness.run_steps(2);
+    run_until(&mut harness, Duration::from_secs(20), analysed);
     harness.get_by_role_and_label(Role::Button, "Export WAV").click();
     harness.run_steps(1);
     harness.get_by_role_and_label(Role::Button, "Export bits").click();
@@ -189,15 +198,15 @@ fn a_missing_device_shows_why_and_offers_a_restart() {
     let settings =
         Settings { source: SourceKind::Device, device: Some("no such sound card".into()), ..Settings::default() };
     let mut harness = harness(settings);
-    harness.state_mut().apply(super::Command::Start);
+    harness.state_mut().apply(SessionCommand::Start);
     harness.run_steps(2);
-    let super::Status::Failed(message) = &harness.state().status else {
-        panic!("{:?}", harness.state().status);
+    let super::Status::Failed(message) = harness.state().session().status() else {
+        panic!("{:?}", harness.state().session().status());
     };
     assert!(message.contains("no such sound card"), "{message}");
     harness.get_by_label_contains("Capture stopped:");
     harness.get_by_role_and_label(Role::Button, "Restart");
-    assert_eq!(harness.state().dropped_samples(), 0);
+    assert_eq!(harness.state().session().dropped_samples(), 0);
 }
 
 #[test]
@@ -211,20 +220,20 @@ fn a_wav_file_replays_in_real_time_with_pause_and_seek() {
     let scenario = AudioScenario { seconds: 6.0, ..AudioScenario::new(Beacon::new("0x0042".parse().unwrap())) };
     write_wav(&path, &scenario.render(), 48_000, SampleFormat::Int(16)).unwrap();
     let mut harness = harness(Settings { source: SourceKind::Wav, ..Settings::default() });
-    harness.state_mut().apply(super::Command::LoadWav(path.clone()));
+    harness.state_mut().apply(SessionCommand::LoadWav(path.clone()));
     run_until(&mut harness, Duration::from_secs(20), |h| h.query_by_label("0x0042").is_some());
     harness.get_by_label_contains("capture.wav · 48000 Hz · 6.00 s");
 
     // Pause: the position holds still while time passes.
     harness.get_by_role_and_label(Role::Button, "Pause").click();
     harness.run_steps(2);
-    let player = harness.state().wav.as_ref().unwrap().player.clone();
+    let player = harness.state().session().wav().unwrap().player.clone();
     let held = player.position();
     std::thread::sleep(Duration::from_millis(300));
     harness.run_steps(2);
     assert_eq!(player.position(), held);
     // Seek to 2.5 s and play: it runs on from there in real time, as far as the time that passed.
-    harness.state_mut().apply(super::Command::WavSeek(2.5));
+    harness.state_mut().apply(SessionCommand::WavSeek(2.5));
     let played = Instant::now();
     harness.get_by_role_and_label(Role::Button, "Play").click();
     harness.run_steps(1);
@@ -273,10 +282,12 @@ fn a_device_that_goes_away_shows_the_failure_and_offers_a_restart() {
     sh(&["set-default-source", &format!("{sink}.monitor")]).expect("the default source");
 
     let mut harness = harness(Settings { source: SourceKind::Device, device: None, ..Settings::default() });
-    harness.state_mut().apply(super::Command::Start);
-    run_until(&mut harness, Duration::from_secs(10), |h| h.state().samples_seen.0 > 0);
+    harness.state_mut().apply(SessionCommand::Start);
+    run_until(&mut harness, Duration::from_secs(10), |h| h.state().session().samples_seen() > 0);
     sh(&["unload-module", &module]).expect("the sink unloads");
-    run_until(&mut harness, Duration::from_secs(6), |h| matches!(h.state().status, super::Status::Failed(_)));
+    run_until(&mut harness, Duration::from_secs(6), |h| {
+        matches!(h.state().session().status(), super::Status::Failed(_))
+    });
     harness.run_steps(2);
     harness.get_by_label_contains("Capture stopped:");
     harness.get_by_role_and_label(Role::Button, "Restart");

@@ -110,3 +110,6 @@ pub fn heat(t: f32) -> Color32 {
     let (a, b) = (STOPS[i], STOPS[i + 1]);
     Color32::from_rgb(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
 }
+
+/// A heatmap's cell too far from any fingerprint to say anything: grey, half seen through.
+pub const SPARSE: Color32 = Color32::from_rgba_unmultiplied_const(128, 128, 128, 150);

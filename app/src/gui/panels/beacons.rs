@@ -5,8 +5,9 @@ use std::collections::BTreeMap;
 
 use lumisurvey_core::frame::BeaconId;
 
-use crate::gui::Command;
+use crate::gui::actions::Action;
 use crate::gui::session::data::BeaconTable;
+use crate::gui::session::{SessionAction, SessionCommand};
 use crate::gui::theme::Palette;
 
 /// The amplitude bar's scale, dBFS.
@@ -14,13 +15,18 @@ const BAR_RANGE_DBFS: (f64, f64) = (-70.0, 0.0);
 /// A beacon not heard for this long is drawn dim.
 const STALE_S: f64 = 2.0;
 
-pub fn ui(ui: &mut egui::Ui, table: &BeaconTable, labels: &BTreeMap<BeaconId, String>, now_s: f64) -> Option<Command> {
+pub fn ui(
+    ui: &mut egui::Ui,
+    table: &BeaconTable,
+    labels: &BTreeMap<BeaconId, String>,
+    now_s: f64,
+) -> Option<SessionCommand> {
     let mut command = None;
     let palette = Palette::of(ui);
     ui.horizontal(|ui| {
         ui.heading("Beacons heard");
-        if ui.small_button("Clear").on_hover_text("Ctrl+L").clicked() {
-            command = Some(Command::ClearTable);
+        if ui.small_button("Clear").on_hover_text(Action::Session(SessionAction::ClearTable).hover_text()).clicked() {
+            command = Some(SessionCommand::ClearTable);
         }
     });
     if table.rows.is_empty() {

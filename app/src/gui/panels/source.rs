@@ -6,8 +6,10 @@ use std::path::PathBuf;
 use lumisurvey_core::frame::{CHIP_RATE_RANGE_HZ, Mode};
 
 use crate::capture::{DeviceInfo, WavSource};
-use crate::gui::Command;
+use crate::gui::actions::Action;
+use crate::gui::session::{Session, SessionAction, SessionCommand};
 use crate::gui::settings::{Settings, SourceKind};
+use crate::gui::theme::Palette;
 
 /// Sample rates offered, where the device supports them.
 const COMMON_RATES_HZ: [u32; 8] = [8_000, 16_000, 22_050, 32_000, 44_100, 48_000, 96_000, 192_000];
@@ -28,57 +30,56 @@ impl SourcePanel {
         self.wav_path = path.display().to_string();
     }
 
-    pub fn ui(
-        &mut self,
-        ui: &mut egui::Ui,
-        settings: &mut Settings,
-        devices: Option<&Result<Vec<DeviceInfo>, String>>,
-        wav: Option<&WavSource>,
-        running: bool,
-    ) -> Option<Command> {
+    pub fn ui(&mut self, ui: &mut egui::Ui, settings: &mut Settings, session: &Session) -> Option<SessionCommand> {
         let mut command = None;
+        let restart = Action::Session(SessionAction::Restart).hover_text();
         ui.heading("Source");
         let before = settings.source;
         for kind in SourceKind::ALL {
             ui.radio_value(&mut settings.source, kind, kind.label());
         }
         if settings.source != before {
-            command = Some(Command::Restart);
+            command = Some(SessionCommand::Restart);
         }
         ui.horizontal(|ui| {
-            if running {
+            if session.is_capturing() {
                 if ui.button("Stop").clicked() {
-                    command = Some(Command::Stop);
+                    command = Some(SessionCommand::Stop);
                 }
-                if ui.button("Restart").on_hover_text("F5").clicked() {
-                    command = Some(Command::Restart);
+                if ui.button("Restart").on_hover_text(&restart).clicked() {
+                    command = Some(SessionCommand::Restart);
                 }
-            } else if ui.button("Start").on_hover_text("F5").clicked() {
-                command = Some(Command::Start);
+            } else if ui.button("Start").on_hover_text(&restart).clicked() {
+                command = Some(SessionCommand::Start);
             }
         });
         ui.separator();
         let section = match settings.source {
-            SourceKind::Auto | SourceKind::Device => device_ui(ui, settings, devices),
+            SourceKind::Auto | SourceKind::Device => device_ui(ui, settings, session.devices()),
             SourceKind::Simulated => simulated_ui(ui, settings),
-            SourceKind::Wav => self.wav_ui(ui, settings, wav),
+            SourceKind::Wav => self.wav_ui(ui, settings, session.wav()),
         };
         ui.separator();
         let decoder = decoder_ui(ui, settings);
         section.or(decoder).or(command)
     }
 
-    fn wav_ui(&mut self, ui: &mut egui::Ui, settings: &mut Settings, wav: Option<&WavSource>) -> Option<Command> {
+    fn wav_ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        settings: &mut Settings,
+        wav: Option<&WavSource>,
+    ) -> Option<SessionCommand> {
         let mut command = None;
         ui.label("WAV file (16, 24 or 32-bit; the channel below):");
         let field = ui.add(egui::TextEdit::singleline(&mut self.wav_path).hint_text("/path/to/capture.wav"));
         let entered = field.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
         ui.horizontal(|ui| {
             if (ui.button("Load").clicked() || entered) && !self.wav_path.trim().is_empty() {
-                command = Some(Command::LoadWav(PathBuf::from(self.wav_path.trim())));
+                command = Some(SessionCommand::LoadWav(PathBuf::from(self.wav_path.trim())));
             }
-            if ui.button("Open...").on_hover_text("Ctrl+O: choose a WAV file").clicked() {
-                command = Some(Command::ChooseWav);
+            if ui.button("Open...").on_hover_text(Action::Session(SessionAction::ChooseWav).hover_text()).clicked() {
+                command = Some(SessionCommand::ChooseWav);
             }
         });
         ui.horizontal(|ui| {
@@ -96,17 +97,17 @@ impl SourcePanel {
         ui.horizontal(|ui| {
             let paused = player.is_paused();
             if ui.button(if paused { "Play" } else { "Pause" }).clicked() {
-                command = Some(Command::WavPause(!paused));
+                command = Some(SessionCommand::WavPause(!paused));
             }
             let mut looping = player.is_looping();
             if ui.checkbox(&mut looping, "Loop").changed() {
-                command = Some(Command::WavLoop(looping));
+                command = Some(SessionCommand::WavLoop(looping));
             }
         });
         let mut position_s = player.position() as f64 / f64::from(wav.sample_rate_hz);
         let slider = egui::Slider::new(&mut position_s, 0.0..=wav.duration_s()).suffix(" s").text("position");
         if ui.add(slider).changed() {
-            command = Some(Command::WavSeek(position_s));
+            command = Some(SessionCommand::WavSeek(position_s));
         }
         if player.has_ended() {
             ui.label("At the end: press Play after seeking, or tick Loop.");
@@ -119,12 +120,12 @@ fn device_ui(
     ui: &mut egui::Ui,
     settings: &mut Settings,
     devices: Option<&Result<Vec<DeviceInfo>, String>>,
-) -> Option<Command> {
+) -> Option<SessionCommand> {
     let mut command = None;
     ui.horizontal(|ui| {
         ui.label("Input devices");
         if ui.button("List").clicked() {
-            command = Some(Command::RefreshDevices);
+            command = Some(SessionCommand::RefreshDevices);
         }
     });
     let list = match devices {
@@ -133,7 +134,7 @@ fn device_ui(
             &[][..]
         }
         Some(Err(e)) => {
-            ui.colored_label(crate::gui::theme::Palette::of(ui).warning, e);
+            ui.colored_label(Palette::of(ui).warning, e);
             &[][..]
         }
         Some(Ok(list)) => list.as_slice(),
@@ -173,12 +174,12 @@ fn device_ui(
         ui.add(egui::DragValue::new(&mut settings.channel).range(0..=max_channel)).labelled_by(label.id);
     });
     if (settings.device.clone(), settings.sample_rate_hz, settings.channel) != before {
-        command = Some(Command::Restart);
+        command = Some(SessionCommand::Restart);
     }
     command
 }
 
-fn simulated_ui(ui: &mut egui::Ui, settings: &mut Settings) -> Option<Command> {
+fn simulated_ui(ui: &mut egui::Ui, settings: &mut Settings) -> Option<SessionCommand> {
     let sim = &mut settings.sim;
     let mut changed = false;
     let mut restart = false;
@@ -188,7 +189,7 @@ fn simulated_ui(ui: &mut egui::Ui, settings: &mut Settings) -> Option<Command> {
         restart = true;
     }
     if let Err(e) = sim.parse_ids() {
-        ui.colored_label(crate::gui::theme::Palette::of(ui).warning, e);
+        ui.colored_label(Palette::of(ui).warning, e);
     }
     changed |= ui
         .add(egui::Slider::new(&mut sim.distance_m, 0.3..=10.0).logarithmic(true).suffix(" m").text("distance"))
@@ -212,15 +213,15 @@ fn simulated_ui(ui: &mut egui::Ui, settings: &mut Settings) -> Option<Command> {
         restart |= ui.radio_value(&mut sim.sample_rate_hz, 48_000, "48 kHz").changed();
     });
     if restart {
-        Some(Command::Restart)
+        Some(SessionCommand::Restart)
     } else if changed {
-        Some(Command::UpdateSimulation)
+        Some(SessionCommand::UpdateSimulation)
     } else {
         None
     }
 }
 
-fn decoder_ui(ui: &mut egui::Ui, settings: &mut Settings) -> Option<Command> {
+fn decoder_ui(ui: &mut egui::Ui, settings: &mut Settings) -> Option<SessionCommand> {
     ui.heading("Decoder");
     let before = (settings.mode, settings.chip_rate_hz, settings.pattern_bits, settings.inverted);
     egui::ComboBox::from_label("Mode").selected_text(settings.mode.as_str()).show_ui(ui, |ui| {
@@ -249,5 +250,5 @@ fn decoder_ui(ui: &mut egui::Ui, settings: &mut Settings) -> Option<Command> {
     let after = (settings.mode, settings.chip_rate_hz, settings.pattern_bits, settings.inverted);
     // The chip rate restarts the capture once its drag or typing is done; the rest at once.
     let rate_changed = after.1 != before.1;
-    (rate_done || (after != before && !rate_changed)).then_some(Command::Restart)
+    (rate_done || (after != before && !rate_changed)).then_some(SessionCommand::Restart)
 }

@@ -1,13 +1,10 @@
-//! The data the panels draw, kept by the window between frames: a copy of the capture's last seconds, the
-//! table of beacons heard, the level meter, and the frozen window the debugger works on. No drawing here.
+//! What the session keeps of the capture between frames: a copy of its last seconds, the table of beacons
+//! heard, and the level meter. No drawing here.
 
 use std::collections::BTreeMap;
 
-use lumisurvey_core::audio::{
-    ChipMark, DecoderConfig, Detection, FrameMark, PaperDecoder, PaperTrace, Spectrum, amplitude_dbfs, frame_marks,
-    guess_chip_rate_hz, spectrum,
-};
-use lumisurvey_core::frame::{BeaconId, Mode};
+use lumisurvey_core::audio::{ChipMark, Detection, amplitude_dbfs};
+use lumisurvey_core::frame::BeaconId;
 
 use crate::capture::Scope;
 
@@ -64,39 +61,6 @@ impl Window {
 
 /// The longest frame of FRAME.md: 64 pattern bits at 1000 chips a second.
 const LONGEST_FRAME_S: f64 = 0.064;
-
-/// Min/max decimation of the samples between `from_s` and `to_s` into `buckets` columns: two points a
-/// column, `(t, min)` then `(t, max)`, which a line draws as the signal's envelope. With fewer samples than
-/// columns, the samples themselves.
-pub fn envelope(window: &Window, from_s: f64, to_s: f64, buckets: usize, out: &mut Vec<[f64; 2]>) {
-    out.clear();
-    let fs = window.sample_rate_hz;
-    if window.samples.is_empty() || fs <= 0.0 || to_s <= from_s {
-        return;
-    }
-    let first = window.first_sample as f64;
-    let a = ((from_s * fs).floor() - first).max(0.0) as usize;
-    let b = (((to_s * fs).ceil() - first).max(0.0) as usize + 1).min(window.samples.len());
-    if a >= b {
-        return;
-    }
-    let samples = &window.samples[a..b];
-    let t = |i: usize| (first + (a + i) as f64) / fs;
-    let buckets = buckets.max(1);
-    if samples.len() <= 2 * buckets {
-        out.extend(samples.iter().enumerate().map(|(i, &x)| [t(i), f64::from(x)]));
-        return;
-    }
-    let per = samples.len() as f64 / buckets as f64;
-    for k in 0..buckets {
-        let (i0, i1) = ((k as f64 * per) as usize, (((k + 1) as f64 * per) as usize).min(samples.len()));
-        let Some(part) = samples.get(i0..i1).filter(|p| !p.is_empty()) else { continue };
-        let (lo, hi) = part.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &x| (lo.min(x), hi.max(x)));
-        let tk = t(i0);
-        out.push([tk, f64::from(lo)]);
-        out.push([tk, f64::from(hi)]);
-    }
-}
 
 /// The level meter: the last 100 ms's peak and RMS, and whether anything clipped in the last two seconds.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -187,48 +151,6 @@ impl BeaconTable {
     }
 }
 
-/// A window held still for the debugger, with what the decoders make of it.
-#[derive(Debug, Clone)]
-pub struct Frozen {
-    pub window: Window,
-    pub frames: Vec<FrameMark>,
-    /// The paper decoder's Eq. 2 score over start points (not for `tone`).
-    pub paper: Option<PaperTrace>,
-    pub spectrum: Spectrum,
-    pub mode: Mode,
-    /// "Guess chip rate": `None` until asked, then the guess or nothing found.
-    pub guessed_chip_rate_hz: Option<Option<f64>>,
-}
-
-impl Frozen {
-    pub fn new(window: Window, decoder: &DecoderConfig) -> Self {
-        let fs = window.sample_rate_hz;
-        let config = DecoderConfig { sample_rate_hz: fs, ..*decoder }.check();
-        let tone_frame = config.as_ref().map_or(0.0, |c| c.frame_duration_s() * fs);
-        let frames = frame_marks(&window.chips, &window.detections, fs, decoder.pattern_bits, tone_frame);
-        let paper = config.ok().and_then(|c| PaperDecoder::new(&c).ok()).map(|p| p.trace(&window.samples));
-        let spectrum = spectrum(&window.samples, fs);
-        Self { window, frames, paper, spectrum, mode: decoder.mode, guessed_chip_rate_hz: None }
-    }
-
-    pub fn guess_chip_rate(&mut self) -> Option<f64> {
-        let guess = guess_chip_rate_hz(&self.window.samples, self.window.sample_rate_hz);
-        self.guessed_chip_rate_hz = Some(guess);
-        guess
-    }
-
-    /// The frames' bits as text: one line a frame, its start time, ID, CRC verdict and bits.
-    pub fn bits_text(&self) -> String {
-        let fs = self.window.sample_rate_hz;
-        let mut text = String::from("# start_s\tid\tcrc\tbits\n");
-        for f in &self.frames {
-            let verdict = if f.crc_ok { "ok" } else { "bad" };
-            text.push_str(&format!("{:.6}\t{}\t{verdict}\t{}\n", f.start_sample / fs, f.id, f.bits_text()));
-        }
-        text
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -240,26 +162,6 @@ mod tests {
             samples: (0..n).map(|i| i as f32 / n as f32).collect(),
             ..Window::default()
         }
-    }
-
-    #[test]
-    fn envelope_keeps_every_extreme_and_few_points() {
-        let mut w = ramp(10_000);
-        w.samples[5_000] = 3.0;
-        w.samples[7_777] = -2.0;
-        let mut out = Vec::new();
-        envelope(&w, w.start_s(), w.end_s(), 800, &mut out);
-        assert!(out.len() <= 1600);
-        let max = out.iter().map(|p| p[1]).fold(f64::MIN, f64::max);
-        let min = out.iter().map(|p| p[1]).fold(f64::MAX, f64::min);
-        assert_eq!((max, min), (3.0, -2.0));
-        assert!(out.windows(2).all(|p| p[0][0] <= p[1][0]), "time goes forward");
-        // Zoomed in, the samples themselves.
-        envelope(&w, 1.0, 1.01, 800, &mut out);
-        assert_eq!(out.len(), 11);
-        assert!((out[0][0] - 1.0).abs() < 1e-12 && (out[0][1] - 0.05).abs() < 1e-6, "{:?}", out[0]);
-        envelope(&Window::default(), 0.0, 1.0, 10, &mut out);
-        assert!(out.is_empty());
     }
 
     #[test]

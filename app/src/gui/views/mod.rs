@@ -1,4 +1,124 @@
-//! The views.
+//! The views the middle of the window shows, one at a time, each in a folder of its own with its state,
+//! its commands and its actions (egui's demo app: one struct an app behind a small trait). The window only
+//! routes: it hands each view a [`Context`], draws the one shown, and gives each its commands.
+//!
+//! A new view is a folder here (its struct implementing [`View`], its command and action enums), a variant
+//! of [`ViewId`] with an entry in [`ViewId::ALL`], a field of [`Views`], a variant of `Command` and of
+//! `Action`; the compiler then names each match that still misses it.
 
 pub mod live;
 pub mod survey;
+
+use egui::{Key, KeyboardShortcut};
+use serde::{Deserialize, Serialize};
+
+use crate::gui::actions::{ActionStates, plain};
+use crate::gui::context::Context;
+
+/// Which view shows (saved with the settings).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize)]
+pub enum ViewId {
+    /// The live signal (or, frozen, the debugger).
+    #[default]
+    Live,
+    /// The floor plan, for surveying.
+    Survey,
+}
+
+impl ViewId {
+    /// The views in the order of their tabs.
+    pub const ALL: [Self; 2] = [Self::Live, Self::Survey];
+
+    /// The tab's text.
+    pub fn tab(self) -> &'static str {
+        match self {
+            Self::Live => "Live",
+            Self::Survey => "Survey",
+        }
+    }
+
+    /// The View menu's text.
+    pub fn menu_text(self) -> &'static str {
+        match self {
+            Self::Live => "Live signal",
+            Self::Survey => "Survey plan",
+        }
+    }
+
+    /// The Help window's line.
+    pub fn help(self) -> &'static str {
+        match self {
+            Self::Live => "show the live signal",
+            Self::Survey => "show the survey plan",
+        }
+    }
+
+    /// The key that shows it.
+    pub fn keys(self) -> &'static [KeyboardShortcut] {
+        match self {
+            Self::Live => const { &[plain(Key::F2)] },
+            Self::Survey => const { &[plain(Key::F3)] },
+        }
+    }
+}
+
+/// What the window asks of every view. Commands are not here: each view applies its own enum, routed by
+/// the window's one match.
+pub trait View {
+    /// Each frame, shown or not, after the session took the capture's news: a tag gathers the frame's
+    /// detections, a job's result lands.
+    fn logic(&mut self, cx: &mut Context<'_>) {
+        let _ = cx;
+    }
+
+    /// Draws the middle of the window (and any side panel of the view's own).
+    fn ui(&mut self, ui: &mut egui::Ui, cx: &mut Context<'_>);
+
+    /// Drawn every frame whichever view shows: a prompt that waits for an answer.
+    fn overlay_ui(&mut self, ctx: &egui::Context, cx: &mut Context<'_>) {
+        let _ = (ctx, cx);
+    }
+
+    /// A prompt is waiting: no key may act on what it is about.
+    fn is_modal(&self) -> bool {
+        false
+    }
+
+    /// The picture is held still (a frozen window): the window need not repaint at the capture's pace.
+    fn holds_still(&self) -> bool {
+        false
+    }
+
+    /// Disables this view's actions that do not apply now, or changes their text.
+    fn action_states(&self, states: &mut ActionStates) {
+        let _ = states;
+    }
+}
+
+/// The views' states: the list of views.
+#[derive(Debug)]
+pub struct Views {
+    pub live: live::LiveView,
+    pub survey: survey::SurveyView,
+}
+
+impl Views {
+    pub fn get_mut(&mut self, id: ViewId) -> &mut dyn View {
+        match id {
+            ViewId::Live => &mut self.live,
+            ViewId::Survey => &mut self.survey,
+        }
+    }
+
+    /// Every view, in the order of [`ViewId::ALL`].
+    pub fn iter(&self) -> impl Iterator<Item = &dyn View> {
+        // Taken apart whole: a new field is an error here until it is listed.
+        let Self { live, survey } = self;
+        [live as &dyn View, survey].into_iter()
+    }
+
+    pub fn iter_mut(&mut self) -> impl Iterator<Item = &mut dyn View> {
+        let Self { live, survey } = self;
+        [live as &mut dyn View, survey].into_iter()
+    }
+}

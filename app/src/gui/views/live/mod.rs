@@ -1,52 +1,262 @@
 //! The live view: the scrolling waveform with the decoder's chips and frames over it, the window length,
-//! the level meter with its clipping light, the measured chip rate, freeze and record.
+//! the level meter with its clipping light, the measured chip rate, freeze and record. Frozen, it is the
+//! decode debugger ([`debugger`]) over a window held still ([`frozen`]), analysed by a job.
 
 pub mod debugger;
+pub mod frozen;
 
-use crate::gui::Command;
+use egui::Key;
+use lumisurvey_core::audio::wav::{SampleFormat, write_wav};
+
+use crate::gui::actions::{Action, ActionStates, Menu, Spec, ctrl, plain};
+use crate::gui::context::{Context, Outbox};
+use crate::gui::jobs::Latest;
 use crate::gui::session::data::{BeaconTable, Meter, Window};
+use crate::gui::session::{SessionAction, SessionCommand, decoder_config, export_path};
 use crate::gui::settings::{Settings, WINDOW_RANGE_S};
 use crate::gui::theme::Palette;
+use crate::gui::views::View;
 use crate::gui::widgets::waveform::{PlotOptions, waveform_ui};
+use debugger::Debugger;
+use frozen::{Analysis, Frozen, guess_chip_rate};
 
 /// The meter's scale, dBFS.
 const METER_FLOOR_DBFS: f64 = -60.0;
+/// A frozen window holds at least this much, seconds.
+const FREEZE_MIN_S: f64 = 0.5;
 
-pub fn ui(
-    ui: &mut egui::Ui,
-    settings: &mut Settings,
-    live: &Window,
-    meter: &Meter,
-    table: &BeaconTable,
-    recording: bool,
-    scratch: &mut Vec<[f64; 2]>,
-) -> Option<Command> {
-    let mut command = None;
-    ui.horizontal_wrapped(|ui| {
-        if ui.button("Freeze").on_hover_text("Space: hold this window for the decode debugger").clicked() {
-            command = Some(Command::Freeze);
+/// What the live view is asked to do.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[must_use]
+pub enum LiveCommand {
+    Freeze,
+    Resume,
+    FreezeOrResume,
+    GuessChipRate,
+    /// Decode at this chip rate from now on (the guess), restarting the capture.
+    UseChipRate(f64),
+    ExportWindowWav,
+    ExportBits,
+    /// Twice or half the window, within its range.
+    LongerWindow,
+    ShorterWindow,
+}
+
+/// The live view's actions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum LiveAction {
+    FreezeOrResume,
+    GuessChipRate,
+    ExportWindowWav,
+    ExportBits,
+    LongerWindow,
+    ShorterWindow,
+}
+
+impl LiveAction {
+    pub const ALL: &[Self] = &[
+        Self::FreezeOrResume,
+        Self::GuessChipRate,
+        Self::ExportWindowWav,
+        Self::ExportBits,
+        Self::LongerWindow,
+        Self::ShorterWindow,
+    ];
+
+    pub fn spec(self) -> Spec {
+        match self {
+            Self::FreezeOrResume => Spec::new("Freeze", "freeze the view / resume", LiveCommand::FreezeOrResume)
+                .keys(const { &[plain(Key::Space)] })
+                .in_menu(Menu::View, 10),
+            Self::GuessChipRate => {
+                Spec::new("Guess chip rate", "guess the chip rate of the frozen window", LiveCommand::GuessChipRate)
+                    .keys(const { &[ctrl(Key::G)] })
+            }
+            Self::ExportWindowWav => {
+                Spec::new("Export window as WAV", "export the frozen window as WAV", LiveCommand::ExportWindowWav)
+                    .keys(const { &[ctrl(Key::E)] })
+                    .in_menu(Menu::File, 11)
+            }
+            Self::ExportBits => {
+                Spec::new("Export bits as text", "export the frozen window's bits as text", LiveCommand::ExportBits)
+                    .keys(const { &[ctrl(Key::B)] })
+                    .in_menu(Menu::File, 12)
+            }
+            Self::LongerWindow => Spec::new("Longer window", "a longer window", LiveCommand::LongerWindow)
+                .keys(const { &[plain(Key::Plus), plain(Key::Equals)] }),
+            Self::ShorterWindow => Spec::new("Shorter window", "a shorter window", LiveCommand::ShorterWindow)
+                .keys(const { &[plain(Key::Minus)] }),
         }
-        let record = if recording { "Stop recording" } else { "Record" };
-        let button = egui::Button::new(record).selected(recording);
-        if ui.add(button).on_hover_text("Ctrl+R: record the capture to a WAV file").clicked() {
-            command = Some(Command::ToggleRecording);
+    }
+}
+
+/// The live view's state: the frozen window, if any, and the jobs working on it.
+#[derive(Debug, Default)]
+pub struct LiveView {
+    frozen: Option<Frozen>,
+    /// Freezes so far: the key of the jobs on the frozen window, so that one of an earlier freeze is dropped.
+    freezes: u64,
+    analysis: Latest<u64, Analysis>,
+    guess: Latest<u64, Option<f64>>,
+    debugger: Debugger,
+    scratch: Vec<[f64; 2]>,
+}
+
+impl LiveView {
+    pub fn frozen(&self) -> Option<&Frozen> {
+        self.frozen.as_ref()
+    }
+
+    pub fn debugger(&self) -> &Debugger {
+        &self.debugger
+    }
+
+    pub fn apply(&mut self, command: LiveCommand, cx: &mut Context<'_>) {
+        match command {
+            LiveCommand::Freeze => self.freeze(cx),
+            LiveCommand::Resume => self.resume(),
+            LiveCommand::FreezeOrResume if self.frozen.is_some() => self.resume(),
+            LiveCommand::FreezeOrResume => self.freeze(cx),
+            LiveCommand::GuessChipRate => {
+                let Some(f) = &mut self.frozen else { return };
+                let window = f.window.clone();
+                self.guess.start(cx.jobs, "chip rate guess", self.freezes, move |_| Some(guess_chip_rate(&window)));
+                f.guessing = true;
+            }
+            LiveCommand::UseChipRate(hz) => {
+                cx.settings.chip_rate_hz = hz.round();
+                cx.out.ask(SessionCommand::Restart);
+            }
+            LiveCommand::ExportWindowWav => self.export_window_wav(cx.settings, cx.out),
+            LiveCommand::ExportBits => self.export_bits(cx.settings, cx.out),
+            LiveCommand::LongerWindow => cx.settings.window_s = (cx.settings.window_s * 2.0).min(WINDOW_RANGE_S.1),
+            LiveCommand::ShorterWindow => cx.settings.window_s = (cx.settings.window_s / 2.0).max(WINDOW_RANGE_S.0),
+        }
+    }
+
+    /// Holds more than the view shows, so that whole frames around it can be panned to; the analysis
+    /// follows as a job.
+    fn freeze(&mut self, cx: &mut Context<'_>) {
+        let window = cx.session.copy_last(cx.settings.window_s.max(FREEZE_MIN_S));
+        if window.samples.is_empty() {
+            return;
+        }
+        self.freezes += 1;
+        let frozen = Frozen::new(window, cx.settings.mode);
+        self.debugger.reset(&frozen.window, cx.settings.window_s);
+        let (window, decoder) = (frozen.window.clone(), decoder_config(cx.settings));
+        self.analysis
+            .start(cx.jobs, "freeze analysis", self.freezes, move |cancel| Analysis::of(&window, &decoder, cancel));
+        self.guess.cancel();
+        self.frozen = Some(frozen);
+    }
+
+    fn resume(&mut self) {
+        self.frozen = None;
+        self.analysis.cancel();
+        self.guess.cancel();
+    }
+
+    fn export_window_wav(&self, settings: &Settings, out: &mut Outbox) {
+        let Some(f) = &self.frozen else { return };
+        let path = export_path(settings, "window", "wav");
+        let rate = f.window.sample_rate_hz.round() as u32;
+        match write_wav(&path, &f.window.samples, rate, SampleFormat::Float32) {
+            Ok(()) => out.say(format!("Saved the window to {}", path.display())),
+            Err(e) => out.warn(e.to_string()),
+        }
+    }
+
+    fn export_bits(&self, settings: &Settings, out: &mut Outbox) {
+        let Some(f) = &self.frozen else { return };
+        if f.analysis.is_none() {
+            out.warn("The frozen window's frames are still being found: export its bits in a moment.");
+            return;
+        }
+        let path = export_path(settings, "bits", "txt");
+        match crate::files::write_atomically(&path, f.bits_text().as_bytes()) {
+            Ok(()) => out.say(format!("Saved the bits to {}", path.display())),
+            Err(e) => out.warn(format!("{e:#}")),
+        }
+    }
+}
+
+impl View for LiveView {
+    /// The jobs' results, when they are for the window frozen now.
+    fn logic(&mut self, cx: &mut Context<'_>) {
+        let Some(frozen) = &mut self.frozen else { return };
+        if let Some(analysis) = self.analysis.take(&self.freezes) {
+            frozen.analysis = Some(analysis);
+        }
+        if let Some(guess) = self.guess.take(&self.freezes) {
+            frozen.guessed_chip_rate_hz = Some(guess);
+            if guess.is_none() {
+                cx.out.warn("No chip rate stands out in this window.");
+            }
+        }
+        frozen.guessing = self.guess.is_running();
+    }
+
+    fn ui(&mut self, ui: &mut egui::Ui, cx: &mut Context<'_>) {
+        egui::CentralPanel::default().show(ui, |ui| match &self.frozen {
+            Some(frozen) => self.debugger.ui(ui, frozen, &mut self.scratch, cx.out),
+            None => live_ui(ui, cx, &mut self.scratch),
+        });
+    }
+
+    fn holds_still(&self) -> bool {
+        self.frozen.is_some()
+    }
+
+    fn action_states(&self, states: &mut ActionStates) {
+        let frozen = self.frozen.as_ref();
+        if frozen.is_some() {
+            states.set_text(LiveAction::FreezeOrResume, "Resume");
+        }
+        states.enable_if(LiveAction::GuessChipRate, frozen.is_some());
+        states.enable_if(LiveAction::ExportWindowWav, frozen.is_some());
+        states.enable_if(LiveAction::ExportBits, frozen.is_some_and(|f| f.analysis.is_some()));
+    }
+}
+
+/// The toolbar over the scrolling waveform.
+fn live_ui(ui: &mut egui::Ui, cx: &mut Context<'_>, scratch: &mut Vec<[f64; 2]>) {
+    let session = cx.session;
+    ui.horizontal_wrapped(|ui| {
+        let freeze = Action::Live(LiveAction::FreezeOrResume);
+        if ui.button("Freeze").on_hover_text(freeze.hover_text()).clicked() {
+            cx.out.ask(LiveCommand::Freeze);
+        }
+        let recording = session.is_recording();
+        let button = egui::Button::new(if recording { "Stop recording" } else { "Record" }).selected(recording);
+        if ui.add(button).on_hover_text(Action::Session(SessionAction::ToggleRecording).hover_text()).clicked() {
+            cx.out.ask(SessionCommand::ToggleRecording);
         }
         ui.separator();
         let (lo, hi) = WINDOW_RANGE_S;
         ui.add(
-            egui::Slider::new(&mut settings.window_s, lo..=hi)
+            egui::Slider::new(&mut cx.settings.window_s, lo..=hi)
                 .logarithmic(true)
                 .text("window")
                 .custom_formatter(|s, _| format_duration(s)),
         );
         ui.separator();
-        meter_ui(ui, meter, live.end_s());
+        meter_ui(ui, session.meter(), session.now_s());
         ui.separator();
-        match table.latest_chip_rate_hz() {
-            Some(hz) => ui.label(format!("chip rate {hz:.1} chips/s")),
-            None => ui.label(format!("chip rate {:.0} chips/s (nominal)", settings.chip_rate_hz)),
-        };
+        chip_rate_ui(ui, session.table(), cx.settings);
     });
+    scrolling_ui(ui, session.window(), cx.settings, scratch);
+}
+
+fn chip_rate_ui(ui: &mut egui::Ui, table: &BeaconTable, settings: &Settings) {
+    match table.latest_chip_rate_hz() {
+        Some(hz) => ui.label(format!("chip rate {hz:.1} chips/s")),
+        None => ui.label(format!("chip rate {:.0} chips/s (nominal)", settings.chip_rate_hz)),
+    };
+}
+
+/// The last `window_s` of the capture, following it.
+fn scrolling_ui(ui: &mut egui::Ui, live: &Window, settings: &Settings, scratch: &mut Vec<[f64; 2]>) {
     let (to, from) = (live.end_s(), live.end_s() - settings.window_s);
     let half_span = live.samples.iter().fold(1e-3f32, |m, &x| m.max(x.abs()));
     let options = PlotOptions {
@@ -63,7 +273,6 @@ pub fn ui(
         0.0,
     );
     waveform_ui(ui, "live", live, &frames, options, scratch);
-    command
 }
 
 fn meter_ui(ui: &mut egui::Ui, meter: &Meter, now_s: f64) {

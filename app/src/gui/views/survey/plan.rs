@@ -1,25 +1,25 @@
-//! The floor plan: the plan image in floor metres (zoom with the wheel or Ctrl+wheel, pan by dragging,
-//! double-click to fit), the fingerprints as dots, the beacons as diamonds, the spot being tagged, and a
-//! beacon's strength as a heatmap with the sparse places greyed. A click does what the mode says: select
-//! the nearest fingerprint, set the spot to tag, end a walk, place a beacon, pick a calibration point, set
-//! the origin, or move the selected fingerprint.
+//! The floor plan of the survey view: the floor plot (plan image, fingerprints as dots, beacons as
+//! diamonds, the spot being tagged, a beacon's coverage as a heatmap with the sparse places greyed) and what
+//! a click on it does in the current mode: select the nearest fingerprint, set the spot to tag, end a walk,
+//! place a beacon, pick a calibration point, set the origin, or move the selected fingerprint. The heatmap
+//! is worked out by a job, for the survey's generation; the last one stays drawn until the next lands.
 
 use std::collections::HashMap;
 
-use egui_plot::{MarkerShape, Plot, PlotImage, PlotPoint, PlotPoints, Points, Text};
+use egui_plot::PlotPoint;
 use lumisurvey_core::frame::BeaconId;
-use lumisurvey_core::localize::DEFAULT_FLOOR_DBFS;
-use lumisurvey_core::survey::coverage::{Grid, strength_grid};
+use lumisurvey_core::survey::coverage::Grid;
 use lumisurvey_core::survey::{Edit, Fingerprint, Floor, PlanTransform};
 
-use crate::gui::Command;
-use crate::gui::theme::{Palette, heat};
-use crate::gui::views::survey::document::Document;
+use super::SurveyCommand;
+use super::coverage::{Ask, Coverage, coverage};
+use super::document::Document;
+use crate::gui::context::Context;
+use crate::gui::jobs::{Latest, Spawner};
+use crate::gui::theme::Palette;
+use crate::gui::widgets::floor_plot::{Extent, FloorPlot, Mark, Overlay, Plan, Shape, decode_plan, plan_extent_m};
+use crate::gui::widgets::heatmap::grid_extent_m;
 
-/// The largest plan drawn at full resolution, pixels a side; a larger one is drawn scaled down.
-const MAX_TEXTURE_SIDE: u32 = 4096;
-/// A plan of more pixels than this is refused rather than decoded.
-const MAX_PLAN_PIXELS: u64 = 200_000_000;
 /// A click selects a fingerprint within this many points of the pointer.
 const PICK_RADIUS_PT: f32 = 12.0;
 
@@ -76,13 +76,16 @@ impl Calibration {
     }
 }
 
-struct PlanImage {
-    texture: egui::TextureHandle,
-    size_px: (u32, u32),
-}
+/// What the heatmap was made for: the survey's generation, the floor, the beacon, the sparse distance
+/// (millimetres).
+type HeatKey = (u64, String, BeaconId, u32);
 
-struct HeatCache {
-    key: (u64, String, BeaconId, u32),
+/// A plan image uploaded, with its size in its own pixels; or why it could not be.
+type PlanImage = Result<(egui::TextureHandle, (u32, u32)), String>;
+
+/// A heatmap uploaded.
+struct HeatTexture {
+    key: HeatKey,
     texture: egui::TextureHandle,
     grid: Grid,
     range_dbfs: (f64, f64),
@@ -90,7 +93,7 @@ struct HeatCache {
 
 /// The plan view's state.
 #[derive(Default)]
-pub struct PlanPanel {
+pub struct PlanView {
     /// The floor shown, by ID.
     pub floor: String,
     pub mode: ClickMode,
@@ -100,38 +103,22 @@ pub struct PlanPanel {
     /// Cells farther than this from any fingerprint are greyed, metres.
     pub sparse_m: f64,
     pub calibration: Calibration,
-    plans: HashMap<String, Result<PlanImage, String>>,
-    heat: Option<HeatCache>,
+    /// Plan images by their path, uploaded, or why not.
+    plans: HashMap<String, PlanImage>,
+    heat: Option<HeatTexture>,
+    heat_job: Latest<HeatKey, Option<Coverage>>,
     /// The last frame's plot transform: where a floor point is on the screen (tests click through it).
     pub transform: Option<egui_plot::PlotTransform>,
     fit: bool,
 }
 
-impl std::fmt::Debug for PlanPanel {
+impl std::fmt::Debug for PlanView {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("PlanPanel").field("floor", &self.floor).field("mode", &self.mode).finish_non_exhaustive()
+        f.debug_struct("PlanView").field("floor", &self.floor).field("mode", &self.mode).finish_non_exhaustive()
     }
 }
 
-/// Decodes a plan image, refusing one too large to hold and scaling down one too large to draw.
-pub fn decode_plan(bytes: &[u8]) -> Result<(egui::ColorImage, (u32, u32)), String> {
-    let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
-        .with_guessed_format()
-        .map_err(|e| format!("not an image: {e}"))?;
-    let (w, h) = reader.into_dimensions().map_err(|e| format!("not a PNG or JPEG image: {e}"))?;
-    if u64::from(w) * u64::from(h) > MAX_PLAN_PIXELS {
-        return Err(format!("the plan is {w} x {h} pixels, more than this tool draws: scale it down first"));
-    }
-    let mut image = image::load_from_memory(bytes).map_err(|e| format!("cannot decode the plan: {e}"))?;
-    if w.max(h) > MAX_TEXTURE_SIDE {
-        image = image.thumbnail(MAX_TEXTURE_SIDE, MAX_TEXTURE_SIDE);
-    }
-    let rgba = image.to_rgba8();
-    let size = [rgba.width() as usize, rgba.height() as usize];
-    Ok((egui::ColorImage::from_rgba_unmultiplied(size, rgba.as_raw()), (w, h)))
-}
-
-impl PlanPanel {
+impl PlanView {
     pub fn new() -> Self {
         Self { sparse_m: 1.0, fit: true, ..Self::default() }
     }
@@ -151,14 +138,17 @@ impl PlanPanel {
         }
     }
 
-    /// Forgets what was drawn from the previous survey.
+    /// Forgets what was drawn from the previous survey, and shows the new one's first floor with its first
+    /// beacon's heatmap.
     pub fn reset(&mut self, doc: &Document) {
         self.plans.clear();
         self.heat = None;
+        self.heat_job.cancel();
         self.selected = None;
         self.mode = ClickMode::Select;
         self.calibration = Calibration::default();
         self.show_floor(doc.survey.floors.first().map_or("0", |f| f.id.as_str()));
+        self.heat_beacon = doc.survey.beacons.first().map(|b| b.id);
     }
 
     pub fn current_floor<'a>(&self, doc: &'a Document) -> Option<(usize, &'a Floor)> {
@@ -171,98 +161,66 @@ impl PlanPanel {
         self.plans.get(plan)?.as_ref().err().map(String::as_str)
     }
 
-    fn plan_image(&mut self, ctx: &egui::Context, doc: &Document, floor: &Floor) -> Option<&PlanImage> {
-        let plan = floor.plan.clone()?;
-        let entry = self.plans.entry(plan.clone()).or_insert_with(|| {
-            let bytes = doc.plan_bytes(&plan).map_err(|e| format!("{e:#}"))?;
-            let (image, size_px) = decode_plan(&bytes)?;
-            let texture = ctx.load_texture(format!("plan {plan}"), image, egui::TextureOptions::LINEAR);
-            Ok(PlanImage { texture, size_px })
-        });
-        entry.as_ref().ok()
-    }
-
-    /// The rectangle of floor metres the plan covers (`(min, max)`), or around the fingerprints.
-    fn extent_m(
-        &self,
-        floor: &Floor,
-        size_px: Option<(u32, u32)>,
-        fingerprints: &[&Fingerprint],
-    ) -> ((f64, f64), (f64, f64)) {
-        if let Some((w, h)) = size_px.or(floor.plan_size_px) {
-            let t = &floor.plan_from_floor;
-            let corners = [(0.0, 0.0), (f64::from(w), 0.0), (0.0, f64::from(h)), (f64::from(w), f64::from(h))]
-                .map(|(x, y)| t.floor_from_plan(x, y));
-            let fold = |f: fn(f64, f64) -> f64, pick: fn(&(f64, f64)) -> f64| {
-                corners.iter().map(pick).reduce(f).unwrap_or(0.0)
-            };
-            return (
-                (fold(f64::min, |c| c.0), fold(f64::min, |c| c.1)),
-                (fold(f64::max, |c| c.0), fold(f64::max, |c| c.1)),
-            );
-        }
-        let mut lo = (0.0f64, 0.0f64);
-        let mut hi = (1.0f64, 1.0f64);
-        for f in fingerprints {
-            lo = (lo.0.min(f.x_m - 1.0), lo.1.min(f.y_m - 1.0));
-            hi = (hi.0.max(f.x_m + 1.0), hi.1.max(f.y_m + 1.0));
-        }
-        (lo, hi)
-    }
-
-    fn heat_cache(
-        &mut self,
-        ctx: &egui::Context,
-        doc: &Document,
-        extent: ((f64, f64), (f64, f64)),
-        beacon: BeaconId,
-    ) -> Option<&HeatCache> {
-        let key = (doc.generation, self.floor.clone(), beacon, (self.sparse_m * 1000.0) as u32);
-        if self.heat.as_ref().is_some_and(|h| h.key == key) {
-            return self.heat.as_ref();
-        }
-        let on_floor: Vec<&Fingerprint> = doc.survey.fingerprints.iter().filter(|f| f.floor == self.floor).collect();
-        let values: Vec<f64> = on_floor.iter().filter_map(|f| f.amplitude_dbfs(beacon)).collect();
-        let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        if !lo.is_finite() {
-            self.heat = None;
-            return None;
-        }
-        let (min, max) = extent;
-        let cell_m = ((max.0 - min.0).max(max.1 - min.1) / 200.0).max(0.05);
-        let sparse_m = self.sparse_m.max(0.05);
-        let grid = strength_grid(on_floor.iter().copied(), beacon, extent, cell_m, 2.0 * sparse_m, DEFAULT_FLOOR_DBFS);
-        let mut pixels = vec![egui::Color32::TRANSPARENT; grid.columns * grid.rows];
-        for row in 0..grid.rows {
-            for column in 0..grid.columns {
-                let i = row * grid.columns + column;
-                // Image rows go down; grid rows go up the floor.
-                let at = (grid.rows - 1 - row) * grid.columns + column;
-                if grid.nearest_m[i] > sparse_m {
-                    pixels[at] = egui::Color32::from_rgba_unmultiplied(128, 128, 128, 150);
-                } else if let Some(v) = grid.strength_dbfs[i] {
-                    let t = ((v - lo) / (hi - lo).max(1e-6)) as f32;
-                    pixels[at] = heat(t).gamma_multiply(0.75);
-                }
-            }
-        }
-        let image = egui::ColorImage::new([grid.columns, grid.rows], pixels);
-        let texture = ctx.load_texture("heatmap", image, egui::TextureOptions::NEAREST);
-        self.heat = Some(HeatCache { key, texture, grid, range_dbfs: (lo, hi) });
-        self.heat.as_ref()
-    }
-
-    /// The strength range and sparse share of the heatmap last drawn, for the legend.
+    /// The strength range and sparse share of the heatmap drawn, for the legend.
     pub fn heat_legend(&self) -> Option<((f64, f64), f64)> {
         self.heat.as_ref().map(|h| (h.range_dbfs, h.grid.sparse_fraction(self.sparse_m)))
     }
 
-    pub fn ui(&mut self, ui: &mut egui::Ui, doc: &Document, tag_spot: Option<(f64, f64)>) -> Option<Command> {
+    /// A heatmap is being worked out.
+    pub fn heat_pending(&self) -> bool {
+        self.heat_job.is_running()
+    }
+
+    /// The floor's plan, decoded and uploaded the first time it is drawn.
+    fn plan_image(&mut self, ctx: &egui::Context, doc: &Document, floor: &Floor) -> Option<Plan> {
+        let plan = floor.plan.clone()?;
+        let entry = self.plans.entry(plan.clone()).or_insert_with(|| {
+            let bytes = doc.plan_bytes(&plan).map_err(|e| format!("{e:#}"))?;
+            let (image, size_px) = decode_plan(&bytes)?;
+            Ok((ctx.load_texture(format!("plan {plan}"), image, egui::TextureOptions::LINEAR), size_px))
+        });
+        let (texture, size_px) = entry.as_ref().ok()?;
+        Some(Plan { texture: texture.id(), size_px: *size_px, transform: floor.plan_from_floor })
+    }
+
+    /// The heatmap to draw: the one for now once its job is done, until then the last one of this floor and
+    /// beacon. Starts the job when what is asked changed.
+    fn heat_overlay(
+        &mut self,
+        ctx: &egui::Context,
+        doc: &Document,
+        extent_m: Extent,
+        jobs: &Spawner,
+    ) -> Option<Overlay> {
+        let Some(beacon) = self.heat_beacon else {
+            self.heat = None;
+            self.heat_job.cancel();
+            return None;
+        };
+        let key = (doc.generation, self.floor.clone(), beacon, (self.sparse_m * 1000.0) as u32);
+        let drawn = self.heat.as_ref().is_some_and(|h| h.key == key);
+        if !drawn && self.heat_job.wants(&key) {
+            let fingerprints = doc.survey.fingerprints.iter().filter(|f| f.floor == self.floor).cloned().collect();
+            let ask = Ask { fingerprints, beacon, extent_m, sparse_m: self.sparse_m };
+            self.heat_job.start(jobs, "heatmap", key.clone(), move |cancel| coverage(&ask, cancel));
+        }
+        if let Some(done) = self.heat_job.take(&key) {
+            self.heat = done.map(|c| HeatTexture {
+                key: key.clone(),
+                texture: ctx.load_texture("heatmap", c.image, egui::TextureOptions::NEAREST),
+                grid: c.grid,
+                range_dbfs: c.range_dbfs,
+            });
+        }
+        let heat = self.heat.as_ref().filter(|h| (&h.key.1, h.key.2) == (&key.1, key.2))?;
+        Some(Overlay { texture: heat.texture.id(), extent_m: grid_extent_m(&heat.grid) })
+    }
+
+    pub fn ui(&mut self, ui: &mut egui::Ui, doc: &Document, tag_spot: Option<(f64, f64)>, cx: &mut Context<'_>) {
         let palette = Palette::of(ui);
         let Some((floor_index, floor)) = self.current_floor(doc).map(|(i, f)| (i, f.clone())) else {
             ui.label("This survey has no floor yet: add one with a plan (Survey panel, Floors).");
-            return None;
+            return;
         };
         ui.horizontal(|ui| {
             ui.label(egui::RichText::new(self.mode.hint()).color(palette.dim));
@@ -270,76 +228,63 @@ impl PlanPanel {
                 self.mode = ClickMode::Select;
             }
         });
-        let plan = self.plan_image(ui.ctx(), doc, &floor).map(|p| (p.texture.id(), p.size_px));
+        let plan = self.plan_image(ui.ctx(), doc, &floor);
         let fps: Vec<&Fingerprint> = doc.survey.fingerprints.iter().filter(|f| f.floor == floor.id).collect();
-        let extent = self.extent_m(&floor, plan.map(|p| p.1), &fps);
-        let heat = self.heat_beacon.and_then(|b| self.heat_cache(ui.ctx(), doc, extent, b)).map(|h| {
-            let g = &h.grid;
-            let size = (g.columns as f64 * g.cell_m, g.rows as f64 * g.cell_m);
-            (h.texture.id(), (g.min_m.0 + size.0 / 2.0, g.min_m.1 + size.1 / 2.0), size)
-        });
-        let mut plot =
-            Plot::new("plan").data_aspect(1.0).x_axis_label("x, m").y_axis_label("y, m").allow_double_click_reset(true);
-        if std::mem::take(&mut self.fit) {
-            plot = plot.reset().include_x(extent.0.0).include_x(extent.1.0).include_y(extent.0.1).include_y(extent.1.1);
-        }
-        let selected = self.selected;
-        let calibration = self.calibration.clone();
-        let response = plot.show(ui, |plot_ui| {
-            if let Some((texture, (w, h))) = plan {
-                let t = &floor.plan_from_floor;
-                let centre = t.floor_from_plan(f64::from(w) / 2.0, f64::from(h) / 2.0);
-                let scale = t.scale_px_per_m.max(1e-9);
-                let size = egui::vec2((f64::from(w) / scale) as f32, (f64::from(h) / scale) as f32);
-                plot_ui.image(PlotImage::new("plan", texture, PlotPoint::new(centre.0, centre.1), size));
-            }
-            if let Some((texture, centre, size)) = heat {
-                let size = egui::vec2(size.0 as f32, size.1 as f32);
-                plot_ui.image(PlotImage::new("heatmap", texture, PlotPoint::new(centre.0, centre.1), size));
-            }
-            let dots: Vec<[f64; 2]> = fps.iter().map(|f| [f.x_m, f.y_m]).collect();
-            plot_ui.points(Points::new("fingerprints", PlotPoints::from(dots)).radius(2.5).color(palette.fingerprint));
-            if let Some(f) = selected.and_then(|i| doc.survey.fingerprints.get(i)) {
-                let at = vec![[f.x_m, f.y_m]];
-                plot_ui.points(
-                    Points::new("selected", PlotPoints::from(at)).radius(6.0).filled(false).color(palette.selected),
-                );
-            }
-            for b in doc.survey.beacons.iter().filter(|b| b.floor.as_deref().is_none_or(|f| f == floor.id)) {
-                let Some((x, y, _)) = b.position_m else { continue };
-                let marker = Points::new(b.id.to_string(), PlotPoints::from(vec![[x, y]]))
-                    .shape(MarkerShape::Diamond)
-                    .radius(6.0)
-                    .color(palette.beacon);
-                plot_ui.points(marker);
-                let label = if b.label.is_empty() { b.id.to_string() } else { b.label.clone() };
-                plot_ui.text(Text::new(b.id.to_string(), PlotPoint::new(x, y + 0.35), label).color(palette.beacon));
-            }
-            if let Some((x, y)) = tag_spot {
-                let spot = Points::new("spot", PlotPoints::from(vec![[x, y]])).shape(MarkerShape::Plus).radius(9.0);
-                plot_ui.points(spot.color(palette.tag_spot));
-            }
-            let t = &floor.plan_from_floor;
-            for (name, p) in [("A", calibration.a_px), ("B", calibration.b_px)] {
-                if let Some(p) = p {
-                    let (x, y) = t.floor_from_plan(p.0, p.1);
-                    let mark = Points::new(name, PlotPoints::from(vec![[x, y]])).shape(MarkerShape::Cross).radius(7.0);
-                    plot_ui.points(mark.color(palette.cursor_a));
-                    plot_ui.text(Text::new(name, PlotPoint::new(x, y + 0.3), name).color(palette.cursor_a));
-                }
-            }
-        });
+        let extent = extent_m(&floor, plan.map(|p| p.size_px), &fps);
+        let overlay = self.heat_overlay(ui.ctx(), doc, extent, cx.jobs);
+        let plot = FloorPlot {
+            plan,
+            overlay,
+            dots: fps.iter().map(|f| [f.x_m, f.y_m]).collect(),
+            dot_colour: palette.fingerprint,
+            marks: self.marks(doc, &floor, tag_spot, palette),
+            fit_m: std::mem::take(&mut self.fit).then_some(extent),
+        };
+        let response = plot.ui(ui, "plan");
         self.transform = Some(response.transform);
         if !response.response.clicked() {
-            return None;
+            return;
         }
-        let pos = response.response.interact_pointer_pos()?;
+        let Some(pos) = response.response.interact_pointer_pos() else { return };
         let at = response.transform.value_from_position(pos);
-        let (x, y) = (at.x, at.y);
-        self.click(doc, floor_index, &floor, (x, y), |f: &Fingerprint| {
-            let p = response.transform.position_from_point(&PlotPoint::new(f.x_m, f.y_m));
-            p.distance(pos)
-        })
+        let command = self.click(doc, floor_index, &floor, (at.x, at.y), |f: &Fingerprint| {
+            response.transform.position_from_point(&PlotPoint::new(f.x_m, f.y_m)).distance(pos)
+        });
+        if let Some(command) = command {
+            cx.out.ask(command);
+        }
+    }
+
+    /// The selected fingerprint, the floor's beacons, the spot, the calibration's points.
+    fn marks(&self, doc: &Document, floor: &Floor, tag_spot: Option<(f64, f64)>, palette: Palette) -> Vec<Mark> {
+        let mark = |name: &str, at_m, shape, radius, colour| Mark {
+            name: name.into(),
+            at_m,
+            shape,
+            radius,
+            colour,
+            label: None,
+        };
+        let mut marks = Vec::new();
+        if let Some(f) = self.selected.and_then(|i| doc.survey.fingerprints.get(i)) {
+            marks.push(mark("selected", (f.x_m, f.y_m), Shape::Ring, 6.0, palette.selected));
+        }
+        for b in doc.survey.beacons.iter().filter(|b| b.floor.as_deref().is_none_or(|f| f == floor.id)) {
+            let Some((x, y, _)) = b.position_m else { continue };
+            let label = if b.label.is_empty() { b.id.to_string() } else { b.label.clone() };
+            let diamond = mark(&b.id.to_string(), (x, y), Shape::Diamond, 6.0, palette.beacon);
+            marks.push(Mark { label: Some((label, 0.35)), ..diamond });
+        }
+        if let Some(spot) = tag_spot {
+            marks.push(mark("spot", spot, Shape::Plus, 9.0, palette.tag_spot));
+        }
+        let t = &floor.plan_from_floor;
+        for (name, p) in [("A", self.calibration.a_px), ("B", self.calibration.b_px)] {
+            let Some(p) = p else { continue };
+            let cross = mark(name, t.floor_from_plan(p.0, p.1), Shape::Cross, 7.0, palette.cursor_a);
+            marks.push(Mark { label: Some((name.to_owned(), 0.3)), ..cross });
+        }
+        marks
     }
 
     /// What a click at floor point `at_m` does in the current mode.
@@ -350,7 +295,7 @@ impl PlanPanel {
         floor: &Floor,
         at_m: (f64, f64),
         screen_distance: impl Fn(&Fingerprint) -> f32,
-    ) -> Option<Command> {
+    ) -> Option<SurveyCommand> {
         let (x, y) = at_m;
         match self.mode {
             ClickMode::Select => {
@@ -367,11 +312,11 @@ impl PlanPanel {
             }
             ClickMode::Tag => {
                 self.mode = ClickMode::Select;
-                Some(Command::SetTagSpot(x, y))
+                Some(SurveyCommand::SetTagSpot(x, y))
             }
             ClickMode::WalkEnd => {
                 self.mode = ClickMode::Select;
-                Some(Command::EndWalk(x, y))
+                Some(SurveyCommand::EndWalk(x, y))
             }
             ClickMode::PlaceBeacon(i) => {
                 self.mode = ClickMode::Select;
@@ -379,7 +324,7 @@ impl PlanPanel {
                 let z = beacon.position_m.map_or(floor.height_m + 3.0, |p| p.2);
                 beacon.position_m = Some((x, y, z));
                 beacon.floor = Some(floor.id.clone());
-                Some(Command::Edit(Edit::replace_beacon(&doc.survey, &format!("place {}", beacon.id), i, beacon)))
+                Some(SurveyCommand::Edit(Edit::replace_beacon(&doc.survey, &format!("place {}", beacon.id), i, beacon)))
             }
             ClickMode::Calibrate => {
                 let p = floor.plan_from_floor.plan_from_floor(x, y);
@@ -397,14 +342,28 @@ impl PlanPanel {
                 let mut f = floor.clone();
                 f.plan_from_floor.origin_px = floor.plan_from_floor.plan_from_floor(x, y);
                 self.fit = true;
-                Some(Command::Edit(Edit::replace_floor(&doc.survey, "set the origin", floor_index, f)))
+                Some(SurveyCommand::Edit(Edit::replace_floor(&doc.survey, "set the origin", floor_index, f)))
             }
             ClickMode::MoveSelected => {
                 self.mode = ClickMode::Select;
                 let i = self.selected?;
                 let f = Fingerprint { x_m: x, y_m: y, ..doc.survey.fingerprints.get(i)?.clone() };
-                Some(Command::Edit(Edit::replace_fingerprint(&doc.survey, "move a fingerprint", i, f)))
+                Some(SurveyCommand::Edit(Edit::replace_fingerprint(&doc.survey, "move a fingerprint", i, f)))
             }
         }
     }
+}
+
+/// The rectangle of floor metres the plan covers, or around the fingerprints when there is no plan.
+fn extent_m(floor: &Floor, size_px: Option<(u32, u32)>, fingerprints: &[&Fingerprint]) -> Extent {
+    if let Some(size_px) = size_px.or(floor.plan_size_px) {
+        return plan_extent_m(&floor.plan_from_floor, size_px);
+    }
+    let mut lo = (0.0f64, 0.0f64);
+    let mut hi = (1.0f64, 1.0f64);
+    for f in fingerprints {
+        lo = (lo.0.min(f.x_m - 1.0), lo.1.min(f.y_m - 1.0));
+        hi = (hi.0.max(f.x_m + 1.0), hi.1.max(f.y_m + 1.0));
+    }
+    (lo, hi)
 }

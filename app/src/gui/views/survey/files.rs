@@ -1,0 +1,187 @@
+//! The survey's files: new, open, save, save as, a floor's plan added, a journal recovered, and the
+//! unsaved-changes prompt's answer. Unsaved work is dropped only once it is replaced or the user says so.
+
+use std::path::{Path, PathBuf};
+
+use lumisurvey_core::survey::{Change, Edit, Floor, PlanTransform, Survey};
+
+use super::document::{self, Document};
+use super::{SurveyCommand, SurveyView, Then, UnsavedAnswer};
+use crate::gui::command::AppCommand;
+use crate::gui::context::Context;
+use crate::gui::dialog::FileDialog;
+use crate::gui::settings::Settings;
+use crate::gui::views::ViewId;
+use crate::gui::widgets::floor_plot::decode_plan;
+
+impl SurveyView {
+    /// Shows `doc` in place of the survey open now (whose journal the caller has dealt with).
+    pub fn replace_document(&mut self, doc: Document, settings: &mut Settings) {
+        self.doc = doc;
+        self.plan.reset(&self.doc);
+        self.tagging = None;
+        self.tag_spot = None;
+        if let Some(path) = self.doc.path.clone() {
+            settings.remember_survey(&path);
+        } else {
+            settings.survey_path = None;
+        }
+    }
+
+    /// Shows `survey` as a new one with no file.
+    pub fn open_unsaved(&mut self, survey: Survey, settings: &mut Settings) {
+        let doc = Document::new(survey, None, self.data_dir.clone());
+        self.replace_document(doc, settings);
+    }
+
+    /// Runs `then` now, or asks first if unsaved work would be lost.
+    pub(super) fn unless_unsaved(&mut self, then: Then, cx: &mut Context<'_>) {
+        if self.doc.dirty && then != Then::Quit {
+            self.unsaved_prompt = Some(then);
+        } else {
+            self.run(then, cx);
+        }
+    }
+
+    /// Does what the prompt was asked before.
+    pub(super) fn run(&mut self, then: Then, cx: &mut Context<'_>) {
+        match then {
+            Then::Quit => {
+                // Saved, or the user chose not to: nothing to recover next time.
+                self.doc.discard_journal();
+                self.allow_close = true;
+                cx.out.ask(AppCommand::Close);
+            }
+            Then::New => {
+                self.doc.discard_journal();
+                let doc = Document::new(Survey::new("new survey"), None, self.data_dir.clone());
+                self.replace_document(doc, cx.settings);
+            }
+            Then::Open(path) => match Document::open(&path, self.data_dir.clone()) {
+                Ok(doc) => {
+                    self.doc.discard_journal();
+                    self.recovery = document::pending_recovery(Some(&path), &self.data_dir);
+                    self.replace_document(doc, cx.settings);
+                }
+                Err(e) => cx.out.warn(format!("{e:#}")),
+            },
+            Then::ChooseOpen => {
+                // The prompt comes once a file is chosen (Open), not before the dialog.
+                let start = self.doc.path.clone().or_else(|| cx.settings.recent_surveys.first().cloned());
+                // A prompt's pending action belongs to its own "Save as" dialog only.
+                self.after_save = None;
+                let dialog = FileDialog::open_file("Open a survey", start, "ron", |p| SurveyCommand::Open(p).into());
+                cx.out.choose(dialog);
+            }
+        }
+    }
+
+    pub(super) fn save(&mut self, cx: &mut Context<'_>) {
+        match self.doc.path.clone() {
+            Some(path) => self.save_as(path, cx),
+            None => self.choose_save_as(cx),
+        }
+    }
+
+    pub(super) fn choose_save_as(&mut self, cx: &mut Context<'_>) {
+        let start = self.doc.path.clone().or_else(|| cx.settings.export_dir.clone());
+        let chosen = |p| SurveyCommand::SaveAs(p).into();
+        let dialog = FileDialog::save_file("Save the survey as", start, "ron", "survey.ron", chosen);
+        cx.out.choose(dialog.on_cancel(SurveyCommand::SaveAsCancelled));
+    }
+
+    pub(super) fn save_as(&mut self, path: PathBuf, cx: &mut Context<'_>) {
+        let path = if path.extension().is_none() { path.with_extension("ron") } else { path };
+        match self.doc.save(&path) {
+            Ok(()) => {
+                cx.settings.remember_survey(&path);
+                cx.out.say(format!("Saved {} fingerprints to {}", self.doc.survey.fingerprints.len(), path.display()));
+                if let Some(then) = self.after_save.take() {
+                    self.run(then, cx);
+                }
+            }
+            Err(e) => {
+                self.after_save = None;
+                cx.out.warn(format!("{e:#}"));
+            }
+        }
+    }
+
+    pub(super) fn answer_unsaved(&mut self, answer: UnsavedAnswer, cx: &mut Context<'_>) {
+        let Some(then) = self.unsaved_prompt.take() else { return };
+        match answer {
+            UnsavedAnswer::Cancel => {}
+            UnsavedAnswer::Discard => self.run(then, cx),
+            UnsavedAnswer::Save => {
+                self.after_save = Some(then);
+                self.save(cx);
+            }
+        }
+    }
+
+    pub(super) fn choose_floor_plan(&mut self, cx: &mut Context<'_>) {
+        let start = self.doc.path.clone().or_else(|| cx.settings.export_dir.clone());
+        self.after_save = None;
+        let chosen = |p| SurveyCommand::AddFloor(p).into();
+        cx.out.choose(FileDialog::open_file("A floor plan (PNG or JPEG)", start, "png,jpg,jpeg", chosen));
+    }
+
+    /// A new floor with the plan at `path`, 50 px a metre until calibrated, shown at once.
+    pub(super) fn add_floor(&mut self, path: &Path, cx: &mut Context<'_>) {
+        let size = std::fs::read(path)
+            .map_err(|e| format!("cannot read {} ({e})", path.display()))
+            .and_then(|bytes| decode_plan(&bytes).map(|(_, size)| size));
+        let (w, h) = match size {
+            Ok(size) => size,
+            Err(e) => {
+                cx.out.warn(e);
+                return;
+            }
+        };
+        let plan = match &self.doc.path {
+            Some(survey) => document::relative_to(path, survey.parent().unwrap_or(Path::new("."))),
+            None => std::path::absolute(path).unwrap_or_else(|_| path.to_owned()).display().to_string(),
+        };
+        let n = self.doc.survey.floors.len();
+        let id = (0..).map(|i: usize| i.to_string()).find(|id| self.doc.survey.floor(id).is_none()).unwrap_or_default();
+        let name = path.file_stem().map_or_else(|| format!("floor {id}"), |s| s.to_string_lossy().into_owned());
+        // Until calibrated: 50 px a metre, the origin at the plan's bottom-left corner.
+        let transform = PlanTransform { origin_px: (0.0, f64::from(h)), scale_px_per_m: 50.0, rotation_deg: 0.0 };
+        let floor = Floor {
+            id: id.clone(),
+            name,
+            height_m: 0.0,
+            plan: Some(plan),
+            plan_from_floor: transform,
+            plan_size_px: Some((w, h)),
+        };
+        let change = Change::Floor { index: n, before: None, after: Some(floor) };
+        self.edit(Edit::new("add a floor", vec![change]), cx.out);
+        self.plan.show_floor(&id);
+        cx.settings.view = ViewId::Survey;
+    }
+
+    pub(super) fn answer_recovery(&mut self, recover: bool, cx: &mut Context<'_>) {
+        let Some((journal, recovered)) = self.recovery.take() else { return };
+        match (recover, recovered) {
+            (true, Ok(r)) => match Document::recover(&r, self.doc.path.as_deref(), self.data_dir.clone()) {
+                Ok((doc, applied)) => {
+                    let lost = r.edits.len() - applied;
+                    if lost == 0 {
+                        cx.out.say(format!("Recovered {applied} unsaved edits: save to keep them."));
+                    } else {
+                        cx.out.warn(format!(
+                            "Recovered {applied} edits; {lost} no longer fit the survey file and were left out."
+                        ));
+                    }
+                    self.replace_document(doc, cx.settings);
+                }
+                Err(e) => cx.out.warn(format!("{e:#}")),
+            },
+            (false, Ok(_)) => {
+                let _ = std::fs::remove_file(&journal);
+            }
+            (_, Err(_)) => {}
+        }
+    }
+}
