@@ -273,6 +273,8 @@ fn modifier_count(m: Modifiers) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::gui::views::live::LiveCommand;
+    use crate::gui::views::survey::SurveyCommand;
 
     #[test]
     fn every_key_is_unique_where_it_works() {
@@ -314,12 +316,79 @@ mod tests {
     }
 
     #[test]
-    fn plain_keys_of_a_view_work_only_there_and_not_while_typing() {
+    fn a_views_plain_keys_are_its_own_and_the_rest_work_everywhere() {
         let space = Action::Live(LiveAction::FreezeOrResume);
         assert_eq!(space.scope(&plain(Key::Space)), Scope::View(ViewId::Live));
         let save = Action::Survey(SurveyAction::SaveSurvey);
         assert_eq!(save.scope(&ctrl(Key::S)), Scope::Everywhere);
         let f5 = Action::Session(SessionAction::Restart);
         assert_eq!(f5.scope(&plain(Key::F5)), Scope::Everywhere);
+    }
+
+    /// A frame's worth of keys: what the window would make of them.
+    struct Keys {
+        shown: ViewId,
+        typing: bool,
+        states: ActionStates,
+        commands: Vec<Command>,
+        text: String,
+        /// Escape was still there after the actions took theirs.
+        escape_left: bool,
+    }
+
+    fn keys_frame(ui: &mut egui::Ui, k: &mut Keys) {
+        let label = ui.label("Notes");
+        let field = ui.text_edit_singleline(&mut k.text).labelled_by(label.id);
+        if k.typing {
+            field.request_focus();
+        }
+        k.commands.extend(commands_from_keys(ui.ctx(), k.shown, &k.states));
+        k.escape_left |= ui.input(|i| i.key_pressed(Key::Escape));
+    }
+
+    /// What `key` pressed with `modifiers` gives while `shown` shows (a text field focused, if `typing`):
+    /// the commands, and whether the key was left for the widgets.
+    fn press(
+        key: Key,
+        modifiers: Modifiers,
+        shown: ViewId,
+        typing: bool,
+        states: ActionStates,
+    ) -> (Vec<Command>, bool) {
+        let keys = Keys { shown, typing, states, commands: Vec::new(), text: String::new(), escape_left: false };
+        let mut h = egui_kittest::Harness::new_ui_state(keys_frame, keys);
+        h.run_steps(1);
+        h.key_press_modifiers(modifiers, key);
+        h.run_steps(1);
+        (std::mem::take(&mut h.state_mut().commands), h.state().escape_left)
+    }
+
+    fn pressed(key: Key, modifiers: Modifiers, shown: ViewId, typing: bool) -> Vec<Command> {
+        press(key, modifiers, shown, typing, ActionStates::default()).0
+    }
+
+    #[test]
+    fn keys_give_their_commands_the_most_specific_first() {
+        let shift = Modifiers::COMMAND | Modifiers::SHIFT;
+        assert_eq!(pressed(Key::Z, shift, ViewId::Live, false), [Command::Survey(SurveyCommand::Redo)]);
+        assert_eq!(pressed(Key::Z, Modifiers::COMMAND, ViewId::Live, false), [Command::Survey(SurveyCommand::Undo)]);
+        assert_eq!(pressed(Key::O, shift, ViewId::Survey, false), [Command::Survey(SurveyCommand::ChooseOpen)]);
+        let f3 = [Command::App(AppCommand::ShowView(ViewId::Survey))];
+        assert_eq!(pressed(Key::F3, Modifiers::NONE, ViewId::Live, true), f3);
+        let space = [Command::Live(LiveCommand::FreezeOrResume)];
+        assert_eq!(pressed(Key::Space, Modifiers::NONE, ViewId::Live, false), space);
+        assert!(pressed(Key::Space, Modifiers::NONE, ViewId::Survey, false).is_empty(), "a live key, not the survey's");
+        assert!(pressed(Key::Space, Modifiers::NONE, ViewId::Live, true).is_empty(), "a space typed into a field");
+    }
+
+    #[test]
+    fn a_disabled_action_leaves_its_key_alone() {
+        let mut states = ActionStates::default();
+        states.enable_if(SurveyAction::DiscardTag, false);
+        let (commands, left) = press(Key::Escape, Modifiers::NONE, ViewId::Survey, false, states);
+        assert!(commands.is_empty() && left, "Esc is still there for a popup to close on");
+        let (commands, left) = press(Key::Escape, Modifiers::NONE, ViewId::Survey, false, ActionStates::default());
+        assert_eq!(commands, [Command::Survey(SurveyCommand::DiscardTag)]);
+        assert!(!left, "taken by Discard");
     }
 }

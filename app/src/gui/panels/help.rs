@@ -23,3 +23,28 @@ pub fn ui(ctx: &egui::Context, open: &mut bool) {
         });
     });
 }
+
+#[cfg(test)]
+mod tests {
+    use egui_kittest::Harness;
+    use egui_kittest::kittest::Queryable;
+
+    use super::*;
+
+    #[test]
+    fn the_help_window_lists_every_key_of_the_table() {
+        let keyed: Vec<Action> = Action::all().filter(|a| !a.spec().keys.is_empty()).collect();
+        let rows = rows();
+        assert_eq!(rows.len(), keyed.len());
+        for (row, action) in rows.iter().zip(&keyed) {
+            assert_eq!(row, &(action.keys_text().unwrap_or_default(), action.spec().help), "{action:?}");
+        }
+        let mut h = Harness::new_ui_state(|ui, open: &mut bool| super::ui(ui.ctx(), open), true);
+        h.run_steps(2);
+        for (keys, what) in rows.iter().map(|(k, w)| (k.as_str(), *w)).chain(MOUSE.iter().copied()) {
+            assert!(h.query_all_by_label(keys).next().is_some(), "{keys} is not listed");
+            assert!(h.query_all_by_label(what).next().is_some(), "{what} is not listed");
+        }
+        h.get_by_label("Ctrl+Shift+Z / Ctrl+Y");
+    }
+}

@@ -4,6 +4,8 @@
 
 pub mod debugger;
 pub mod frozen;
+#[cfg(test)]
+mod tests;
 
 use egui::Key;
 use lumisurvey_core::audio::wav::{SampleFormat, write_wav};

@@ -9,6 +9,8 @@ pub mod panel;
 pub mod plan;
 mod prompts;
 pub mod tagging;
+#[cfg(test)]
+mod tests;
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
