@@ -305,66 +305,22 @@ impl Capture {
         let dropped = Arc::new(AtomicU64::new(0));
         let stop = Arc::new(AtomicBool::new(false));
         let (events_tx, events) = sync_channel(EVENT_QUEUE);
-        let mut simulation = None;
-        let mut clock = None;
-        let (producer, name, sample_rate_hz, channels) = match &config.source {
+        let feed = Feed { ring: ring_in, stop: Arc::clone(&stop), dropped: Arc::clone(&dropped) };
+        let Opened { producer, name, sample_rate_hz, channels, simulation, clock } = match &config.source {
             Source::Device { name, sample_rate_hz } => {
                 let (stream, name, rate, channels) = open_device(
                     name.as_deref(),
                     *sample_rate_hz,
                     config.channel,
-                    (ring_in, Arc::clone(&dropped)),
+                    (feed.ring, feed.dropped),
                     events_tx.clone(),
                     waker.clone(),
                 )?;
-                (Producer::Device(Some(stream)), name, rate, channels)
+                let producer = Producer::Device(Some(stream));
+                Opened { producer, name, sample_rate_hz: rate, channels, simulation: None, clock: None }
             }
-            Source::Simulated(capture) => {
-                if config.channel != 0 {
-                    bail!("the simulated beacon has one channel, 0; channel {} asked for", config.channel);
-                }
-                let rate = capture.sample_rate_hz.round() as u32;
-                let renderer = capture.renderer();
-                let (stop, dropped) = (Arc::clone(&stop), Arc::clone(&dropped));
-                let (settings_tx, settings) = sync_channel(4);
-                simulation = Some(settings_tx);
-                let started = Instant::now();
-                clock = Some((started, f64::from(rate)));
-                let thread = std::thread::Builder::new()
-                    .name("simulator".into())
-                    .spawn(move || {
-                        let mut renderer = renderer;
-                        let mut render = |out: &mut [f32]| {
-                            if let Some(new) = settings.try_iter().last() {
-                                update_renderer(&mut renderer, new);
-                            }
-                            renderer.fill(out);
-                            out.len()
-                        };
-                        play_in_real_time(&mut render, f64::from(rate), started, ring_in, &stop, &dropped);
-                    })
-                    .context("starting the simulator thread")?;
-                (Producer::Thread(Some(thread)), "the simulated beacon".to_owned(), rate, 1)
-            }
-            Source::Wav(wav) => {
-                if config.channel != 0 {
-                    bail!("a WAV source plays the channel it was loaded with; channel {} asked for", config.channel);
-                }
-                let (rate, samples, player) = (wav.sample_rate_hz, Arc::clone(&wav.samples), Arc::clone(&wav.player));
-                let (stop, dropped) = (Arc::clone(&stop), Arc::clone(&dropped));
-                let thread = std::thread::Builder::new()
-                    .name("wav player".into())
-                    .spawn(move || {
-                        let mut render = |out: &mut [f32]| replay(&samples, &player, out);
-                        play_in_real_time(&mut render, f64::from(rate), Instant::now(), ring_in, &stop, &dropped);
-                    })
-                    .context("starting the WAV player thread")?;
-                let name = wav
-                    .path
-                    .file_name()
-                    .map_or_else(|| wav.path.display().to_string(), |n| n.to_string_lossy().into_owned());
-                (Producer::Thread(Some(thread)), name, rate, 1)
-            }
+            Source::Simulated(capture) => start_simulator(capture, config.channel, feed)?,
+            Source::Wav(wav) => start_wav_player(wav, config.channel, feed)?,
         };
         let decoder_config = DecoderConfig { sample_rate_hz: f64::from(sample_rate_hz), ..config.decoder }
             .check()
@@ -461,6 +417,84 @@ impl Capture {
     pub fn dropped_samples(&self) -> u64 {
         self.dropped.load(Ordering::Relaxed)
     }
+}
+
+/// Where a producer thread puts its samples, and the flags it shares with the capture.
+struct Feed {
+    ring: rtrb::Producer<f32>,
+    stop: Arc<AtomicBool>,
+    dropped: Arc<AtomicU64>,
+}
+
+/// A source opened: what produces its samples, what to call it, its rate and channels, and for the
+/// simulator the channel of its new settings and its clock.
+struct Opened {
+    producer: Producer,
+    name: String,
+    sample_rate_hz: u32,
+    channels: u16,
+    simulation: Option<SyncSender<sim::Capture>>,
+    clock: Option<(Instant, f64)>,
+}
+
+/// The simulator played in real time by a thread of its own, taking new settings as they come.
+fn start_simulator(capture: &sim::Capture, channel: usize, feed: Feed) -> anyhow::Result<Opened> {
+    if channel != 0 {
+        bail!("the simulated beacon has one channel, 0; channel {channel} asked for");
+    }
+    let rate = capture.sample_rate_hz.round() as u32;
+    let renderer = capture.renderer();
+    let Feed { ring, stop, dropped } = feed;
+    let (settings_tx, settings) = sync_channel(4);
+    let started = Instant::now();
+    let thread = std::thread::Builder::new()
+        .name("simulator".into())
+        .spawn(move || {
+            let mut renderer = renderer;
+            let mut render = |out: &mut [f32]| {
+                if let Some(new) = settings.try_iter().last() {
+                    update_renderer(&mut renderer, new);
+                }
+                renderer.fill(out);
+                out.len()
+            };
+            play_in_real_time(&mut render, f64::from(rate), started, ring, &stop, &dropped);
+        })
+        .context("starting the simulator thread")?;
+    Ok(Opened {
+        producer: Producer::Thread(Some(thread)),
+        name: "the simulated beacon".to_owned(),
+        sample_rate_hz: rate,
+        channels: 1,
+        simulation: Some(settings_tx),
+        clock: Some((started, f64::from(rate))),
+    })
+}
+
+/// A WAV file played in real time by a thread of its own, steered through its `Player`.
+fn start_wav_player(wav: &WavSource, channel: usize, feed: Feed) -> anyhow::Result<Opened> {
+    if channel != 0 {
+        bail!("a WAV source plays the channel it was loaded with; channel {channel} asked for");
+    }
+    let (rate, samples, player) = (wav.sample_rate_hz, Arc::clone(&wav.samples), Arc::clone(&wav.player));
+    let Feed { ring, stop, dropped } = feed;
+    let thread = std::thread::Builder::new()
+        .name("wav player".into())
+        .spawn(move || {
+            let mut render = |out: &mut [f32]| replay(&samples, &player, out);
+            play_in_real_time(&mut render, f64::from(rate), Instant::now(), ring, &stop, &dropped);
+        })
+        .context("starting the WAV player thread")?;
+    let name =
+        wav.path.file_name().map_or_else(|| wav.path.display().to_string(), |n| n.to_string_lossy().into_owned());
+    Ok(Opened {
+        producer: Producer::Thread(Some(thread)),
+        name,
+        sample_rate_hz: rate,
+        channels: 1,
+        simulation: None,
+        clock: None,
+    })
 }
 
 impl Drop for Capture {
