@@ -3,7 +3,7 @@
 //! menus, the key handling and the Help window are all made from this table, so they cannot disagree.
 //!
 //! The actions nest by owner as the commands do: the window's here, the session's and each view's beside
-//! their commands, each with its `ALL` and an exhaustive `spec`. [`Action::ALL`] is the whole table.
+//! their commands, each with its `ALL` and an exhaustive `spec`. [`Action::all`] is the whole table.
 //!
 //! Keys: a shortcut with Ctrl (Cmd on a Mac) works in every view, and so do the window's and the session's
 //! plain keys (F2, F5); a view's plain keys work only while that view shows and no text field has the
@@ -96,8 +96,10 @@ pub const fn plain(key: Key) -> KeyboardShortcut {
 }
 
 impl WindowAction {
-    pub const ALL: [Self; 4] =
-        [Self::ShowView(ViewId::Live), Self::ShowView(ViewId::Survey), Self::ShowHelp, Self::Quit];
+    /// A view shown by each key of [`ViewId::ALL`], then Help and Quit.
+    pub fn all() -> impl Iterator<Item = Self> {
+        ViewId::ALL.into_iter().map(Self::ShowView).chain([Self::ShowHelp, Self::Quit])
+    }
 
     pub fn spec(self) -> Spec {
         match self {
@@ -116,7 +118,7 @@ impl WindowAction {
 impl Action {
     /// The whole table: the window's actions, the session's, then each view's.
     pub fn all() -> impl Iterator<Item = Self> {
-        let window = WindowAction::ALL.into_iter().map(Self::Window);
+        let window = WindowAction::all().map(Self::Window);
         let session = SessionAction::ALL.iter().copied().map(Self::Session);
         let live = LiveAction::ALL.iter().copied().map(Self::Live);
         let survey = SurveyAction::ALL.iter().copied().map(Self::Survey);

@@ -63,8 +63,4 @@ impl Outbox {
     pub fn take(&mut self) -> (Vec<Command>, Option<Notice>, Vec<FileDialog>) {
         (std::mem::take(&mut self.commands), self.notice.take(), std::mem::take(&mut self.dialogs))
     }
-
-    pub fn is_empty(&self) -> bool {
-        self.commands.is_empty() && self.notice.is_none() && self.dialogs.is_empty()
-    }
 }

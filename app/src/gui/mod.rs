@@ -35,10 +35,10 @@ pub use session::{Session, SessionCommand, Status};
 pub use settings::{Settings, SimSettings, SourceKind};
 pub use theme::Theme;
 pub use views::ViewId;
+pub use views::live::LiveCommand;
 use views::live::LiveView;
-pub use views::live::{LiveCommand, frozen::Frozen};
 use views::survey::SurveyView;
-pub use views::survey::{SurveyCommand, Then, UnsavedAnswer, document};
+pub use views::survey::{SurveyCommand, document};
 use views::{View, Views};
 
 /// The key eframe saves the settings under.

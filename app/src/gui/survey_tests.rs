@@ -334,7 +334,7 @@ fn unsaved_changes_are_asked_about_before_a_new_survey() {
     h.get_by_role_and_label(Role::Button, "New").click();
     // A new window is laid out unseen on its first frame.
     h.run_steps(4);
-    assert_eq!(h.state().survey().unsaved_prompt(), Some(&super::Then::New));
+    assert_eq!(h.state().survey().unsaved_prompt(), Some(&super::views::survey::Then::New));
     h.get_by_role_and_label(Role::Button, "Don't save");
     h.get_by_role_and_label(Role::Button, "Cancel").click();
     h.run_steps(2);
@@ -386,7 +386,7 @@ fn closing_the_window_with_unsaved_changes_asks_first() {
     h.state_mut().apply(SurveyCommand::DeleteSelected);
     h.input_mut().viewports.entry(egui::ViewportId::ROOT).or_default().events.push(egui::ViewportEvent::Close);
     h.run_steps(4);
-    assert_eq!(h.state().survey().unsaved_prompt(), Some(&super::Then::Quit));
+    assert_eq!(h.state().survey().unsaved_prompt(), Some(&super::views::survey::Then::Quit));
     h.get_by_role_and_label(Role::Button, "Cancel").click();
     h.run_steps(2);
     let app = h.state();

@@ -293,3 +293,40 @@ fn a_device_that_goes_away_shows_the_failure_and_offers_a_restart() {
     harness.get_by_role_and_label(Role::Button, "Restart");
     let _ = sh(&["load-module", "module-always-sink"]);
 }
+
+#[test]
+fn the_menus_and_the_help_window_are_made_from_the_action_table() {
+    use super::actions::{Action, Menu, key_text};
+    use super::panels::menu::items;
+
+    let mut harness = harness(Settings { source: SourceKind::Wav, ..Settings::default() });
+    harness.run_steps(2);
+    harness.get_by_label("File").click();
+    harness.run_steps(2);
+    // An item reads its text and its first key, both the table's.
+    let item = |action: Action| {
+        let spec = action.spec();
+        spec.keys.first().map_or_else(|| spec.text.to_owned(), |k| format!("{} {}", spec.text, key_text(k)))
+    };
+    for action in items(Menu::File) {
+        harness.get_by_label(&item(action));
+    }
+    harness.get_by_label("Open recent");
+    let export = Action::Live(super::views::live::LiveAction::ExportWindowWav);
+    assert!(harness.get_by_label(&item(export)).accesskit_node().is_disabled(), "nothing is frozen");
+    harness.key_press(egui::Key::Escape);
+    harness.run_steps(2);
+    harness.get_by_label("Edit").click();
+    harness.run_steps(2);
+    let undo = Action::Survey(super::views::survey::SurveyAction::Undo);
+    assert!(harness.get_by_label(&item(undo)).accesskit_node().is_disabled(), "nothing to undo");
+    harness.key_press(egui::Key::Escape);
+    harness.run_steps(2);
+    harness.get_by_label("Help").click();
+    harness.run_steps(2);
+    harness.get_by_label("Keyboard shortcuts").click();
+    harness.run_steps(3);
+    harness.get_by_label("Shortcuts");
+    harness.get_by_label(&undo.keys_text().unwrap_or_default());
+    harness.get_by_label(undo.spec().help);
+}

@@ -62,10 +62,8 @@ fn item_ui(ui: &mut egui::Ui, action: Action, states: &ActionStates, out: &mut O
     let response = match (state.checked, spec.keys.first()) {
         (Some(checked), Some(key)) => ui.radio(checked, format!("{text} ({})", key_text(key))),
         (Some(checked), None) => ui.radio(checked, text),
-        (None, key) => {
-            let button = egui::Button::new(text).shortcut_text(key.map(key_text).unwrap_or_default());
-            ui.add_enabled(!state.disabled, button)
-        }
+        (None, Some(key)) => ui.add_enabled(!state.disabled, egui::Button::new(text).shortcut_text(key_text(key))),
+        (None, None) => ui.add_enabled(!state.disabled, egui::Button::new(text)),
     };
     if response.on_hover_text(state.hover.as_deref().unwrap_or(spec.help)).clicked() {
         out.ask(spec.command);

@@ -122,3 +122,24 @@ impl Views {
         [live as &mut dyn View, survey].into_iter()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gui::context::Outbox;
+    use crate::gui::settings::Settings;
+
+    /// `Views::iter` takes the list apart whole, so a new view's field must be listed there; this holds
+    /// [`ViewId::ALL`] to the same views.
+    #[test]
+    fn the_list_of_views_and_their_ids_agree() {
+        let dir = std::env::temp_dir().join(format!("lumisurvey-views-{}", std::process::id()));
+        let survey = survey::SurveyView::open(&Settings::default(), dir, &mut Outbox::default());
+        let views = Views { live: live::LiveView::default(), survey };
+        assert_eq!(views.iter().count(), ViewId::ALL.len(), "a view is missing from ViewId::ALL");
+        for (i, id) in ViewId::ALL.iter().enumerate() {
+            assert!(!ViewId::ALL[i + 1..].contains(id), "{id:?} twice");
+            assert!(!id.tab().is_empty() && !id.keys().is_empty());
+        }
+    }
+}

@@ -109,10 +109,6 @@ impl LiveView {
         self.frozen.as_ref()
     }
 
-    pub fn debugger(&self) -> &Debugger {
-        &self.debugger
-    }
-
     pub fn apply(&mut self, command: LiveCommand, cx: &mut Context<'_>) {
         match command {
             LiveCommand::Freeze => self.freeze(cx),
