@@ -101,9 +101,7 @@ fn harness(name: &str) -> Harness<'static, Alone> {
         Detection { id: STRANGER, t_s: 0.5, amplitude: 0.05, crc_ok: true, confidence: 1.0, chip_rate_hz: 4000.0 };
     table.add(&heard);
     let session = Session::canned(Window::default(), table);
-    Harness::builder()
-        .with_size(egui::vec2(1100.0, 800.0))
-        .build_ui_state(frame, Alone { view, session, settings, asked: Vec::new() })
+    Harness::new_ui_state(frame, Alone { view, session, settings, asked: Vec::new() })
 }
 
 #[test]
