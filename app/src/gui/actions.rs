@@ -21,7 +21,8 @@ use crate::gui::views::ViewId;
 use crate::gui::views::live::LiveAction;
 use crate::gui::views::survey::SurveyAction;
 
-/// Every action, by owner.
+/// Every action, by owner. A new view's actions are a variant here (the compiler then asks for it in
+/// `spec` and `scope`) and their list in [`Action::all`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Action {
     Window(WindowAction),
