@@ -209,6 +209,20 @@ fn the_window_draws_its_panels_and_freezes_into_the_debugger() {
     }
     // The heatmap's ramp: many colours over the plan.
     assert!(survey.colours_in(300, 60, 890, 690) > 300, "no heatmap over the plan?");
+
+    // F4, then W: the Localize view walks through the demo office, simulated, and follows the walk.
+    focus(&["key", "--window", &window, "F4"]);
+    std::thread::sleep(Duration::from_secs(1));
+    focus(&["key", "--window", &window, "w"]);
+    std::thread::sleep(Duration::from_secs(12));
+    let localize = Shot::take(&display, &out.join("screenshot_localize.png"));
+    let changed = survey.rgb.iter().zip(&localize.rgb).filter(|(a, b)| a != b).count() as f64 / survey.rgb.len() as f64;
+    assert!(changed > 0.05, "F4 did not change the window ({:.1} % changed)", 100.0 * changed);
+    let panels = [("floor plot", (300, 40, 940, 660)), ("localize panel", (955, 30, 1275, 660))];
+    for (name, (x0, y0, x1, y1)) in panels {
+        let ink = localize.ink_in(x0, y0, x1, y1);
+        assert!(ink > 0.02, "the {name} looks empty ({:.1} % ink)", 100.0 * ink);
+    }
 }
 
 /// Starts the binary on `display` with its home in `home` (its journal of an unsaved survey goes to

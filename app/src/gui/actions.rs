@@ -19,6 +19,7 @@ use crate::gui::command::{AppCommand, Command};
 use crate::gui::session::SessionAction;
 use crate::gui::views::ViewId;
 use crate::gui::views::live::LiveAction;
+use crate::gui::views::localize::LocalizeAction;
 use crate::gui::views::survey::SurveyAction;
 
 /// Every action, by owner. A new view's actions are a variant here (the compiler then asks for it in
@@ -29,6 +30,7 @@ pub enum Action {
     Session(SessionAction),
     Live(LiveAction),
     Survey(SurveyAction),
+    Localize(LocalizeAction),
 }
 
 /// The window's own actions.
@@ -123,7 +125,8 @@ impl Action {
         let session = SessionAction::ALL.iter().copied().map(Self::Session);
         let live = LiveAction::ALL.iter().copied().map(Self::Live);
         let survey = SurveyAction::ALL.iter().copied().map(Self::Survey);
-        window.chain(session).chain(live).chain(survey)
+        let localize = LocalizeAction::ALL.iter().copied().map(Self::Localize);
+        window.chain(session).chain(live).chain(survey).chain(localize)
     }
 
     pub fn spec(self) -> Spec {
@@ -132,6 +135,7 @@ impl Action {
             Self::Session(a) => a.spec(),
             Self::Live(a) => a.spec(),
             Self::Survey(a) => a.spec(),
+            Self::Localize(a) => a.spec(),
         }
     }
 
@@ -141,6 +145,7 @@ impl Action {
             Self::Window(_) | Self::Session(_) => None,
             Self::Live(_) => Some(ViewId::Live),
             Self::Survey(_) => Some(ViewId::Survey),
+            Self::Localize(_) => Some(ViewId::Localize),
         };
         match view {
             Some(view) if key.modifiers.is_none() => Scope::View(view),
@@ -236,6 +241,12 @@ impl From<SessionAction> for Action {
 impl From<LiveAction> for Action {
     fn from(a: LiveAction) -> Self {
         Self::Live(a)
+    }
+}
+
+impl From<LocalizeAction> for Action {
+    fn from(a: LocalizeAction) -> Self {
+        Self::Localize(a)
     }
 }
 

@@ -5,6 +5,7 @@
 use crate::gui::session::SessionCommand;
 use crate::gui::views::ViewId;
 use crate::gui::views::live::LiveCommand;
+use crate::gui::views::localize::LocalizeCommand;
 use crate::gui::views::survey::SurveyCommand;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -14,6 +15,7 @@ pub enum Command {
     Session(SessionCommand),
     Live(LiveCommand),
     Survey(SurveyCommand),
+    Localize(LocalizeCommand),
 }
 
 /// What the window does itself.
@@ -47,5 +49,11 @@ impl From<LiveCommand> for Command {
 impl From<SurveyCommand> for Command {
     fn from(c: SurveyCommand) -> Self {
         Self::Survey(c)
+    }
+}
+
+impl From<LocalizeCommand> for Command {
+    fn from(c: LocalizeCommand) -> Self {
+        Self::Localize(c)
     }
 }

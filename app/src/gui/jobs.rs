@@ -168,6 +168,11 @@ impl<K: PartialEq + Clone, T: Send + 'static> Latest<K, T> {
         self.job.is_some()
     }
 
+    /// The key of the last job started.
+    pub fn asked(&self) -> Option<&K> {
+        self.asked.as_ref()
+    }
+
     /// The result, if the job is done and was made for `current`. A job for another key is stale: it is
     /// cancelled, or its result dropped.
     pub fn take(&mut self, current: &K) -> Option<T> {

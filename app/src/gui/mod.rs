@@ -37,6 +37,8 @@ pub use theme::Theme;
 pub use views::ViewId;
 pub use views::live::LiveCommand;
 use views::live::LiveView;
+pub use views::localize::LocalizeCommand;
+use views::localize::LocalizeView;
 use views::survey::SurveyView;
 pub use views::survey::{SurveyCommand, document};
 use views::{View, Views};
@@ -84,7 +86,7 @@ impl LumiApp {
             source_panel: SourcePanel::new(&settings),
             settings,
             session: Session::default(),
-            views: Views { live: LiveView::default(), survey },
+            views: Views { live: LiveView::default(), survey, localize: LocalizeView::default() },
             notice,
             dialog: None,
             show_help: false,
@@ -155,6 +157,10 @@ impl LumiApp {
     pub fn survey_mut(&mut self) -> &mut SurveyView {
         &mut self.views.survey
     }
+
+    pub fn localize(&self) -> &LocalizeView {
+        &self.views.localize
+    }
 }
 
 /// Applying commands.
@@ -186,6 +192,9 @@ impl LumiApp {
             }
             Command::Survey(c) => {
                 self.views.survey.apply(c, &mut Context { session: &self.session, settings, jobs: &jobs, out });
+            }
+            Command::Localize(c) => {
+                self.views.localize.apply(c, &mut Context { session: &self.session, settings, jobs: &jobs, out });
             }
         }
     }
@@ -244,6 +253,8 @@ impl LumiApp {
         let started = Instant::now();
         let mut out = Outbox::default();
         self.session.logic(&mut self.settings, &mut out);
+        let doc = self.views.survey.doc();
+        self.views.localize.offer_open_survey(doc.generation, &doc.survey, doc.path.as_deref());
         let jobs = self.spawner();
         for view in self.views.iter_mut() {
             view.logic(&mut Context {

@@ -20,6 +20,9 @@ pub enum SourceKind {
     Device,
     Simulated,
     Wav,
+    /// A simulated walk through the Localize view's survey: not offered in the source panel (the Localize
+    /// view starts it), and not restored at start (the walk is gone).
+    Walk,
 }
 
 impl SourceKind {
@@ -31,6 +34,7 @@ impl SourceKind {
             Self::Device => "Input device",
             Self::Simulated => "Simulated beacon",
             Self::Wav => "WAV file",
+            Self::Walk => "Simulated walk",
         }
     }
 }
@@ -173,6 +177,9 @@ impl Settings {
         self.receiver_height_m = bounded(self.receiver_height_m, (0.0, 10.0), d.receiver_height_m);
         self.sample_rate_hz = self.sample_rate_hz.filter(|r| (1000..=768_000).contains(r));
         self.channel = self.channel.min(usize::from(u16::MAX));
+        if self.source == SourceKind::Walk {
+            self.source = SourceKind::Auto;
+        }
         let (sim, ds) = (&mut self.sim, SimSettings::default());
         sim.distance_m = bounded(sim.distance_m, (0.3, 10.0), ds.distance_m);
         sim.noise_dbfs = bounded(sim.noise_dbfs, (-90.0, -20.0), ds.noise_dbfs);

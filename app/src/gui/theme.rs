@@ -53,6 +53,10 @@ pub struct Palette {
     pub selected: Color32,
     pub beacon: Color32,
     pub tag_spot: Color32,
+    /// The Localize view: the estimate with its trail and circle, and the truth (a simulated walk's, or
+    /// clicked).
+    pub estimate: Color32,
+    pub truth: Color32,
 }
 
 impl Palette {
@@ -77,6 +81,8 @@ impl Palette {
         selected: Color32::from_rgb(255, 90, 200),
         beacon: Color32::from_rgb(255, 210, 60),
         tag_spot: Color32::from_rgb(80, 230, 230),
+        estimate: Color32::from_rgb(255, 90, 200),
+        truth: Color32::from_rgb(90, 230, 110),
     };
 
     const LIGHT: Self = Self {
@@ -96,6 +102,8 @@ impl Palette {
         selected: Color32::from_rgb(200, 0, 140),
         beacon: Color32::from_rgb(200, 120, 0),
         tag_spot: Color32::from_rgb(0, 140, 140),
+        estimate: Color32::from_rgb(200, 0, 140),
+        truth: Color32::from_rgb(20, 140, 40),
     };
 }
 

@@ -58,6 +58,10 @@ impl SourcePanel {
             SourceKind::Auto | SourceKind::Device => device_ui(ui, settings, session.devices()),
             SourceKind::Simulated => simulated_ui(ui, settings),
             SourceKind::Wav => self.wav_ui(ui, settings, session.wav()),
+            SourceKind::Walk => {
+                ui.label("A simulated walk through the Localize view's survey: every lamp it lists summed at a moving photodiode, decoded as a recording is.");
+                None
+            }
         };
         ui.separator();
         let decoder = decoder_ui(ui, settings);

@@ -50,6 +50,8 @@ pub enum SessionCommand {
     /// Open the folder dialog for where recordings and exports go.
     ChooseExportFolder,
     SetExportFolder(PathBuf),
+    /// Play a simulated walk (boxed: a capture is large beside the other commands).
+    PlayWalk(Box<lumisurvey_core::sim::Capture>),
 }
 
 /// The session's actions.
@@ -113,6 +115,8 @@ pub struct Session {
     started_at: Option<Instant>,
     first_sample: bool,
     wav: Option<WavSource>,
+    /// The simulated walk the Localize view started, for the walk source.
+    walk: Option<lumisurvey_core::sim::Capture>,
     window: Window,
     meter: Meter,
     table: BeaconTable,
@@ -135,6 +139,7 @@ impl Default for Session {
             started_at: None,
             first_sample: false,
             wav: None,
+            walk: None,
             window: Window::default(),
             meter: Meter::default(),
             table: BeaconTable::default(),
@@ -332,6 +337,11 @@ impl Session {
                 }));
             }
             SessionCommand::SetExportFolder(dir) => settings.export_dir = Some(dir),
+            SessionCommand::PlayWalk(capture) => {
+                self.walk = Some(*capture);
+                settings.source = SourceKind::Walk;
+                self.start(settings, out);
+            }
         }
     }
 
@@ -347,6 +357,10 @@ impl Session {
             SourceKind::Wav => match &self.wav {
                 Some(wav) => Source::Wav(wav.clone()),
                 None => anyhow::bail!("no WAV file loaded: give its path and press Load"),
+            },
+            SourceKind::Walk => match &self.walk {
+                Some(walk) => Source::Simulated(walk.clone()),
+                None => anyhow::bail!("no simulated walk: start one in the Localize view (F4)"),
             },
         })
     }

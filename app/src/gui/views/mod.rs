@@ -7,6 +7,7 @@
 //! `Action`; the compiler then names each match that still misses it.
 
 pub mod live;
+pub mod localize;
 pub mod survey;
 
 use egui::{Key, KeyboardShortcut};
@@ -23,17 +24,20 @@ pub enum ViewId {
     Live,
     /// The floor plan, for surveying.
     Survey,
+    /// Where the receiver is, against a saved survey.
+    Localize,
 }
 
 impl ViewId {
     /// The views in the order of their tabs.
-    pub const ALL: [Self; 2] = [Self::Live, Self::Survey];
+    pub const ALL: [Self; 3] = [Self::Live, Self::Survey, Self::Localize];
 
     /// The tab's text.
     pub fn tab(self) -> &'static str {
         match self {
             Self::Live => "Live",
             Self::Survey => "Survey",
+            Self::Localize => "Localize",
         }
     }
 
@@ -42,6 +46,7 @@ impl ViewId {
         match self {
             Self::Live => "Live signal",
             Self::Survey => "Survey plan",
+            Self::Localize => "Localize",
         }
     }
 
@@ -50,6 +55,7 @@ impl ViewId {
         match self {
             Self::Live => "show the live signal",
             Self::Survey => "show the survey plan",
+            Self::Localize => "show where the receiver is, against a survey",
         }
     }
 
@@ -58,6 +64,7 @@ impl ViewId {
         match self {
             Self::Live => const { &[plain(Key::F2)] },
             Self::Survey => const { &[plain(Key::F3)] },
+            Self::Localize => const { &[plain(Key::F4)] },
         }
     }
 }
@@ -100,6 +107,7 @@ pub trait View {
 pub struct Views {
     pub live: live::LiveView,
     pub survey: survey::SurveyView,
+    pub localize: localize::LocalizeView,
 }
 
 impl Views {
@@ -107,19 +115,20 @@ impl Views {
         match id {
             ViewId::Live => &mut self.live,
             ViewId::Survey => &mut self.survey,
+            ViewId::Localize => &mut self.localize,
         }
     }
 
     /// Every view, in the order of [`ViewId::ALL`].
     pub fn iter(&self) -> impl Iterator<Item = &dyn View> {
         // Taken apart whole: a new field is an error here until it is listed.
-        let Self { live, survey } = self;
-        [live as &dyn View, survey].into_iter()
+        let Self { live, survey, localize } = self;
+        [live as &dyn View, survey, localize].into_iter()
     }
 
     pub fn iter_mut(&mut self) -> impl Iterator<Item = &mut dyn View> {
-        let Self { live, survey } = self;
-        [live as &mut dyn View, survey].into_iter()
+        let Self { live, survey, localize } = self;
+        [live as &mut dyn View, survey, localize].into_iter()
     }
 }
 
@@ -135,7 +144,7 @@ mod tests {
     fn the_list_of_views_and_their_ids_agree() {
         let dir = std::env::temp_dir().join(format!("lumisurvey-views-{}", std::process::id()));
         let survey = survey::SurveyView::open(&Settings::default(), dir, &mut Outbox::default());
-        let views = Views { live: live::LiveView::default(), survey };
+        let views = Views { live: live::LiveView::default(), survey, localize: localize::LocalizeView::default() };
         assert_eq!(views.iter().count(), ViewId::ALL.len(), "a view is missing from ViewId::ALL");
         for (i, id) in ViewId::ALL.iter().enumerate() {
             assert!(!ViewId::ALL[i + 1..].contains(id), "{id:?} twice");

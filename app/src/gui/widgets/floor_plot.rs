@@ -77,6 +77,28 @@ pub struct Mark {
     pub label: Option<(String, f64)>,
 }
 
+/// A line in floor metres: a trail, a circle of uncertainty.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Path {
+    pub name: String,
+    pub points: Vec<[f64; 2]>,
+    pub colour: Color32,
+    pub width: f32,
+}
+
+impl Path {
+    /// A circle of `radius_m` round `centre_m`, as a closed line of 48 segments.
+    pub fn circle(name: &str, centre_m: (f64, f64), radius_m: f64, colour: Color32) -> Self {
+        let points = (0..=48)
+            .map(|i| {
+                let a = f64::from(i) / 48.0 * std::f64::consts::TAU;
+                [centre_m.0 + radius_m * a.cos(), centre_m.1 + radius_m * a.sin()]
+            })
+            .collect();
+        Self { name: name.to_owned(), points, colour, width: 1.5 }
+    }
+}
+
 /// What to draw, bottom to top.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FloorPlot {
@@ -84,6 +106,7 @@ pub struct FloorPlot {
     pub overlay: Option<Overlay>,
     pub dots: Vec<[f64; 2]>,
     pub dot_colour: Color32,
+    pub lines: Vec<Path>,
     pub marks: Vec<Mark>,
     /// Fit the view to this rectangle (a new floor), forgetting zoom and pan.
     pub fit_m: Option<Extent>,
@@ -110,7 +133,14 @@ impl FloorPlot {
                 let size = egui::vec2((max.0 - min.0) as f32, (max.1 - min.1) as f32);
                 plot_ui.image(PlotImage::new("heatmap", texture, centre, size));
             }
-            plot_ui.points(Points::new("fingerprints", PlotPoints::from(self.dots)).radius(2.5).color(self.dot_colour));
+            if !self.dots.is_empty() {
+                let dots = Points::new("fingerprints", PlotPoints::from(self.dots));
+                plot_ui.points(dots.radius(2.5).color(self.dot_colour));
+            }
+            for path in self.lines {
+                let line = egui_plot::Line::new(path.name, PlotPoints::from(path.points));
+                plot_ui.line(line.color(path.colour).width(path.width));
+            }
             for mark in self.marks {
                 mark_ui(plot_ui, mark);
             }

@@ -58,7 +58,7 @@ fn frame(ui: &mut egui::Ui, a: &mut Alone) {
                 );
                 a.asked.extend(out.take().0);
             }
-            Command::App(_) | Command::Session(_) | Command::Survey(_) => a.asked.push(command),
+            Command::App(_) | Command::Session(_) | Command::Survey(_) | Command::Localize(_) => a.asked.push(command),
         }
     }
 }

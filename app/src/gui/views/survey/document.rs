@@ -25,7 +25,9 @@ pub struct Document {
     data_dir: PathBuf,
     /// Changed since the last save.
     pub dirty: bool,
-    /// Grows with every change, for caches of what is drawn from the survey.
+    /// New with every change and every document, for caches of what is drawn from the survey: drawn from
+    /// one counter for the whole process, so that a survey opened in place of another never shares its
+    /// generation (and a heatmap or map of the old one is never taken for the new).
     pub generation: u64,
     /// The journal failed: the next one starts from the survey as it is, whole, not from its file.
     rebase: bool,
@@ -76,7 +78,7 @@ impl Document {
             journal: None,
             data_dir,
             dirty: false,
-            generation: 0,
+            generation: next_generation(),
             rebase: false,
         }
     }
@@ -123,7 +125,7 @@ impl Document {
         fresh.persist_as(&at)?;
         doc.journal = Some(fresh);
         doc.dirty = applied > 0;
-        doc.generation = 1;
+        doc.generation = next_generation();
         Ok((doc, applied))
     }
 
@@ -164,7 +166,7 @@ impl Document {
     /// Records that `applied` was made: unsaved, and journaled (if the journal was ready for it).
     fn changed(&mut self, applied: &Edit, journal_ready: anyhow::Result<()>) -> anyhow::Result<()> {
         self.dirty = true;
-        self.generation += 1;
+        self.generation = next_generation();
         let journaled = journal_ready.and_then(|()| self.journal()?.append(applied).map_err(anyhow::Error::from));
         if journaled.is_err() {
             // The journal no longer matches: the next one starts from the survey as it is now.
@@ -236,7 +238,7 @@ impl Document {
         self.survey = out;
         self.path = Some(path.to_owned());
         self.dirty = false;
-        self.generation += 1;
+        self.generation = next_generation();
         if let Some(old) = old_journal {
             if let Err(e) = std::fs::remove_file(&old) {
                 // Left behind, it would be offered for recovery; its base names the old `modified`, so the
@@ -267,14 +269,28 @@ impl Document {
 
     /// The bytes of a floor's plan image.
     pub fn plan_bytes(&self, plan: &str) -> anyhow::Result<Vec<u8>> {
-        match self.plan_file(plan) {
-            Some(file) => {
-                std::fs::read(&file).with_context(|| format!("cannot read the floor plan {}", file.display()))
-            }
-            None if plan == DEMO_PLAN_PATH => Ok(DEMO_PLAN_PNG.to_vec()),
-            None => anyhow::bail!("the plan {plan} is relative to a survey file: save the survey first"),
-        }
+        plan_bytes(self.path.as_deref(), plan)
     }
+}
+
+/// The bytes of the plan image `plan` of the survey saved at `survey_path` (relative to its folder; the
+/// embedded demo's plan where the demo has no file yet).
+pub fn plan_bytes(survey_path: Option<&Path>, plan: &str) -> anyhow::Result<Vec<u8>> {
+    let p = Path::new(plan);
+    let file = if p.is_absolute() { Some(p.to_owned()) } else { survey_path.and_then(Path::parent).map(|d| d.join(p)) };
+    match file {
+        Some(file) if file.exists() || plan != DEMO_PLAN_PATH => {
+            std::fs::read(&file).with_context(|| format!("cannot read the floor plan {}", file.display()))
+        }
+        _ if plan == DEMO_PLAN_PATH => Ok(DEMO_PLAN_PNG.to_vec()),
+        _ => anyhow::bail!("the plan {plan} is relative to a survey file: save the survey first"),
+    }
+}
+
+/// A generation no document has had.
+fn next_generation() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
 /// `2026-12-14T20:11:11.123Z`: a save's `modified`, to the millisecond, so that a journal begun on the file

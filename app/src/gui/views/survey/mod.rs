@@ -346,6 +346,7 @@ impl SurveyView {
 fn receiver(s: &Settings, status: &Status) -> Receiver {
     let (name, rate) = match s.source {
         SourceKind::Simulated => ("simulated".to_owned(), Some(f64::from(s.sim.sample_rate_hz))),
+        SourceKind::Walk => ("simulated walk".to_owned(), Some(48_000.0)),
         SourceKind::Wav => {
             let file = s.wav_path.as_ref().and_then(|p| p.file_name()).map(|n| n.to_string_lossy().into_owned());
             (format!("WAV {}", file.unwrap_or_default()), None)

@@ -237,6 +237,7 @@ impl PlanView {
             overlay,
             dots: fps.iter().map(|f| [f.x_m, f.y_m]).collect(),
             dot_colour: palette.fingerprint,
+            lines: Vec::new(),
             marks: self.marks(doc, &floor, tag_spot, palette),
             fit_m: std::mem::take(&mut self.fit).then_some(extent),
         };

@@ -86,7 +86,7 @@ fn frame(ui: &mut egui::Ui, a: &mut Alone) {
                 );
                 a.asked.extend(out.take().0);
             }
-            Command::App(_) | Command::Session(_) | Command::Live(_) => a.asked.push(command),
+            Command::App(_) | Command::Session(_) | Command::Live(_) | Command::Localize(_) => a.asked.push(command),
         }
     }
 }
