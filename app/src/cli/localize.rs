@@ -33,19 +33,7 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let survey = survey::load(&args.survey)?;
-    let errors: Vec<_> = validate(&survey).into_iter().filter(|i| i.severity == Severity::Error).collect();
-    if let Some(first) = errors.first() {
-        bail!(
-            "{} has {} error(s) (`lumisurvey survey validate` lists them), the first: {}",
-            args.survey.display(),
-            errors.len(),
-            first.message
-        );
-    }
-    if survey.fingerprints.is_empty() {
-        bail!("{} holds no fingerprints to localize against", args.survey.display());
-    }
+    let survey = load_for_locating(&args.survey)?;
     let table = csv::read(&args.query)?;
     if table.rows.is_empty() {
         bail!("{} has a header but no queries", args.query.display());
@@ -125,4 +113,23 @@ impl Stats {
         let rank = |p: f64| sorted[((p * n as f64).ceil() as usize).clamp(1, n) - 1];
         (n > 0).then(|| Self { mean: sorted.iter().sum::<f64>() / n as f64, median: rank(0.5), p90: rank(0.9) })
     }
+}
+
+/// A survey to locate against: loaded, refused with its first error if `validate` finds any, and refused if
+/// it holds no fingerprints.
+pub fn load_for_locating(path: &std::path::Path) -> anyhow::Result<survey::Survey> {
+    let survey = survey::load(path)?;
+    let errors: Vec<_> = validate(&survey).into_iter().filter(|i| i.severity == Severity::Error).collect();
+    if let Some(first) = errors.first() {
+        bail!(
+            "{} has {} error(s) (`lumisurvey survey validate` lists them), the first: {}",
+            path.display(),
+            errors.len(),
+            first.message
+        );
+    }
+    if survey.fingerprints.is_empty() {
+        bail!("{} holds no fingerprints to localize against", path.display());
+    }
+    Ok(survey)
 }

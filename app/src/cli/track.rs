@@ -10,7 +10,6 @@ use clap::Args as ClapArgs;
 use lumisurvey_core::localize::track::{Step, TrackConfig, track};
 use lumisurvey_core::localize::{Config, DEFAULT_FLOOR_DBFS, Map, Method};
 use lumisurvey_core::survey::tally::DEFAULT_MIN_FRAMES;
-use lumisurvey_core::survey::{self, Severity, validate};
 use lumisurvey_core::text::Compact;
 use serde::Serialize;
 
@@ -58,23 +57,24 @@ pub struct Args {
 const MAX_STEPS: f64 = 2e6;
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let survey = survey::load(&args.survey)?;
-    let errors: Vec<_> = validate(&survey).into_iter().filter(|i| i.severity == Severity::Error).collect();
-    if let Some(first) = errors.first() {
-        bail!(
-            "{} has {} error(s) (`lumisurvey survey validate` lists them), the first: {}",
-            args.survey.display(),
-            errors.len(),
-            first.message
-        );
-    }
-    if survey.fingerprints.is_empty() {
-        bail!("{} holds no fingerprints to locate against", args.survey.display());
-    }
     let frames = lumisurvey_core::audio::wav::WavReader::open(&args.file, args.decode.channel())?.info().frames;
-    let decoded = super::progress::counted("decoding", frames, |done| {
-        decode_wav(&args.file, &args.decode, &|n| done.store(n, Ordering::Relaxed))
-    })?;
+    // The survey is loaded and indexed on a thread of its own while the recording decodes: a machine of two
+    // cores does both in the time of the longer.
+    let floor_dbfs = args.floor_dbfs;
+    let (map, decoded) = std::thread::scope(|scope| {
+        let map = std::thread::Builder::new().name("survey".into()).spawn_scoped(scope, || {
+            super::localize::load_for_locating(&args.survey).map(|s| Map::from_survey(&s, floor_dbfs))
+        });
+        let decoded = super::progress::counted("decoding", frames, |done| {
+            decode_wav(&args.file, &args.decode, &|n| done.store(n, Ordering::Relaxed))
+        });
+        let map = match map {
+            Ok(handle) => handle.join().unwrap_or_else(|e| std::panic::resume_unwind(e)),
+            Err(e) => Err(anyhow::anyhow!("cannot start a thread: {e}")),
+        };
+        (map, decoded)
+    });
+    let (map, decoded) = (map?, decoded?);
     let duration_s = decoded.duration_s();
     if duration_s / args.step_s > MAX_STEPS {
         bail!(
@@ -90,7 +90,6 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         min_frames: args.min_frames,
         locate: Config { method: args.method, k: usize::from(args.k) },
     };
-    let map = Map::from_survey(&survey, args.floor_dbfs);
     let steps = track(&map, &decoded.detections, duration_s, &config);
     let located = steps.iter().filter(|s| s.estimate.is_some()).count();
     note!(

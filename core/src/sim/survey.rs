@@ -101,6 +101,33 @@ pub struct SimulatedQuery {
     pub heard: Vec<(BeaconId, f64)>,
 }
 
+/// What every fingerprint of a simulated survey shares: its floor, receiver and time.
+struct Stamp {
+    floor: Name,
+    receiver: Name,
+    time: Name,
+}
+
+impl Stamp {
+    fn of(survey: &Survey) -> Self {
+        Self { floor: Name::from("0"), receiver: Name::from("simulated"), time: Name::from(&survey.created) }
+    }
+
+    fn fingerprint(&self, (x_m, y_m): (f64, f64), z_m: f64, dwell_s: f64, heard: Vec<Heard>) -> Fingerprint {
+        Fingerprint {
+            x_m,
+            y_m,
+            z_m,
+            floor: self.floor.clone(),
+            heading_deg: None,
+            time: self.time.clone(),
+            receiver: self.receiver.clone(),
+            dwell_s,
+            heard,
+        }
+    }
+}
+
 /// A path for `seconds` at `speed_mps` from a random spot through random waypoints in `area`
 /// (`(min x, min y, max x, max y)`), at height `z_m`, facing up.
 fn random_path(area: (f64, f64, f64, f64), z_m: f64, seconds: f64, speed_mps: f64, rng: &mut Rng) -> Vec<(f64, Pose)> {
@@ -239,22 +266,12 @@ impl SurveyScene {
             r.sample_rate_hz,
             self.seed
         ));
-        let (floor, receiver, time) = (Name::from("0"), Name::from("simulated"), Name::from(&survey.created));
+        let stamp = Stamp::of(&survey);
         survey.fingerprints = grid
             .iter()
             .zip(heard)
             .filter(|(_, heard)| !heard.is_empty())
-            .map(|(&(x, y), heard)| Fingerprint {
-                x_m: x,
-                y_m: y,
-                z_m: self.receiver_z_m,
-                floor: floor.clone(),
-                heading_deg: None,
-                time: time.clone(),
-                receiver: receiver.clone(),
-                dwell_s: r.dwell_s,
-                heard,
-            })
+            .map(|(&at, heard)| stamp.fingerprint(at, self.receiver_z_m, r.dwell_s, heard))
             .collect();
         Ok(survey)
     }
@@ -297,20 +314,12 @@ impl SurveyScene {
             "Simulated by lumisurvey: a {} x {} m room, {} lamps on a {} m ceiling, receiver at {} m, a {} m grid, {} dB noise, seed {}.",
             self.width_m, self.depth_m, self.beacons, self.ceiling_m, self.receiver_z_m, self.grid_m, self.noise_db, self.seed
         ));
-        let (floor, receiver, time) = (Name::from("0"), Name::from("simulated"), Name::from(&survey.created));
+        let stamp = Stamp::of(&survey);
         survey.fingerprints = self
             .grid()
             .into_iter()
-            .map(|(x, y)| Fingerprint {
-                x_m: x,
-                y_m: y,
-                z_m: self.receiver_z_m,
-                floor: floor.clone(),
-                heading_deg: None,
-                time: time.clone(),
-                receiver: receiver.clone(),
-                dwell_s: 2.0,
-                heard: self
+            .map(|(x, y)| {
+                let heard = self
                     .hear_ideally(&lamps, x, y, &mut rng)
                     .into_iter()
                     .map(|(id, mean_dbfs)| Heard {
@@ -320,7 +329,8 @@ impl SurveyScene {
                         frames_ok: 148,
                         frames_bad: 0,
                     })
-                    .collect(),
+                    .collect();
+                stamp.fingerprint((x, y), self.receiver_z_m, 2.0, heard)
             })
             .collect();
         survey
