@@ -35,9 +35,13 @@ pub fn ui(
     }
     egui::ScrollArea::vertical().show(ui, |ui| {
         egui::Grid::new("beacons").striped(true).num_columns(6).spacing([16.0, 4.0]).show(ui, |ui| {
-            for title in ["ID", "Label", "Good", "Bad", "Amplitude", "Last heard"] {
+            for title in ["ID", "Label", "Good", "Bad"] {
                 ui.strong(title);
             }
+            ui.strong("Amplitude (on-off swing)").on_hover_text(
+                "each beacon's on level minus its off level, over its last good frames, dBFS: not the level meter's peak sample",
+            );
+            ui.strong("Last heard");
             ui.end_row();
             for (id, row) in &table.rows {
                 let age = (now_s - row.last_heard_s).max(0.0);

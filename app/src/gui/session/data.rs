@@ -76,7 +76,27 @@ pub const CLIP_LEVEL: f32 = 0.999;
 /// How long the clipping indicator stays lit, seconds.
 pub const CLIP_HOLD_S: f64 = 2.0;
 
+/// What the level meter says: nothing when no samples come (a stopped, failed or silent device), "silence"
+/// for samples that are all zero (a muted input: not -200 dBFS), else the peak and RMS of the last 100 ms.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Reading {
+    NoSignal,
+    Silence,
+    Level { peak_dbfs: f64, rms_dbfs: f64 },
+}
+
 impl Meter {
+    /// The reading, given whether the source is delivering samples now.
+    pub fn reading(&self, delivering: bool) -> Reading {
+        if !delivering {
+            Reading::NoSignal
+        } else if self.peak_dbfs <= amplitude_dbfs(0.0) {
+            Reading::Silence
+        } else {
+            Reading::Level { peak_dbfs: self.peak_dbfs, rms_dbfs: self.rms_dbfs }
+        }
+    }
+
     pub fn update(&mut self, window: &Window) {
         let n = ((0.1 * window.sample_rate_hz) as usize).min(window.samples.len());
         let last = &window.samples[window.samples.len() - n..];
@@ -151,18 +171,20 @@ impl BeaconTable {
     }
 }
 
+/// A window of `n` samples rising from 0 to 1 at 1 kHz, from sample 500: for tests of what reads a window.
+#[cfg(test)]
+pub fn ramp(n: usize) -> Window {
+    Window {
+        sample_rate_hz: 1000.0,
+        first_sample: 500,
+        samples: (0..n).map(|i| i as f32 / n as f32).collect(),
+        ..Window::default()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn ramp(n: usize) -> Window {
-        Window {
-            sample_rate_hz: 1000.0,
-            first_sample: 500,
-            samples: (0..n).map(|i| i as f32 / n as f32).collect(),
-            ..Window::default()
-        }
-    }
 
     #[test]
     fn window_indexes_by_absolute_time() {
@@ -182,5 +204,10 @@ mod tests {
         assert!((m.peak_dbfs - 0.0).abs() < 1e-9);
         assert!((m.rms_dbfs - amplitude_dbfs((0.99 * 0.25 + 0.01f64).sqrt())).abs() < 1e-6);
         assert!(m.is_clipping(1.5) && !m.is_clipping(3.0));
+        assert!(matches!(m.reading(true), Reading::Level { .. }));
+        assert_eq!(m.reading(false), Reading::NoSignal, "no samples coming: no level, whatever was last seen");
+        let mut silent = Meter::default();
+        silent.update(&Window { samples: vec![0.0; 4800], ..ramp(10) });
+        assert_eq!(silent.reading(true), Reading::Silence, "digital silence is not -200 dBFS");
     }
 }

@@ -196,6 +196,11 @@ impl Session {
         self.capture.is_some()
     }
 
+    /// Whether the source is delivering samples now: running, a sample seen, none missing for a second.
+    pub fn is_delivering(&self, settings: &Settings) -> bool {
+        matches!(self.status, Status::Running { .. }) && self.first_sample && self.stalled_s(settings).is_none()
+    }
+
     pub fn is_recording(&self) -> bool {
         self.recording.is_some()
     }

@@ -203,15 +203,7 @@ pub fn envelope(window: &Window, from_s: f64, to_s: f64, buckets: usize, out: &m
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn ramp(n: usize) -> Window {
-        Window {
-            sample_rate_hz: 1000.0,
-            first_sample: 500,
-            samples: (0..n).map(|i| i as f32 / n as f32).collect(),
-            ..Window::default()
-        }
-    }
+    use crate::gui::session::data::ramp;
 
     #[test]
     fn envelope_keeps_every_extreme_and_few_points() {

@@ -13,7 +13,7 @@ use lumisurvey_core::audio::wav::{SampleFormat, write_wav};
 use crate::gui::actions::{Action, ActionStates, Menu, Spec, ctrl, plain};
 use crate::gui::context::{Context, Outbox};
 use crate::gui::jobs::Latest;
-use crate::gui::session::data::{BeaconTable, Meter, Window};
+use crate::gui::session::data::{BeaconTable, Meter, Reading, Window};
 use crate::gui::session::{SessionAction, SessionCommand, decoder_config, export_path};
 use crate::gui::settings::{Settings, WINDOW_RANGE_S};
 use crate::gui::theme::Palette;
@@ -239,7 +239,7 @@ fn live_ui(ui: &mut egui::Ui, cx: &mut Context<'_>, scratch: &mut Vec<[f64; 2]>)
                 .custom_formatter(|s, _| format_duration(s)),
         );
         ui.separator();
-        meter_ui(ui, session.meter(), session.now_s());
+        meter_ui(ui, session.meter(), session.now_s(), session.is_delivering(cx.settings));
         ui.separator();
         chip_rate_ui(ui, session.table(), cx.settings);
     });
@@ -273,19 +273,34 @@ fn scrolling_ui(ui: &mut egui::Ui, live: &Window, settings: &Settings, scratch: 
     waveform_ui(ui, "live", live, &frames, options, scratch);
 }
 
-fn meter_ui(ui: &mut egui::Ui, meter: &Meter, now_s: f64) {
+/// The level meter and the clip light. The meter is the input's peak sample; the beacon table's amplitude is
+/// each beacon's on-off swing, a different measure: both say so on hover.
+fn meter_ui(ui: &mut egui::Ui, meter: &Meter, now_s: f64, delivering: bool) {
     let palette = Palette::of(ui);
-    let fraction = ((meter.peak_dbfs - METER_FLOOR_DBFS) / -METER_FLOOR_DBFS).clamp(0.0, 1.0) as f32;
-    let colour = if meter.peak_dbfs > -6.0 { palette.meter_hot } else { palette.meter };
     ui.label("level");
-    ui.add(
-        egui::ProgressBar::new(fraction)
-            .desired_width(120.0)
-            .fill(colour)
-            .text(format!("peak {:.1} dBFS", meter.peak_dbfs)),
-    )
-    .on_hover_text(format!("RMS {:.1} dBFS over the last 100 ms", meter.rms_dbfs));
-    if meter.is_clipping(now_s) {
+    let (fraction, colour, text, hover) = match meter.reading(delivering) {
+        Reading::NoSignal => {
+            (0.0, palette.dim, "no signal".to_owned(), "no samples are coming from the source".to_owned())
+        }
+        Reading::Silence => {
+            (0.0, palette.dim, "silence".to_owned(), "every sample is zero: a muted or unplugged input".to_owned())
+        }
+        Reading::Level { peak_dbfs, rms_dbfs } => (
+            ((peak_dbfs - METER_FLOOR_DBFS) / -METER_FLOOR_DBFS).clamp(0.0, 1.0) as f32,
+            if peak_dbfs > -6.0 { palette.meter_hot } else { palette.meter },
+            format!("peak {peak_dbfs:.1} dBFS"),
+            format!(
+                "the input's highest sample over the last 100 ms (RMS {rms_dbfs:.1} dBFS), 0 dBFS being full scale; the beacon table's amplitude is each beacon's on-off swing, another measure"
+            ),
+        ),
+    };
+    ui.add(egui::ProgressBar::new(fraction).desired_width(120.0).fill(colour).text(text)).on_hover_text(hover);
+    let clipping = meter.is_clipping(now_s);
+    let (rect, response) = ui.allocate_exact_size(egui::vec2(12.0, 12.0), egui::Sense::hover());
+    let fill = if clipping { palette.clip } else { palette.clip.gamma_multiply(0.15) };
+    ui.painter().circle(rect.center(), 5.5, fill, egui::Stroke::new(1.0, palette.dim));
+    response.on_hover_text("lit for 2 s after a sample reaches full scale");
+    if clipping {
         ui.colored_label(palette.clip, "CLIP");
     } else {
         ui.colored_label(palette.dim, "clip");

@@ -70,7 +70,7 @@ fn harness() -> Harness<'static, Alone> {
 }
 
 #[test]
-fn live_it_shows_the_measured_chip_rate_and_the_level() {
+fn live_it_shows_the_measured_chip_rate_and_no_level_without_samples() {
     let mut h = harness();
     h.run_steps(2);
     let rate = h.get_by_label_contains("chip rate");
@@ -80,6 +80,9 @@ fn live_it_shows_the_measured_chip_rate_and_the_level() {
     assert!((hz - 4000.0).abs() < 4.0, "{hz}");
     h.get_by_role_and_label(Role::Button, "Record");
     assert!(h.query_by_label("CLIP").is_none(), "-20 dBFS does not clip");
+    // The canned session runs no capture: however loud the last samples, no samples come now.
+    h.get_by_label("no signal");
+    assert!(h.query_by_label_contains("peak").is_none(), "no peak level is claimed without samples");
 }
 
 #[test]
