@@ -50,6 +50,8 @@ fn choosing_the_simulated_source_shows_its_id_in_the_table() {
     run_until(&mut harness, Duration::from_secs(20), |h| h.query_by_label("0x2a5c").is_some());
     let app = harness.state();
     assert_eq!(app.settings().source, SourceKind::Simulated);
+    harness.get_by_label("SIMULATED beacon");
+    let app = harness.state();
     let row = app.session().table().rows.values().next().unwrap();
     assert!(!app.survey().labels().contains_key(&"0x2a5c".parse().unwrap()));
     assert!(row.frames_ok >= 2, "{row:?}");
@@ -329,4 +331,24 @@ fn the_menus_and_the_help_window_are_made_from_the_action_table() {
     harness.get_by_label("Shortcuts");
     harness.get_by_label(&undo.keys_text().unwrap_or_default());
     harness.get_by_label(undo.spec().help);
+}
+
+#[test]
+fn with_no_microphone_the_fallback_is_said_in_the_source_panel_and_the_plot_while_it_applies() {
+    // "Microphone, else simulated" with a microphone that is not there: the simulator plays instead.
+    let settings =
+        Settings { source: SourceKind::Auto, device: Some("no such sound card".into()), ..Settings::default() };
+    let mut harness = harness(settings);
+    harness.state_mut().apply(SessionCommand::Start);
+    run_until(&mut harness, Duration::from_secs(20), |h| h.query_by_label_contains("No microphone:").is_some());
+    assert_eq!(harness.state().settings().source, SourceKind::Simulated);
+    run_until(&mut harness, Duration::from_secs(20), |h| h.query_by_label("SIMULATED beacon").is_some());
+    // Still said frames later, not only as a passing notice.
+    harness.run_steps(5);
+    harness.get_by_label_contains("so this is a simulated beacon");
+    // Another source chosen: the fallback no longer applies.
+    harness.get_by_role_and_label(Role::RadioButton, "WAV file").click();
+    harness.run_steps(3);
+    assert!(harness.query_by_label_contains("No microphone:").is_none());
+    assert!(harness.query_by_label("SIMULATED beacon").is_none());
 }

@@ -41,6 +41,12 @@ impl SourcePanel {
         if settings.source != before {
             command = Some(SessionCommand::Restart);
         }
+        if let (Some(why), SourceKind::Simulated) = (session.fallback(), settings.source) {
+            ui.colored_label(
+                ui.visuals().warn_fg_color,
+                format!("No microphone: {why}, so this is a simulated beacon. Choose Input device to try again."),
+            );
+        }
         ui.horizontal(|ui| {
             if session.is_capturing() {
                 if ui.button("Stop").clicked() {

@@ -115,6 +115,8 @@ pub struct Session {
     started_at: Option<Instant>,
     first_sample: bool,
     wav: Option<WavSource>,
+    /// Why the "microphone, else simulated" source fell back to the simulator, while it still plays.
+    fallback: Option<String>,
     /// The simulated walk the Localize view started, for the walk source.
     walk: Option<lumisurvey_core::sim::Capture>,
     window: Window,
@@ -140,6 +142,7 @@ impl Default for Session {
             first_sample: false,
             wav: None,
             walk: None,
+            fallback: None,
             window: Window::default(),
             meter: Meter::default(),
             table: BeaconTable::default(),
@@ -194,6 +197,11 @@ impl Session {
 
     pub fn is_capturing(&self) -> bool {
         self.capture.is_some()
+    }
+
+    /// Why the window plays a simulated beacon instead of the microphone, while it does.
+    pub fn fallback(&self) -> Option<&str> {
+        self.fallback.as_deref()
     }
 
     /// Whether the source is delivering samples now: running, a sample seen, none missing for a second.
@@ -372,6 +380,9 @@ impl Session {
 
     fn start(&mut self, settings: &mut Settings, out: &mut Outbox) {
         self.stop(out);
+        if settings.source != SourceKind::Simulated {
+            self.fallback = None;
+        }
         if settings.source == SourceKind::Wav && self.wav.is_none() {
             if let Some(path) = settings.wav_path.clone() {
                 self.load_wav(&path, settings, out);
@@ -410,6 +421,7 @@ impl Session {
     fn fall_back_to_simulated(&mut self, why: &str, settings: &mut Settings, out: &mut Outbox) {
         self.stop(out);
         out.say(format!("No microphone ({why}): playing a simulated beacon."));
+        self.fallback = Some(why.to_owned());
         match self.source(SourceKind::Simulated, settings).and_then(|s| self.start_source(s, settings)) {
             Ok(()) => settings.source = SourceKind::Simulated,
             Err(e) => self.status = Status::Failed(format!("{e:#}")),
@@ -507,6 +519,7 @@ impl Session {
     fn take_event(&mut self, event: CaptureEvent, settings: &Settings, out: &mut Outbox) {
         match event {
             CaptureEvent::Started { device, sample_rate_hz, channels } => {
+                let device = if settings.source == SourceKind::Walk { "a simulated walk".to_owned() } else { device };
                 self.status = Status::Running { device, sample_rate_hz, channels };
             }
             CaptureEvent::Detections(found) => {

@@ -15,7 +15,7 @@ use crate::gui::context::{Context, Outbox};
 use crate::gui::jobs::Latest;
 use crate::gui::session::data::{BeaconTable, Meter, Reading, Window};
 use crate::gui::session::{SessionAction, SessionCommand, decoder_config, export_path};
-use crate::gui::settings::{Settings, WINDOW_RANGE_S};
+use crate::gui::settings::{Settings, SourceKind, WINDOW_RANGE_S};
 use crate::gui::theme::Palette;
 use crate::gui::views::View;
 use crate::gui::widgets::waveform::{PlotOptions, waveform_ui};
@@ -270,7 +270,23 @@ fn scrolling_ui(ui: &mut egui::Ui, live: &Window, settings: &Settings, scratch: 
         settings.pattern_bits,
         0.0,
     );
-    waveform_ui(ui, "live", live, &frames, options, scratch);
+    let plot = waveform_ui(ui, "live", live, &frames, options, scratch);
+    if let Some(what) = simulated(settings.source) {
+        // Said in the plot itself, where a screenshot or a glance at the trace cannot miss it.
+        let top_right = plot.response.rect.right_top() + egui::vec2(-12.0, 6.0);
+        let rect = egui::Rect::from_min_max(top_right - egui::vec2(200.0, 0.0), top_right + egui::vec2(0.0, 20.0));
+        let text = egui::RichText::new(what).size(15.0).color(Palette::of(ui).warning);
+        ui.put(rect, egui::Label::new(text).halign(egui::Align::RIGHT));
+    }
+}
+
+/// What the plot says of a simulated source.
+pub fn simulated(source: SourceKind) -> Option<&'static str> {
+    match source {
+        SourceKind::Simulated => Some("SIMULATED beacon"),
+        SourceKind::Walk => Some("SIMULATED walk"),
+        SourceKind::Auto | SourceKind::Device | SourceKind::Wav => None,
+    }
 }
 
 /// The level meter and the clip light. The meter is the input's peak sample; the beacon table's amplitude is
