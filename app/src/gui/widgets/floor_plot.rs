@@ -106,6 +106,8 @@ pub struct FloorPlot {
     pub overlay: Option<Overlay>,
     pub dots: Vec<[f64; 2]>,
     pub dot_colour: Color32,
+    /// Fingerprints drawn as rings: those a simulator made.
+    pub hollow_dots: Vec<[f64; 2]>,
     pub lines: Vec<Path>,
     pub marks: Vec<Mark>,
     /// Fit the view to this rectangle (a new floor), forgetting zoom and pan.
@@ -136,6 +138,10 @@ impl FloorPlot {
             if !self.dots.is_empty() {
                 let dots = Points::new("fingerprints", PlotPoints::from(self.dots));
                 plot_ui.points(dots.radius(2.5).color(self.dot_colour));
+            }
+            if !self.hollow_dots.is_empty() {
+                let dots = Points::new("simulated fingerprints", PlotPoints::from(self.hollow_dots));
+                plot_ui.points(dots.radius(3.0).filled(false).color(self.dot_colour));
             }
             for path in self.lines {
                 let line = egui_plot::Line::new(path.name, PlotPoints::from(path.points));

@@ -102,6 +102,7 @@ impl PlotState {
             overlay: dots_image,
             dots: if dots_image.is_some() { Vec::new() } else { on_floor.map(|f| [f.x_m, f.y_m]).collect() },
             dot_colour: palette.dim,
+            hollow_dots: Vec::new(),
             lines,
             marks,
             fit_m: fit.flatten(),

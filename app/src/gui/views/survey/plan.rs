@@ -20,6 +20,12 @@ use crate::gui::theme::Palette;
 use crate::gui::widgets::floor_plot::{Extent, FloorPlot, Mark, Overlay, Plan, Shape, decode_plan, plan_extent_m};
 use crate::gui::widgets::heatmap::grid_extent_m;
 
+/// A fingerprint a simulator made (its receiver is the simulator, as a tag from a simulated source records):
+/// drawn as a ring, not a dot, so a map of simulated readings is never taken for a measured one.
+pub fn is_simulated(f: &Fingerprint) -> bool {
+    f.receiver.starts_with("simulated")
+}
+
 /// A click selects a fingerprint within this many points of the pointer.
 const PICK_RADIUS_PT: f32 = 12.0;
 
@@ -235,8 +241,9 @@ impl PlanView {
         let plot = FloorPlot {
             plan,
             overlay,
-            dots: fps.iter().map(|f| [f.x_m, f.y_m]).collect(),
+            dots: fps.iter().filter(|f| !is_simulated(f)).map(|f| [f.x_m, f.y_m]).collect(),
             dot_colour: palette.fingerprint,
+            hollow_dots: fps.iter().filter(|f| is_simulated(f)).map(|f| [f.x_m, f.y_m]).collect(),
             lines: Vec::new(),
             marks: self.marks(doc, &floor, tag_spot, palette),
             fit_m: std::mem::take(&mut self.fit).then_some(extent),
