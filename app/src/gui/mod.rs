@@ -16,6 +16,7 @@ mod settings;
 mod theme;
 mod views;
 mod widgets;
+mod words;
 
 use std::collections::VecDeque;
 use std::path::PathBuf;

@@ -64,7 +64,13 @@ fn survey_ui(ui: &mut egui::Ui, parts: &Parts<'_>, cx: &mut Context<'_>) {
     }
     if let Some(l) = parts.loaded {
         let s = &l.map.survey;
-        ui.label(format!("{}: {} fingerprints, {} beacons", l.map.name, s.fingerprints.len(), s.beacons.len()));
+        let (fingerprints, beacons) = (s.fingerprints.len(), s.beacons.len());
+        ui.label(format!(
+            "{}: {}, {}",
+            l.map.name,
+            crate::gui::words::count(fingerprints, "fingerprint", "fingerprints"),
+            crate::gui::words::count(beacons, "beacon", "beacons")
+        ));
         for p in &l.plan_problems {
             ui.colored_label(ui.visuals().warn_fg_color, p);
         }

@@ -168,10 +168,14 @@ impl SurveyView {
                 Ok((doc, applied)) => {
                     let lost = r.edits.len() - applied;
                     if lost == 0 {
-                        cx.out.say(format!("Recovered {applied} unsaved edits: save to keep them."));
+                        cx.out.say(format!(
+                            "Recovered {}: save to keep them.",
+                            crate::gui::words::count(applied, "unsaved edit", "unsaved edits")
+                        ));
                     } else {
                         cx.out.warn(format!(
-                            "Recovered {applied} edits; {lost} no longer fit the survey file and were left out."
+                            "Recovered {}; {lost} no longer fit the survey file and were left out.",
+                            crate::gui::words::count(applied, "edit", "edits")
                         ));
                     }
                     self.replace_document(doc, cx.settings);

@@ -14,6 +14,7 @@ use crate::gui::actions::Action;
 use crate::gui::context::Context;
 use crate::gui::session::data::BeaconTable;
 use crate::gui::theme::Palette;
+use crate::gui::words::count;
 
 /// What the panel keeps between frames: text being typed.
 #[derive(Debug, Default)]
@@ -155,7 +156,12 @@ impl SurveyPanel {
 fn file_ui(ui: &mut egui::Ui, doc: &Document, cx: &mut Context<'_>) {
     ui.heading(doc.title());
     let s = &doc.survey;
-    ui.label(format!("{} fingerprints, {} beacons, {} floors", s.fingerprints.len(), s.beacons.len(), s.floors.len()));
+    ui.label(format!(
+        "{}, {}, {}",
+        count(s.fingerprints.len(), "fingerprint", "fingerprints"),
+        count(s.beacons.len(), "beacon", "beacons"),
+        count(s.floors.len(), "floor", "floors")
+    ));
     ui.horizontal(|ui| {
         if ui.button("New").on_hover_text(hover(SurveyAction::NewSurvey)).clicked() {
             cx.out.ask(SurveyCommand::New);

@@ -21,7 +21,11 @@ impl SurveyView {
             ui.heading("Unsaved work from last time");
             match recovered {
                 Ok(r) => {
-                    ui.label(format!("{} edits were not saved: {}", r.edits.len(), path.display()));
+                    ui.label(format!(
+                        "{} not saved: {}",
+                        crate::gui::words::count(r.edits.len(), "edit was", "edits were"),
+                        path.display()
+                    ));
                     ui.horizontal(|ui| {
                         if ui.button("Recover").clicked() {
                             out.ask(SurveyCommand::Recover(true));

@@ -109,7 +109,7 @@ fn the_panel_shows_the_survey_its_beacons_and_the_heatmap_of_the_first() {
     let mut h = harness("panel");
     h.run_steps(3);
     h.get_by_label("small (no file)");
-    h.get_by_label("9 fingerprints, 2 beacons, 1 floors");
+    h.get_by_label("9 fingerprints, 2 beacons, 1 floor");
     h.get_by_label("0x0001");
     h.get_by_label("(2.0, 4.0, 3.0)");
     // The heatmap of lamp A, the first beacon, worked out by its job: the legend reads its range.
