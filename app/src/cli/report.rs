@@ -141,16 +141,7 @@ pub fn decode_wav(path: &std::path::Path, options: &DecodeOptions, progress: &dy
     let info = *reader.info();
     let config = options.decoder_config(f64::from(info.sample_rate_hz)).check()?;
     let mut decoder = RobustDecoder::new(&config);
-    let (mut detections, mut block, mut samples) = (Vec::new(), Vec::with_capacity(1 << 16), 0);
-    loop {
-        block.clear();
-        let n = reader.read_into(&mut block, 1 << 16)?;
-        if n == 0 {
-            break;
-        }
-        samples += n;
-        decoder.push(&block, &mut detections);
-        progress(samples as u64);
-    }
+    let mut detections = Vec::new();
+    let samples = decoder.push_reader(&mut reader, &mut detections, progress)?;
     Ok(Decoded { detections, samples, info, decoder })
 }

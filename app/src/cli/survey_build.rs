@@ -57,13 +57,12 @@ pub fn run(args: &BuildArgs) -> anyhow::Result<()> {
         frames += reader.info().frames;
         sample_rate_hz.get_or_insert(reader.info().sample_rate_hz);
     }
-    let done = AtomicU64::new(0);
     let tallies = super::progress::counted("decoding", frames, |progress| {
         lumisurvey_core::parallel::map(&rows, |_, row| {
+            // This file's samples read so far, so that each call adds only what is new.
             let before = AtomicU64::new(0);
             let decoded = decode_wav(&row.file, &args.decode, &|n| {
-                let step = n - before.swap(n, Ordering::Relaxed);
-                progress.store(done.fetch_add(step, Ordering::Relaxed) + step, Ordering::Relaxed);
+                progress.fetch_add(n - before.swap(n, Ordering::Relaxed), Ordering::Relaxed);
             })
             .with_context(|| format!("{} line {}: {}", args.points.display(), row.line, row.file.display()))?;
             let mut tally = Tally::default();

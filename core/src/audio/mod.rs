@@ -184,6 +184,27 @@ impl RobustDecoder {
         self.report(samples.len(), detections)
     }
 
+    /// Decodes what `reader` holds a block at a time (memory stays small however long the file), appending
+    /// to `out` and calling `progress` with the samples read so far; returns how many there were.
+    pub fn push_reader<R: std::io::Read + std::io::Seek>(
+        &mut self,
+        reader: &mut wav::WavReader<R>,
+        out: &mut Vec<Detection>,
+        progress: &dyn Fn(u64),
+    ) -> Result<usize, wav::WavError> {
+        let (mut block, mut samples) = (Vec::with_capacity(1 << 16), 0);
+        loop {
+            block.clear();
+            let n = reader.read_into(&mut block, 1 << 16)?;
+            if n == 0 {
+                return Ok(samples);
+            }
+            samples += n;
+            self.push(&block, out);
+            progress(samples as u64);
+        }
+    }
+
     /// The report of a stream of `samples` samples that gave `detections`.
     pub fn report(&self, samples: usize, detections: Vec<Detection>) -> Report {
         build_report(&self.config(), samples, "robust", self.chip_rate_hz(), detections)

@@ -118,13 +118,8 @@ impl LiveTracker {
         }
         while self.next_step_s + STEP_LAG_S <= now_s {
             let t = self.next_step_s;
-            let (a, b) = self.recent.as_slices();
-            let heard = if b.is_empty() {
-                window_query(a, t, self.config.window_s, self.config.min_frames)
-            } else {
-                let all: Vec<Detection> = self.recent.iter().copied().collect();
-                window_query(&all, t, self.config.window_s, self.config.min_frames)
-            };
+            let recent = self.recent.make_contiguous();
+            let heard = window_query(recent, t, self.config.window_s, self.config.min_frames);
             let estimate = map.locate(&heard, &self.config.locate);
             steps.push(Step { t_s: t, heard, estimate });
             self.next_step_s += step_s;

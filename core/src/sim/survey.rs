@@ -219,8 +219,9 @@ impl SurveyScene {
         DecoderConfig::new(self.recording.sample_rate_hz).check()
     }
 
-    /// What a dwell at `at_m` hears: the capture rendered and decoded, its frames tallied.
-    fn record(&self, config: &ValidConfig, lamps: &[(Led, Beacon)], at_m: (f64, f64), rng: &mut Rng) -> Tally {
+    /// What a dwell at `at_m` hears: the capture rendered and decoded, its frames tallied, the beacons with
+    /// at least `min_frames` good frames kept.
+    fn record(&self, config: &ValidConfig, lamps: &[(Led, Beacon)], at_m: (f64, f64), rng: &mut Rng) -> Vec<Heard> {
         let samples = self.capture_at(lamps, at_m, self.recording.dwell_s, rng).render();
         let mut detections: Vec<Detection> = Vec::new();
         RobustDecoder::new(config).push(&samples, &mut detections);
@@ -228,7 +229,7 @@ impl SurveyScene {
         for d in &detections {
             tally.add(d);
         }
-        tally
+        tally.heard_min(self.recording.min_frames)
     }
 
     /// The surveyed points: every `grid_m` over the room, from half a step in from the walls.
@@ -285,7 +286,7 @@ impl SurveyScene {
         Ok(crate::parallel::map(indices, |_, &i| {
             let Some(&at) = grid.get(i) else { return Vec::new() };
             let mut rng = Rng::new(self.seed).fork(STREAM_POINTS).fork(i as u64);
-            let heard = self.record(&config, &lamps, at, &mut rng).heard_min(self.recording.min_frames);
+            let heard = self.record(&config, &lamps, at, &mut rng);
             done.fetch_add(1, Ordering::Relaxed);
             heard
         }))
@@ -405,7 +406,7 @@ impl SurveyScene {
             (0..count).map(|_| (rng.uniform() * self.width_m, rng.uniform() * self.depth_m)).collect();
         Ok(crate::parallel::map(&spots, |i, &at| {
             let mut rng = Rng::new(self.seed).fork(STREAM_QUERY_POINTS).fork(i as u64 + 1);
-            let heard = self.record(&config, &lamps, at, &mut rng).heard_min(self.recording.min_frames);
+            let heard = self.record(&config, &lamps, at, &mut rng);
             SimulatedQuery {
                 position_m: (at.0, at.1, self.receiver_z_m),
                 heard: heard.iter().map(|h| (h.id, h.mean_dbfs)).collect(),
@@ -535,7 +536,7 @@ mod tests {
         let lamps = scene.lamp_beacons();
         for (i, &at) in scene.grid().iter().enumerate() {
             let mut rng = Rng::new(scene.seed).fork(STREAM_POINTS).fork(i as u64);
-            let heard = scene.record(&config, &lamps, at, &mut rng).heard_min(scene.recording.min_frames);
+            let heard = scene.record(&config, &lamps, at, &mut rng);
             match survey.fingerprints.iter().find(|f| (f.x_m, f.y_m) == at) {
                 Some(f) => assert_eq!(f.heard, heard),
                 None => assert!(heard.is_empty()),

@@ -54,14 +54,8 @@ pub struct Loaded {
 
 /// Loads, indexes and draws what `work` names; the plans in `known` are already decoded.
 pub fn load(key: MapKey, work: Work, known: &HashSet<String>, cancel: &Cancel) -> Result<Loaded, String> {
-    let (survey, path, name, generation) = match work {
-        Work::Open { survey, path } => {
-            let generation = match &key {
-                MapKey::Open(g) => Some(*g),
-                MapKey::File(_) => None,
-            };
-            (survey, path, "the open survey".to_owned(), generation)
-        }
+    let (survey, path, name) = match work {
+        Work::Open { survey, path } => (survey, path, "the open survey".to_owned()),
         Work::File(path) => {
             let survey = survey::load(&path).map_err(|e| format!("{e:#}"))?;
             let errors = validate(&survey).into_iter().filter(|i| i.severity == Severity::Error).count();
@@ -72,13 +66,13 @@ pub fn load(key: MapKey, work: Work, known: &HashSet<String>, cancel: &Cancel) -
                 ));
             }
             let name = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into());
-            (Arc::new(survey), Some(path), name, None)
+            (Arc::new(survey), Some(path), name)
         }
     };
     if survey.fingerprints.is_empty() {
         return Err(format!("{name} holds no fingerprints to locate against"));
     }
-    let map = LoadedMap::new(Arc::clone(&survey), name, generation);
+    let map = LoadedMap::new(Arc::clone(&survey), name);
     if cancel.is_cancelled() {
         return Err("cancelled".into());
     }

@@ -17,6 +17,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use egui::Key;
+use lumisurvey_core::audio::{DecoderConfig, RobustDecoder};
 use lumisurvey_core::localize::Method;
 use lumisurvey_core::localize::track::{Step, TrackConfig, track};
 use lumisurvey_core::sim::SurveyScene;
@@ -147,7 +148,8 @@ impl LocalizeView {
     /// The window offers the open survey every frame; a new generation is indexed again (by a job) while
     /// this view follows it.
     pub fn offer_open_survey(&mut self, generation: u64, survey: &Survey, path: Option<&Path>) {
-        if self.open.as_ref().is_none_or(|(g, _, _)| *g != generation) {
+        // Copied only while followed: an edit of a large survey costs a copy only if it will be indexed.
+        if self.follow_open && self.open.as_ref().is_none_or(|(g, _, _)| *g != generation) {
             self.open = Some((generation, Arc::new(survey.clone()), path.map(Path::to_owned)));
         }
     }
@@ -301,16 +303,19 @@ impl LocalizeView {
         let (map, config, file) = (Arc::clone(&loaded.map.map), self.config(), path.clone());
         self.tracking_file.start(cx.jobs, "track file", path, move |cancel| {
             let result = (|| {
-                let audio = lumisurvey_core::audio::wav::read_wav(&file, 0).map_err(|e| format!("{e}"))?;
-                let decoder = lumisurvey_core::audio::DecoderConfig::new(f64::from(audio.sample_rate_hz))
-                    .check()
+                // Streamed a block at a time, as the command line's `track` reads it.
+                let mut reader = lumisurvey_core::audio::wav::WavReader::open(&file, 0).map_err(|e| format!("{e}"))?;
+                let rate = reader.info().sample_rate_hz;
+                let decoder = DecoderConfig::new(f64::from(rate)).check().map_err(|e| format!("{e}"))?;
+                let mut detections = Vec::new();
+                let samples = RobustDecoder::new(&decoder)
+                    .push_reader(&mut reader, &mut detections, &|_| ())
                     .map_err(|e| format!("{e}"))?;
                 if cancel.is_cancelled() {
                     return Err("cancelled".to_owned());
                 }
-                let report = lumisurvey_core::audio::RobustDecoder::new(&decoder).decode(&audio.samples);
-                let duration_s = audio.samples.len() as f64 / f64::from(audio.sample_rate_hz);
-                let steps = track(&map, &report.detections, duration_s, &config);
+                let duration_s = samples as f64 / f64::from(rate);
+                let steps = track(&map, &detections, duration_s, &config);
                 Ok(FileTrack { path: file.clone(), duration_s, shown: steps.len().saturating_sub(1), steps })
             })();
             (!cancel.is_cancelled()).then_some(result)
@@ -318,7 +323,7 @@ impl LocalizeView {
     }
 
     fn take_file_track(&mut self, cx: &mut Context<'_>) {
-        let Some(path) = self.tracking_file_key() else { return };
+        let Some(path) = self.tracking_file.asked().cloned() else { return };
         match self.tracking_file.take(&path) {
             Some(Ok(track)) => {
                 let located = track.steps.iter().filter(|s| s.estimate.is_some()).count();
@@ -328,10 +333,6 @@ impl LocalizeView {
             Some(Err(e)) => cx.out.warn(format!("cannot track {}: {e}", path.display())),
             None => {}
         }
-    }
-
-    fn tracking_file_key(&self) -> Option<PathBuf> {
-        self.tracking_file.is_running().then(|| self.tracking_file.asked().cloned()).flatten()
     }
 }
 

@@ -23,15 +23,13 @@ pub struct LoadedMap {
     pub map: Arc<Map>,
     /// Where it came from: "the open survey" or a file's name.
     pub name: String,
-    /// The open survey's generation it was made from (`None` for a file).
-    pub generation: Option<u64>,
 }
 
 impl LoadedMap {
     /// Indexes `survey` (a job's work for a large one: 100,000 fingerprints take tens of milliseconds).
-    pub fn new(survey: Arc<Survey>, name: String, generation: Option<u64>) -> Self {
+    pub fn new(survey: Arc<Survey>, name: String) -> Self {
         let map = Arc::new(Map::from_survey(&survey, DEFAULT_FLOOR_DBFS));
-        Self { survey, map, name, generation }
+        Self { survey, map, name }
     }
 }
 
