@@ -126,4 +126,13 @@ fn a_survey_is_built_from_recordings_and_a_bad_line_writes_nothing() {
     let out = run(&["survey", "build", "--points", points.to_str().unwrap(), "-o", other.to_str().unwrap()]);
     assert!(!out.status.success() && text(&out.stderr).contains("line 2"), "{}", text(&out.stderr));
     assert!(!other.exists());
+    // NaN and a position a typo put 10^308 m away are refused with their line, and nothing is written.
+    for (cell, says) in [("nan", "\"nan\" is not a finite number"), ("1e308", "1e308 is farther than 1000 km")] {
+        std::fs::write(&points, format!("file,x_m,y_m,z_m\na.wav,{cell},2,0.8\n")).unwrap();
+        let out = run(&["survey", "build", "--points", points.to_str().unwrap(), "-o", other.to_str().unwrap()]);
+        let err = text(&out.stderr);
+        assert!(!out.status.success() && err.contains("line 2") && err.contains(says), "{err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(!other.exists());
+    }
 }

@@ -13,7 +13,7 @@ use lumisurvey_core::audio::wav::WavReader;
 use lumisurvey_core::frame::Mode;
 use lumisurvey_core::survey::tally::{DEFAULT_MIN_FRAMES, Tally};
 use lumisurvey_core::survey::{self, Fingerprint, Floor, PlanTransform, Receiver, Survey, SurveyBeacon};
-use lumisurvey_core::text::Escaped;
+use lumisurvey_core::text::{Compact, Escaped};
 
 use super::report::{DecodeOptions, decode_wav};
 
@@ -43,6 +43,10 @@ struct PointRow {
     position_m: (f64, f64, f64),
     floor: String,
 }
+
+/// The farthest a point may lie from the floor's origin, metres (1000 km): farther is a typo, and would
+/// overflow the extents drawn from it.
+const MAX_COORDINATE_M: f64 = 1e6;
 
 /// The most rows P.csv may hold.
 const MAX_POINTS: usize = 1_000_000;
@@ -163,8 +167,15 @@ fn read_points(path: &Path) -> anyhow::Result<Vec<PointRow>> {
         let cell = |i: usize| record.get(i).unwrap_or("");
         let number = |i: usize, name: &str| -> anyhow::Result<f64> {
             match cell(i).parse::<f64>() {
-                Ok(v) if v.is_finite() => Ok(v),
-                _ => bail!("{} line {line}: {name} {:?} is not a finite number", path.display(), Escaped(cell(i))),
+                Ok(v) if v.is_finite() && v.abs() <= MAX_COORDINATE_M => Ok(v),
+                Ok(v) if v.is_finite() => {
+                    bail!(
+                        "{} line {line}: {name} {} is farther than 1000 km from the origin",
+                        path.display(),
+                        Compact(v)
+                    )
+                }
+                _ => bail!("{} line {line}: {name} \"{}\" is not a finite number", path.display(), Escaped(cell(i))),
             }
         };
         if cell(file).is_empty() {

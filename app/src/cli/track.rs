@@ -67,6 +67,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         });
         let decoded = super::progress::counted("decoding", frames, |done| {
             decode_wav(&args.file, &args.decode, &|n| done.store(n, Ordering::Relaxed))
+                .with_context(|| args.file.display().to_string())
         });
         let map = match map {
             Ok(handle) => handle.join().unwrap_or_else(|e| std::panic::resume_unwind(e)),
