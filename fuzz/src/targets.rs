@@ -13,7 +13,7 @@ use std::io::Cursor;
 use lumisurvey_core::audio::wav::{SampleFormat, WavReader, encode_wav, parse_wav};
 use lumisurvey_core::audio::{
     ChipMark, DecoderConfig, Detection, PaperDecoder, RobustDecoder, ValidConfig, frame_marks, guess_chip_rate_hz,
-    spectrum,
+    missed_manchester_frames, spectrum,
 };
 use lumisurvey_core::frame::{BeaconId, Mode, Pattern, beacon_chips, check_frame_word, frame_word};
 use lumisurvey_core::survey::journal::{self as journal_file, Base};
@@ -235,8 +235,9 @@ pub fn decode(data: &[u8]) {
 /// The debugger's frames over the chips.
 fn marks(chips: &[ChipMark], detections: &[Detection], valid: &ValidConfig) {
     let c = valid.get();
-    let _ =
+    let marks =
         frame_marks(chips, detections, c.sample_rate_hz, c.pattern_bits, valid.frame_duration_s() * c.sample_rate_hz);
+    let _ = missed_manchester_frames(chips, &marks);
 }
 
 /// A written beacon ID parsed: it prints in a form that parses back to it, and its chips read back as it.

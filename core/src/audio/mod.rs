@@ -29,7 +29,7 @@ pub use paper::{PaperDecoder, PaperTrace};
 pub use report::{BeaconSummary, Detection, Report, amplitude_dbfs, summarize};
 pub use spectrum::{Spectrum, guess_chip_rate_hz, spectrum};
 pub use tone::ToneDecoder;
-pub use trace::{BitMark, ChipMark, FrameMark, frame_marks};
+pub use trace::{BitMark, ChipMark, FrameMark, frame_marks, missed_manchester_frames};
 
 use crate::frame::{CHIP_RATE_RANGE_HZ, DEFAULT_CHIP_RATE_HZ, DEFAULT_PATTERN_BITS, MANCHESTER_FRAME_CHIPS, Mode};
 use crate::text::Compact;

@@ -56,19 +56,30 @@ pub struct BitMark {
     pub bit: bool,
 }
 
-/// One detected frame, laid over the chips it was read from.
+/// One frame, laid over the chips it was read from: a detected one, or (CRC bad) a slot where a beacon's
+/// next frame should have been ([`missed_manchester_frames`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FrameMark {
     pub start_sample: f64,
     pub end_sample: f64,
-    pub id: BeaconId,
+    /// A good frame's beacon; for a CRC-bad one the ID its bits spell, `None` when a Manchester violation
+    /// (two equal chips in a bit) leaves its ID unreadable.
+    pub id: Option<BeaconId>,
     pub crc_ok: bool,
     /// The data bits: for a good Manchester frame the word the CRC accepted; otherwise the bits as the
     /// display's slicer reads the chips (empty for `tone`, which has none).
     pub bits: Vec<BitMark>,
+    /// For a CRC-bad frame: the indices of its bits that differ from the nearest good frame of the beacon
+    /// expected there. Empty for a good frame.
+    pub wrong_bits: Vec<usize>,
 }
 
 impl FrameMark {
+    /// The ID as a list writes it: `0x1234`, or `no ID`.
+    pub fn id_text(&self) -> String {
+        self.id.map_or_else(|| "no ID".to_owned(), |id| id.to_string())
+    }
+
     /// The bits as text, `0` and `1`, a space every eight.
     pub fn bits_text(&self) -> String {
         let mut text = String::with_capacity(self.bits.len() * 9 / 8 + 1);
@@ -102,9 +113,10 @@ pub fn frame_marks(
                 marks.push(FrameMark {
                     start_sample: start,
                     end_sample: start + tone_frame_samples,
-                    id: d.id,
+                    id: Some(d.id),
                     crc_ok: d.crc_ok,
                     bits: Vec::new(),
+                    wrong_bits: Vec::new(),
                 });
                 continue;
             }
@@ -114,35 +126,143 @@ pub fn frame_marks(
         if (frame[0].start_sample - start).abs() > 0.5 * frame[0].period_samples {
             continue;
         }
-        let bits = match d.id {
-            BeaconId::Manchester(id) => manchester_bits(frame, id, d.crc_ok),
-            _ => frame
-                .iter()
-                .map(|c| BitMark { start_sample: c.start_sample, end_sample: c.end_sample(), bit: c.high })
-                .collect(),
+        let (bits, id, wrong_bits) = match d.id {
+            BeaconId::Manchester(id) if d.crc_ok => (manchester_bits(frame, id), Some(d.id), Vec::new()),
+            // A frame the decoder expected of a locked beacon, CRC bad: what its chips spell.
+            BeaconId::Manchester(id) => read_bad_frame(frame, Some(id)),
+            _ => {
+                let bits = frame
+                    .iter()
+                    .map(|c| BitMark { start_sample: c.start_sample, end_sample: c.end_sample(), bit: c.high })
+                    .collect();
+                (bits, Some(d.id), Vec::new())
+            }
         };
         marks.push(FrameMark {
             start_sample: frame[0].start_sample,
             end_sample: frame[frame_chips - 1].end_sample(),
-            id: d.id,
+            id,
             crc_ok: d.crc_ok,
             bits,
+            wrong_bits,
         });
     }
     marks
 }
 
-fn manchester_bits(frame: &[ChipMark], id: u16, crc_ok: bool) -> Vec<BitMark> {
-    // Normal polarity: the sync's first three chips high. Bit 0 is chips `1 0`, bit 1 is `0 1`.
-    let normal = frame[..3].iter().filter(|c| c.high).count() >= frame[3..6].iter().filter(|c| c.high).count();
+/// How many frame slots on from a good frame are looked at for a missed one, each way.
+const MISSED_SLOTS: usize = 4;
+
+/// The frames the decoder did not report in the runs of good Manchester frames in `frames` (the decoder's,
+/// sorted by start):
+/// the slots one frame period after and before each good frame (up to [`MISSED_SLOTS`] on, while none is
+/// reported there) whose chips hold the sync (at most one chip wrong, either polarity) but no frame the CRC
+/// accepts. Each is read as a CRC-bad frame: the bits its chips spell, the ID they spell (or none), and the
+/// bits that differ from the nearest good frame of the beacon expected there. A random chip stream spells a
+/// sync every few dozen chips, so only slots in a beacon's run are looked at, never the gaps between runs.
+/// (A locked decoder reports most of its beacon's bad frames itself: [`frame_marks`] reads those alike.)
+pub fn missed_manchester_frames(chips: &[ChipMark], frames: &[FrameMark]) -> Vec<FrameMark> {
+    let index = |f: &FrameMark| {
+        let i = chips.partition_point(|c| c.start_sample < f.start_sample - 0.5);
+        chips.get(i).is_some_and(|c| (c.start_sample - f.start_sample).abs() < 0.5).then_some(i)
+    };
+    let manchester = |f: &&FrameMark| matches!(f.id, Some(BeaconId::Manchester(_))) || !f.crc_ok;
+    let reported: Vec<usize> = frames.iter().filter(manchester).filter_map(index).collect();
+    let goods: Vec<(usize, u16)> = frames
+        .iter()
+        .filter_map(|f| match f.id {
+            Some(BeaconId::Manchester(id)) if f.crc_ok => Some((index(f)?, id)),
+            _ => None,
+        })
+        .collect();
+    let covered = |i: usize| reported.iter().any(|&r| r.abs_diff(i) < MANCHESTER_FRAME_CHIPS);
+    let mut slots: Vec<(usize, u16)> = Vec::new();
+    for &(g, id) in &goods {
+        for step in [1isize, -1] {
+            for k in 1..=MISSED_SLOTS as isize {
+                let Some(i) = g.checked_add_signed(step * k * MANCHESTER_FRAME_CHIPS as isize) else { break };
+                if i + MANCHESTER_FRAME_CHIPS > chips.len() || covered(i) {
+                    break;
+                }
+                match slots.iter_mut().find(|(j, _)| *j == i) {
+                    // The nearer good frame's beacon is the one expected there.
+                    Some(slot) if k == 1 => slot.1 = id,
+                    Some(_) => {}
+                    None => slots.push((i, id)),
+                }
+            }
+        }
+    }
+    slots.sort_unstable();
+    let mut missed = Vec::new();
+    for (i, expected) in slots {
+        let frame = &chips[i..i + MANCHESTER_FRAME_CHIPS];
+        if sync_polarity(frame).is_none() {
+            continue;
+        }
+        let (bits, id, wrong_bits) = read_bad_frame(frame, Some(expected));
+        let word = bits.iter().fold(0u32, |w, b| (w << 1) | u32::from(b.bit));
+        if crate::frame::check_frame_word(word).is_some() {
+            continue;
+        }
+        missed.push(FrameMark {
+            start_sample: frame[0].start_sample,
+            end_sample: frame[MANCHESTER_FRAME_CHIPS - 1].end_sample(),
+            id,
+            crc_ok: false,
+            bits,
+            wrong_bits,
+        });
+    }
+    missed
+}
+
+/// The polarity a slot's first six chips give as a sync (`true` normal, `1 1 1 0 0 0`), with at most one
+/// chip wrong; `None` if neither polarity fits.
+fn sync_polarity(frame: &[ChipMark]) -> Option<bool> {
+    let wrong = |normal: bool| frame[..6].iter().enumerate().filter(|(k, c)| c.high != ((*k < 3) == normal)).count();
+    if wrong(true) <= 1 {
+        Some(true)
+    } else if wrong(false) <= 1 {
+        Some(false)
+    } else {
+        None
+    }
+}
+
+/// A good frame's bits: the word the CRC accepted, laid over its chips.
+fn manchester_bits(frame: &[ChipMark], id: u16) -> Vec<BitMark> {
     let word = frame_word(id);
     (0..MANCHESTER_FRAME_BITS)
         .map(|m| {
             let (c0, c1) = (&frame[6 + 2 * m], &frame[7 + 2 * m]);
-            let bit = if crc_ok { (word >> (MANCHESTER_FRAME_BITS - 1 - m)) & 1 == 1 } else { c0.high != normal };
+            let bit = (word >> (MANCHESTER_FRAME_BITS - 1 - m)) & 1 == 1;
             BitMark { start_sample: c0.start_sample, end_sample: c1.end_sample(), bit }
         })
         .collect()
+}
+
+/// A CRC-bad frame's chips read as bits (the first chip of each bit, in the polarity its sync gives), the
+/// ID they spell (none with a Manchester violation in the ID's bits), and the bits that differ from the
+/// frame of `expected`.
+fn read_bad_frame(frame: &[ChipMark], expected: Option<u16>) -> (Vec<BitMark>, Option<BeaconId>, Vec<usize>) {
+    // Normal polarity: the sync's first three chips high. Bit 0 is chips `1 0`, bit 1 is `0 1`.
+    let normal = frame[..3].iter().filter(|c| c.high).count() >= frame[3..6].iter().filter(|c| c.high).count();
+    let bits: Vec<BitMark> = (0..MANCHESTER_FRAME_BITS)
+        .map(|m| {
+            let (c0, c1) = (&frame[6 + 2 * m], &frame[7 + 2 * m]);
+            BitMark { start_sample: c0.start_sample, end_sample: c1.end_sample(), bit: c0.high != normal }
+        })
+        .collect();
+    let word = bits.iter().fold(0u32, |w, b| (w << 1) | u32::from(b.bit));
+    let readable = (0..16).all(|m| frame[6 + 2 * m].high != frame[7 + 2 * m].high);
+    let wrong_bits = expected.map_or_else(Vec::new, |id| {
+        let good = frame_word(id);
+        (0..MANCHESTER_FRAME_BITS)
+            .filter(|&m| bits[m].bit != ((good >> (MANCHESTER_FRAME_BITS - 1 - m)) & 1 == 1))
+            .collect()
+    });
+    (bits, readable.then_some(BeaconId::Manchester((word >> 8) as u16)), wrong_bits)
 }
 
 #[cfg(test)]
@@ -200,6 +320,48 @@ mod tests {
             .filter(|m| m.bits_text().replace(' ', "") != expected)
             .count();
         assert!(wrong <= 1, "{wrong} frames sliced wrong");
+    }
+
+    #[test]
+    fn a_frame_with_a_bit_turned_over_reads_bad_with_that_bit_marked_reported_or_not() {
+        let id = 0x1234;
+        let scenario = AudioScenario { seconds: 1.0, ..AudioScenario::new(Beacon::new(BeaconId::Manchester(id))) };
+        let clean = scenario.render();
+        let config = DecoderConfig::new(scenario.sample_rate_hz).check().unwrap();
+        let decode = |signal: &[f32]| {
+            let mut decoder = RobustDecoder::new(&config);
+            let (mut chips, mut detections) = (Vec::new(), Vec::new());
+            decoder.push_traced(signal, &mut detections, &mut chips);
+            (chips, detections)
+        };
+        let (chips, detections) = decode(&clean);
+        let good = frame_marks(&chips, &detections, 48_000.0, 32, 0.0);
+        assert!(good.len() > 60 && good.iter().all(|f| f.crc_ok));
+        assert!(missed_manchester_frames(&chips, &good).is_empty(), "a clean capture misses nothing");
+        // In five frames far apart, one bit turned over (both its chips), as a glitch of light would.
+        let flipped: Vec<(f64, usize)> =
+            [(10, 3), (20, 9), (30, 15), (40, 19), (50, 22)].map(|(k, m)| (good[k].start_sample, m)).to_vec();
+        let mut hit = clean.clone();
+        for (k, m) in [(10usize, 3usize), (20, 9), (30, 15), (40, 19), (50, 22)] {
+            let bit = good[k].bits[m];
+            hit[bit.start_sample.round() as usize..bit.end_sample.round() as usize].iter_mut().for_each(|x| *x = -*x);
+        }
+        let (chips, detections) = decode(&hit);
+        let reported = frame_marks(&chips, &detections, 48_000.0, 32, 0.0);
+        // The decoder locked on 0x1234 reports its bad frames; had it not, the run of good ones finds them.
+        let good_only: Vec<FrameMark> = reported.iter().filter(|f| f.crc_ok).cloned().collect();
+        let missed = missed_manchester_frames(&chips, &good_only);
+        assert!(missed_manchester_frames(&chips, &reported).is_empty(), "none missed besides those reported");
+        for bad in [reported.iter().filter(|f| !f.crc_ok).cloned().collect::<Vec<_>>(), missed] {
+            assert_eq!(bad.len(), flipped.len(), "only the frames turned over are bad: {bad:?}");
+            for (start, m) in &flipped {
+                let f = bad.iter().find(|f| (f.start_sample - start).abs() < 6.0);
+                let f = f.unwrap_or_else(|| panic!("the frame at {start} with bit {m} turned over: {bad:?}"));
+                assert_eq!(f.wrong_bits, vec![*m]);
+                let spelled = if *m < 16 { id ^ (0x8000 >> m) } else { id };
+                assert_eq!(f.id, Some(BeaconId::Manchester(spelled)));
+            }
+        }
     }
 
     #[test]
