@@ -3,8 +3,15 @@
 
 use crate::gui::actions::Action;
 
-/// What the mouse does that no key does.
-const MOUSE: &[(&str, &str)] = &[("Click / Shift+click", "place cursor A / B on a frozen window")];
+/// What the mouse does over the waveform (live, and frozen in the debugger), which no key does.
+const MOUSE: &[(&str, &str)] = &[
+    ("Wheel", "live: a longer or shorter window; frozen: zoom time around the pointer"),
+    ("Shift+wheel, drag", "pan time (live: freeze first and look back)"),
+    ("Ctrl+wheel", "zoom the amplitude (double-click: back to following the level)"),
+    ("Right-drag", "zoom to the time range dragged over (time only)"),
+    ("Double-click", "fit the whole frozen window, cursors left where they were"),
+    ("Click / Shift+click", "place cursor A / B on a frozen window; a click on a frame selects it"),
+];
 
 /// The Help window's rows: each action with keys, its keys and what it does, in the table's order.
 pub fn rows() -> Vec<(String, &'static str)> {

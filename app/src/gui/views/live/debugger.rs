@@ -1,8 +1,10 @@
-//! The decode debugger, on a frozen window: zoom and pan, two cursors with the time between them, its
-//! inverse and the sample count, the bits and frames over the waveform (green or red by the CRC), the
+//! The decode debugger, on a frozen window: the waveform with its rows (chips, clock, each beacon's
+//! frames), moved by the mouse; two cursors with the time between them, its inverse and the sample count;
+//! the list of the window's frames (a click centres one; a CRC-bad frame with its wrong bits marked); the
 //! paper decoder's score over start points, the spectrum, a chip-rate guess, and exports.
 
 use egui_plot::{Line, Plot, PlotPoints, VLine};
+use lumisurvey_core::audio::FrameMark;
 use lumisurvey_core::frame::Mode;
 
 use super::frozen::{Analysis, Frozen};
@@ -11,16 +13,39 @@ use crate::gui::actions::Action;
 use crate::gui::context::Outbox;
 use crate::gui::session::data::Window;
 use crate::gui::theme::Palette;
-use crate::gui::widgets::waveform::{PlotOptions, waveform_ui};
+use crate::gui::widgets::waveform::{Gesture, Shown, TimeView, waveform_ui};
+use crate::gui::words::count;
 
-/// The debugger's own state: where the cursors are.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+/// The debugger's own state: where the cursors are, the time and amplitude shown, the frame selected.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Debugger {
     /// Cursor positions, capture time in seconds.
     pub cursor_a_s: f64,
     pub cursor_b_s: f64,
-    /// The view to start from after a freeze (the live view's range), once.
-    reset_to: Option<(f64, f64)>,
+    pub view: TimeView,
+    /// The cursors before the last click: a double-click's first click moved them, and the fit puts them
+    /// back.
+    before_click: Option<(f64, f64)>,
+    /// An index into the frozen window's frames.
+    pub selected: Option<usize>,
+    /// The frame list and the details under the plot are shown; closed, the plot takes their room.
+    pub details_open: bool,
+    /// Where the signal was drawn last frame (for a test's pointer).
+    pub signal_rect: Option<egui::Rect>,
+}
+
+impl Default for Debugger {
+    fn default() -> Self {
+        Self {
+            cursor_a_s: 0.0,
+            cursor_b_s: 0.0,
+            view: TimeView::new(0.0, 1.0),
+            before_click: None,
+            selected: None,
+            details_open: true,
+            signal_rect: None,
+        }
+    }
 }
 
 /// What the two cursors measure.
@@ -37,6 +62,9 @@ impl CursorReading {
     }
 }
 
+/// What the mouse does in the debugger, said under its toolbar and in the Help window.
+pub const MOUSE_HINT: &str = "wheel: zoom time · Shift+wheel or drag: pan · Ctrl+wheel: amplitude · right-drag: zoom to a time range · double-click: fit · click / Shift+click: cursor A / B";
+
 impl Debugger {
     /// Shows the last `view_s` of the frozen window, with the cursors a third and two thirds into it.
     pub fn reset(&mut self, window: &Window, view_s: f64) {
@@ -44,7 +72,8 @@ impl Debugger {
         let a = (b - view_s).max(window.start_s());
         self.cursor_a_s = a + (b - a) / 3.0;
         self.cursor_b_s = a + 2.0 * (b - a) / 3.0;
-        self.reset_to = Some((a, b));
+        self.view = TimeView::new(a, b);
+        (self.before_click, self.selected) = (None, None);
     }
 
     pub fn reading(&self, sample_rate_hz: f64) -> CursorReading {
@@ -52,22 +81,76 @@ impl Debugger {
         CursorReading { dt_s, samples: (dt_s * sample_rate_hz).round() as i64 }
     }
 
+    /// Applies the mouse's `gesture` over `frozen`.
+    pub fn apply(&mut self, gesture: Gesture, frozen: &Frozen) {
+        let limits = (frozen.window.start_s(), frozen.window.end_s());
+        match gesture {
+            Gesture::Click { t_s, shift } => {
+                self.before_click = Some((self.cursor_a_s, self.cursor_b_s));
+                if shift { self.cursor_b_s = t_s } else { self.cursor_a_s = t_s }
+            }
+            Gesture::Fit => {
+                if let Some((a, b)) = self.before_click.take() {
+                    (self.cursor_a_s, self.cursor_b_s) = (a, b);
+                }
+                self.view.apply(gesture, limits, frozen.auto_half());
+            }
+            _ => self.view.apply(gesture, limits, frozen.auto_half()),
+        }
+    }
+
+    /// Shows the time between the cursors (with a little room on each side).
+    pub fn zoom_to_cursors(&mut self, frozen: &Frozen) {
+        let (a, b) = (self.cursor_a_s.min(self.cursor_b_s), self.cursor_a_s.max(self.cursor_b_s));
+        let room = 0.05 * (b - a);
+        let limits = (frozen.window.start_s(), frozen.window.end_s());
+        self.view.apply(Gesture::BoxTime { from_s: a - room, to_s: b + room }, limits, frozen.auto_half());
+    }
+
+    /// Selects frame `i` and centres the plot on it.
+    pub fn select(&mut self, i: usize, frozen: &Frozen) {
+        let Some(f) = frozen.frames().get(i) else { return };
+        let fs = frozen.window.sample_rate_hz.max(1.0);
+        let limits = (frozen.window.start_s(), frozen.window.end_s());
+        self.view.centre_on(0.5 * (f.start_sample + f.end_sample) / fs, limits);
+        self.selected = Some(i);
+    }
+
     pub fn ui(&mut self, ui: &mut egui::Ui, frozen: &Frozen, scratch: &mut Vec<[f64; 2]>, out: &mut Outbox) {
         toolbar_ui(ui, frozen, out);
-        self.cursors_ui(ui, &frozen.window);
-        self.plot_ui(ui, frozen, scratch);
-        egui::ScrollArea::vertical().id_salt("debugger details").show(ui, |ui| match &frozen.analysis {
-            Some(analysis) => details_ui(ui, frozen, analysis),
-            None => {
-                ui.horizontal(|ui| {
-                    ui.spinner();
-                    ui.label("Finding the frames...");
-                });
+        self.cursors_ui(ui, &frozen.window, out);
+        let details_px = if self.details_open { (ui.available_height() * 0.38).max(120.0) } else { 28.0 };
+        self.plot_ui(ui, frozen, scratch, (ui.available_height() - details_px).max(160.0));
+        let toggle = if self.details_open { "Hide the frames and details" } else { "Show the frames and details" };
+        if ui
+            .selectable_label(self.details_open, toggle)
+            .on_hover_text("show or hide the frame list, the paper decoder's score and the spectrum")
+            .clicked()
+        {
+            self.details_open = !self.details_open;
+        }
+        if !self.details_open {
+            return;
+        }
+        egui::ScrollArea::vertical().id_salt("debugger details").auto_shrink(false).show(ui, |ui| {
+            match &frozen.analysis {
+                Some(analysis) => {
+                    if let Some(i) = frame_list_ui(ui, frozen, analysis, self.selected) {
+                        self.select(i, frozen);
+                    }
+                    details_ui(ui, frozen, analysis);
+                }
+                None => {
+                    ui.horizontal(|ui| {
+                        ui.spinner();
+                        ui.label("Finding the frames...");
+                    });
+                }
             }
         });
     }
 
-    fn cursors_ui(&mut self, ui: &mut egui::Ui, window: &Window) {
+    fn cursors_ui(&mut self, ui: &mut egui::Ui, window: &Window, out: &mut Outbox) {
         let palette = Palette::of(ui);
         ui.horizontal_wrapped(|ui| {
             let (lo, hi) = (window.start_s(), window.end_s());
@@ -81,30 +164,91 @@ impl Debugger {
                     .labelled_by(label.id);
             }
             ui.label(self.reading(window.sample_rate_hz).text());
-            ui.label(egui::RichText::new("(click: A, shift+click: B; drag to pan, scroll to zoom)").color(palette.dim));
-        });
-    }
-
-    /// The waveform, zoomable; a click places cursor A, a shift+click cursor B.
-    fn plot_ui(&mut self, ui: &mut egui::Ui, frozen: &Frozen, scratch: &mut Vec<[f64; 2]>) {
-        let options = PlotOptions {
-            follow: None,
-            reset_to: self.reset_to.take(),
-            cursors: Some((self.cursor_a_s, self.cursor_b_s)),
-            height: (ui.available_height() * 0.55).max(160.0),
-        };
-        let response = waveform_ui(ui, "debugger", &frozen.window, frozen.frames(), options, scratch);
-        if response.response.clicked() {
-            if let Some(pos) = response.response.interact_pointer_pos() {
-                let t = response.transform.value_from_position(pos).x;
-                if ui.input(|i| i.modifiers.shift) {
-                    self.cursor_b_s = t;
-                } else {
-                    self.cursor_a_s = t;
+            for (text, action, command) in [
+                ("Zoom to cursors", LiveAction::ZoomToCursors, LiveCommand::ZoomToCursors),
+                ("Fit", LiveAction::Fit, LiveCommand::Fit),
+            ] {
+                if ui.button(text).on_hover_text(Action::Live(action).hover_text()).clicked() {
+                    out.ask(command);
                 }
             }
+        });
+        ui.label(egui::RichText::new(MOUSE_HINT).color(palette.dim).small());
+    }
+
+    /// The waveform and its rows, `height` tall, moved by the mouse.
+    fn plot_ui(&mut self, ui: &mut egui::Ui, frozen: &Frozen, scratch: &mut Vec<[f64; 2]>, height: f32) {
+        let shown = Shown {
+            from_s: self.view.from_s,
+            to_s: self.view.to_s,
+            half: self.view.fixed_half.unwrap_or_else(|| frozen.auto_half()),
+            cursors: Some((self.cursor_a_s, self.cursor_b_s)),
+            selected: self.selected,
+            height,
+        };
+        let response = waveform_ui(ui, "debugger", &frozen.window, frozen.frames(), shown, scratch);
+        for gesture in response.gestures {
+            self.apply(gesture, frozen);
+        }
+        if let Some(i) = response.clicked_frame {
+            self.selected = Some(i);
+        }
+        self.signal_rect = Some(response.signal_rect);
+    }
+}
+
+/// The frames inside the frozen window, a row each: its start, ID, CRC verdict and bits, a bad frame's bits
+/// that differ from its beacon's good frame marked. Returns the row clicked.
+fn frame_list_ui(ui: &mut egui::Ui, frozen: &Frozen, analysis: &Analysis, selected: Option<usize>) -> Option<usize> {
+    let palette = Palette::of(ui);
+    let fs = frozen.window.sample_rate_hz;
+    let bad = analysis.frames.iter().filter(|f| !f.crc_ok).count();
+    let title = format!("Frames ({} good, {bad} CRC bad)", analysis.frames.len() - bad);
+    let mut clicked = None;
+    egui::CollapsingHeader::new(title).id_salt("frames").default_open(true).show(ui, |ui| {
+        if analysis.frames.is_empty() {
+            ui.colored_label(palette.dim, "No frame in this window.");
+        }
+        for (i, f) in analysis.frames.iter().enumerate() {
+            let job = frame_row(f, fs, palette, ui.visuals().text_color());
+            let row = ui.add(egui::Button::selectable(selected == Some(i), job).frame_when_inactive(false));
+            if row.on_hover_text("centre the plot on this frame").clicked() {
+                clicked = Some(i);
+            }
+        }
+    });
+    clicked
+}
+
+/// A frame's row as text: `  0.123456 s  0x1234  CRC ok   0001 0010 ...`, the wrong bits marked.
+pub fn frame_row(f: &FrameMark, fs: f64, palette: Palette, text: egui::Color32) -> egui::text::LayoutJob {
+    let font = egui::FontId::monospace(13.0);
+    let colour = if f.crc_ok { palette.frame_ok } else { palette.frame_bad };
+    let plain = |c: egui::Color32| egui::TextFormat { font_id: font.clone(), color: c, ..Default::default() };
+    let mut job = egui::text::LayoutJob::default();
+    let verdict = if f.crc_ok { "CRC ok " } else { "CRC bad" };
+    job.append(&format!("{:10.6} s  {:<8} {verdict}  ", f.start_sample / fs, f.id_text()), 0.0, plain(colour));
+    for (k, bit) in f.bits.iter().enumerate() {
+        if k > 0 && k % 8 == 0 {
+            job.append(" ", 0.0, plain(text));
+        }
+        let digit = if bit.bit { "1" } else { "0" };
+        if f.wrong_bits.contains(&k) {
+            let marked = egui::TextFormat {
+                background: palette.warning.gamma_multiply(0.35),
+                underline: egui::Stroke::new(1.5, palette.warning),
+                ..plain(palette.warning)
+            };
+            job.append(digit, 0.0, marked);
+        } else {
+            job.append(digit, 0.0, plain(text));
         }
     }
+    if !f.wrong_bits.is_empty() {
+        let off = count(f.wrong_bits.len(), "bit", "bits");
+        job.append(&format!("  {off} off the nearest good frame"), 0.0, plain(palette.warning));
+    }
+    job
 }
 
 /// Resume, what is frozen, the chip-rate guess and the exports.
@@ -160,22 +304,9 @@ fn toolbar_ui(ui: &mut egui::Ui, frozen: &Frozen, out: &mut Outbox) {
     });
 }
 
-/// The frames and their bits, the paper decoder's score, the spectrum.
+/// The paper decoder's score, the spectrum.
 fn details_ui(ui: &mut egui::Ui, frozen: &Frozen, analysis: &Analysis) {
     let palette = Palette::of(ui);
-    let fs = frozen.window.sample_rate_hz;
-    egui::CollapsingHeader::new(format!("Frames and bits ({})", analysis.frames.len())).default_open(true).show(
-        ui,
-        |ui| {
-            for f in &analysis.frames {
-                let colour = if f.crc_ok { palette.frame_ok } else { palette.frame_bad };
-                let verdict = if f.crc_ok { "CRC ok " } else { "CRC bad" };
-                let t = f.start_sample / fs;
-                let line = format!("{t:10.6} s  {:<12} {verdict}  {}", f.id.to_string(), f.bits_text());
-                ui.colored_label(colour, egui::RichText::new(line).monospace());
-            }
-        },
-    );
     if let Some(paper) = &analysis.paper {
         egui::CollapsingHeader::new("Paper decoder: Eq. 2 score over start points").show(ui, |ui| {
             ui.label(format!(

@@ -5,12 +5,14 @@
 use std::sync::Arc;
 
 use lumisurvey_core::audio::{
-    DecoderConfig, FrameMark, PaperDecoder, PaperTrace, Spectrum, frame_marks, guess_chip_rate_hz, spectrum,
+    DecoderConfig, FrameMark, PaperDecoder, PaperTrace, Spectrum, frame_marks, guess_chip_rate_hz,
+    missed_manchester_frames, spectrum,
 };
 use lumisurvey_core::frame::Mode;
 
 use crate::gui::jobs::Cancel;
 use crate::gui::session::data::Window;
+use crate::gui::widgets::waveform::navigation::nice_ceil;
 
 /// A window held still.
 #[derive(Debug, Clone)]
@@ -24,6 +26,8 @@ pub struct Frozen {
     pub guessed_chip_rate_hz: Option<Option<f64>>,
     /// A guess is being made.
     pub guessing: bool,
+    /// The highest absolute sample, for the amplitude range.
+    peak: f64,
 }
 
 /// What the decoders make of a frozen window.
@@ -37,7 +41,13 @@ pub struct Analysis {
 
 impl Frozen {
     pub fn new(window: Window, mode: Mode) -> Self {
-        Self { window: Arc::new(window), mode, analysis: None, guessed_chip_rate_hz: None, guessing: false }
+        let peak = f64::from(window.samples.iter().fold(0f32, |m, &x| m.max(x.abs())));
+        Self { window: Arc::new(window), mode, analysis: None, guessed_chip_rate_hz: None, guessing: false, peak }
+    }
+
+    /// The amplitude range (half of it) that holds the whole window: steady however it is zoomed.
+    pub fn auto_half(&self) -> f64 {
+        nice_ceil(1.1 * self.peak.max(1e-4))
     }
 
     /// The frames found, once analysed.
@@ -51,19 +61,27 @@ impl Frozen {
         let mut text = String::from("# start_s\tid\tcrc\tbits\n");
         for f in self.frames() {
             let verdict = if f.crc_ok { "ok" } else { "bad" };
-            text.push_str(&format!("{:.6}\t{}\t{verdict}\t{}\n", f.start_sample / fs, f.id, f.bits_text()));
+            text.push_str(&format!("{:.6}\t{}\t{verdict}\t{}\n", f.start_sample / fs, f.id_text(), f.bits_text()));
         }
         text
     }
 }
 
 impl Analysis {
-    /// Analyses `window` as `decoder` would decode it; `None` if cancelled on the way.
+    /// Analyses `window` as `decoder` would decode it; `None` if cancelled on the way. The frames are those
+    /// wholly inside the window: the decoder's, and in Manchester mode the ones it missed in a beacon's run
+    /// (CRC bad), in time order.
     pub fn of(window: &Window, decoder: &DecoderConfig, cancel: &Cancel) -> Option<Self> {
         let fs = window.sample_rate_hz;
         let config = DecoderConfig { sample_rate_hz: fs, ..*decoder }.check();
         let tone_frame = config.as_ref().map_or(0.0, |c| c.frame_duration_s() * fs);
-        let frames = frame_marks(&window.chips, &window.detections, fs, decoder.pattern_bits, tone_frame);
+        let mut frames = frame_marks(&window.chips, &window.detections, fs, decoder.pattern_bits, tone_frame);
+        if decoder.mode == Mode::Manchester {
+            frames.extend(missed_manchester_frames(&window.chips, &frames));
+        }
+        let (first, end) = (window.first_sample as f64, (window.first_sample + window.samples.len() as u64) as f64);
+        frames.retain(|f| f.start_sample >= first - 0.5 && f.end_sample <= end + 0.5);
+        frames.sort_by(|a, b| a.start_sample.total_cmp(&b.start_sample));
         if cancel.is_cancelled() {
             return None;
         }

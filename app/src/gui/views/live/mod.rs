@@ -13,12 +13,12 @@ use lumisurvey_core::audio::wav::{SampleFormat, write_wav};
 use crate::gui::actions::{Action, ActionStates, Menu, Spec, ctrl, plain};
 use crate::gui::context::{Context, Outbox};
 use crate::gui::jobs::Latest;
-use crate::gui::session::data::{BeaconTable, Meter, Reading, Window};
+use crate::gui::session::data::{BeaconTable, Meter, Reading};
 use crate::gui::session::{SessionAction, SessionCommand, decoder_config, export_path};
 use crate::gui::settings::{Settings, SourceKind, WINDOW_RANGE_S};
 use crate::gui::theme::Palette;
 use crate::gui::views::View;
-use crate::gui::widgets::waveform::{PlotOptions, waveform_ui};
+use crate::gui::widgets::waveform::{Gesture, Shown, SteadyRange, peak_between, waveform_ui};
 use debugger::Debugger;
 use frozen::{Analysis, Frozen, guess_chip_rate};
 
@@ -42,6 +42,13 @@ pub enum LiveCommand {
     /// Twice or half the window, within its range.
     LongerWindow,
     ShorterWindow,
+    /// The debugger shows the time between its cursors.
+    ZoomToCursors,
+    /// The debugger shows the whole frozen window; the live plot's amplitude follows the level again.
+    Fit,
+    /// Freezes, then moves the debugger's view as the mouse did (a pan or a zoom to a range over the live
+    /// plot looks back at what just passed).
+    FreezeThen(Gesture),
 }
 
 /// The live view's actions.
@@ -53,6 +60,8 @@ pub enum LiveAction {
     ExportBits,
     LongerWindow,
     ShorterWindow,
+    ZoomToCursors,
+    Fit,
 }
 
 impl LiveAction {
@@ -63,6 +72,8 @@ impl LiveAction {
         Self::ExportBits,
         Self::LongerWindow,
         Self::ShorterWindow,
+        Self::ZoomToCursors,
+        Self::Fit,
     ];
 
     pub fn spec(self) -> Spec {
@@ -88,6 +99,18 @@ impl LiveAction {
                 .keys(const { &[plain(Key::Plus), plain(Key::Equals)] }),
             Self::ShorterWindow => Spec::new("Shorter window", "a shorter window", LiveCommand::ShorterWindow)
                 .keys(const { &[plain(Key::Minus)] }),
+            Self::ZoomToCursors => Spec::new(
+                "Zoom to cursors",
+                "show the time between the frozen window's cursors",
+                LiveCommand::ZoomToCursors,
+            )
+            .keys(const { &[plain(Key::Z)] }),
+            Self::Fit => Spec::new(
+                "Fit",
+                "show the whole frozen window; the amplitude follows the level again",
+                LiveCommand::Fit,
+            )
+            .keys(const { &[plain(Key::F)] }),
         }
     }
 }
@@ -102,6 +125,9 @@ pub struct LiveView {
     guess: Latest<u64, Option<f64>>,
     debugger: Debugger,
     scratch: Vec<[f64; 2]>,
+    /// The live plot's amplitude: following the level, or fixed by Ctrl+wheel.
+    steady: SteadyRange,
+    fixed_half: Option<f64>,
 }
 
 impl LiveView {
@@ -129,6 +155,22 @@ impl LiveView {
             LiveCommand::ExportBits => self.export_bits(cx.settings, cx.out),
             LiveCommand::LongerWindow => cx.settings.window_s = (cx.settings.window_s * 2.0).min(WINDOW_RANGE_S.1),
             LiveCommand::ShorterWindow => cx.settings.window_s = (cx.settings.window_s / 2.0).max(WINDOW_RANGE_S.0),
+            LiveCommand::ZoomToCursors => {
+                if let Some(f) = &self.frozen {
+                    self.debugger.zoom_to_cursors(f);
+                }
+            }
+            LiveCommand::Fit => match &self.frozen {
+                Some(f) => self.debugger.apply(Gesture::Fit, f),
+                None => self.fixed_half = None,
+            },
+            LiveCommand::FreezeThen(gesture) => {
+                self.freeze(cx);
+                if let Some(f) = &self.frozen {
+                    self.debugger.view.fixed_half = self.fixed_half;
+                    self.debugger.apply(gesture, f);
+                }
+            }
         }
     }
 
@@ -198,7 +240,7 @@ impl View for LiveView {
     fn ui(&mut self, ui: &mut egui::Ui, cx: &mut Context<'_>) {
         egui::CentralPanel::default().show(ui, |ui| match &self.frozen {
             Some(frozen) => self.debugger.ui(ui, frozen, &mut self.scratch, cx.out),
-            None => live_ui(ui, cx, &mut self.scratch),
+            None => self.live_ui(ui, cx),
         });
     }
 
@@ -214,36 +256,86 @@ impl View for LiveView {
         states.enable_if(LiveAction::GuessChipRate, frozen.is_some());
         states.enable_if(LiveAction::ExportWindowWav, frozen.is_some());
         states.enable_if(LiveAction::ExportBits, frozen.is_some_and(|f| f.analysis.is_some()));
+        states.enable_if(LiveAction::ZoomToCursors, frozen.is_some());
     }
 }
 
-/// The toolbar over the scrolling waveform.
-fn live_ui(ui: &mut egui::Ui, cx: &mut Context<'_>, scratch: &mut Vec<[f64; 2]>) {
-    let session = cx.session;
-    ui.horizontal_wrapped(|ui| {
-        let freeze = Action::Live(LiveAction::FreezeOrResume);
-        if ui.button("Freeze").on_hover_text(freeze.hover_text()).clicked() {
-            cx.out.ask(LiveCommand::Freeze);
-        }
-        let recording = session.is_recording();
-        let button = egui::Button::new(if recording { "Stop recording" } else { "Record" }).selected(recording);
-        if ui.add(button).on_hover_text(Action::Session(SessionAction::ToggleRecording).hover_text()).clicked() {
-            cx.out.ask(SessionCommand::ToggleRecording);
-        }
-        ui.separator();
-        let (lo, hi) = WINDOW_RANGE_S;
-        ui.add(
-            egui::Slider::new(&mut cx.settings.window_s, lo..=hi)
-                .logarithmic(true)
-                .text("window")
-                .custom_formatter(|s, _| format_duration(s)),
+/// What the mouse does over the live plot, said under it and in the Help window.
+pub const MOUSE_HINT: &str = "wheel: window length · Ctrl+wheel: amplitude · Shift+wheel, drag or right-drag: freeze and look back · double-click: amplitude follows the level";
+
+impl LiveView {
+    /// The toolbar over the scrolling waveform, the waveform, and the hint.
+    fn live_ui(&mut self, ui: &mut egui::Ui, cx: &mut Context<'_>) {
+        let session = cx.session;
+        ui.horizontal_wrapped(|ui| {
+            let freeze = Action::Live(LiveAction::FreezeOrResume);
+            if ui.button("Freeze").on_hover_text(freeze.hover_text()).clicked() {
+                cx.out.ask(LiveCommand::Freeze);
+            }
+            let recording = session.is_recording();
+            let button = egui::Button::new(if recording { "Stop recording" } else { "Record" }).selected(recording);
+            if ui.add(button).on_hover_text(Action::Session(SessionAction::ToggleRecording).hover_text()).clicked() {
+                cx.out.ask(SessionCommand::ToggleRecording);
+            }
+            ui.separator();
+            let (lo, hi) = WINDOW_RANGE_S;
+            ui.add(
+                egui::Slider::new(&mut cx.settings.window_s, lo..=hi)
+                    .logarithmic(true)
+                    .text("window")
+                    .custom_formatter(|s, _| format_duration(s)),
+            );
+            ui.separator();
+            meter_ui(ui, session.meter(), session.now_s(), session.is_delivering(cx.settings));
+            ui.separator();
+            chip_rate_ui(ui, session.table(), cx.settings);
+        });
+        ui.label(egui::RichText::new(MOUSE_HINT).color(Palette::of(ui).dim).small());
+        self.scrolling_ui(ui, cx);
+    }
+
+    /// The last `window_s` of the capture, following it; the amplitude steady.
+    fn scrolling_ui(&mut self, ui: &mut egui::Ui, cx: &mut Context<'_>) {
+        let (live, settings) = (cx.session.window(), &*cx.settings);
+        let (to, from) = (live.end_s(), live.end_s() - settings.window_s);
+        let peak = peak_between(live, from, to);
+        let half = self.fixed_half.unwrap_or_else(|| self.steady.follow(peak, cx.session.now_s()));
+        let shown = Shown {
+            from_s: from,
+            to_s: to,
+            half,
+            cursors: None,
+            selected: None,
+            height: ui.available_height().max(160.0),
+        };
+        let frames = lumisurvey_core::audio::frame_marks(
+            &live.chips,
+            &live.detections,
+            live.sample_rate_hz,
+            settings.pattern_bits,
+            0.0,
         );
-        ui.separator();
-        meter_ui(ui, session.meter(), session.now_s(), session.is_delivering(cx.settings));
-        ui.separator();
-        chip_rate_ui(ui, session.table(), cx.settings);
-    });
-    scrolling_ui(ui, session.window(), cx.settings, scratch);
+        let response = waveform_ui(ui, "live", live, &frames, shown, &mut self.scratch);
+        if let Some(what) = simulated(settings.source) {
+            // Said in the plot itself, where a screenshot or a glance at the trace cannot miss it.
+            let top_right = response.signal_rect.right_top() + egui::vec2(-12.0, 6.0);
+            let rect = egui::Rect::from_min_max(top_right - egui::vec2(200.0, 0.0), top_right + egui::vec2(0.0, 20.0));
+            let text = egui::RichText::new(what).size(15.0).color(Palette::of(ui).warning);
+            ui.put(rect, egui::Label::new(text).halign(egui::Align::RIGHT));
+        }
+        for gesture in response.gestures {
+            match gesture {
+                Gesture::ZoomTime { factor, .. } => {
+                    let (lo, hi) = WINDOW_RANGE_S;
+                    cx.settings.window_s = (cx.settings.window_s * factor).clamp(lo, hi);
+                }
+                Gesture::ZoomAmplitude { factor } => self.fixed_half = Some((half * factor).clamp(1e-6, 1e3)),
+                Gesture::Fit => self.fixed_half = None,
+                Gesture::PanTime { .. } | Gesture::BoxTime { .. } => cx.out.ask(LiveCommand::FreezeThen(gesture)),
+                Gesture::Click { .. } => {}
+            }
+        }
+    }
 }
 
 fn chip_rate_ui(ui: &mut egui::Ui, table: &BeaconTable, settings: &Settings) {
@@ -251,33 +343,6 @@ fn chip_rate_ui(ui: &mut egui::Ui, table: &BeaconTable, settings: &Settings) {
         Some(hz) => ui.label(format!("chip rate {hz:.1} chips/s")),
         None => ui.label(format!("chip rate {:.0} chips/s (nominal)", settings.chip_rate_hz)),
     };
-}
-
-/// The last `window_s` of the capture, following it.
-fn scrolling_ui(ui: &mut egui::Ui, live: &Window, settings: &Settings, scratch: &mut Vec<[f64; 2]>) {
-    let (to, from) = (live.end_s(), live.end_s() - settings.window_s);
-    let half_span = live.samples.iter().fold(1e-3f32, |m, &x| m.max(x.abs()));
-    let options = PlotOptions {
-        follow: Some((from, to, f64::from(half_span))),
-        reset_to: None,
-        cursors: None,
-        height: ui.available_height().max(120.0),
-    };
-    let frames = lumisurvey_core::audio::frame_marks(
-        &live.chips,
-        &live.detections,
-        live.sample_rate_hz,
-        settings.pattern_bits,
-        0.0,
-    );
-    let plot = waveform_ui(ui, "live", live, &frames, options, scratch);
-    if let Some(what) = simulated(settings.source) {
-        // Said in the plot itself, where a screenshot or a glance at the trace cannot miss it.
-        let top_right = plot.response.rect.right_top() + egui::vec2(-12.0, 6.0);
-        let rect = egui::Rect::from_min_max(top_right - egui::vec2(200.0, 0.0), top_right + egui::vec2(0.0, 20.0));
-        let text = egui::RichText::new(what).size(15.0).color(Palette::of(ui).warning);
-        ui.put(rect, egui::Label::new(text).halign(egui::Align::RIGHT));
-    }
 }
 
 /// What the plot says of a simulated source.

@@ -1,39 +1,54 @@
-//! The waveform plot both the live view and the debugger draw: the min/max envelope of the samples, the
-//! decoder's chips (their high/low decision as a step line and their boundaries as a ruler), the frames as
-//! coloured bands with their IDs and bits, and the debugger's two cursors. Only what is visible is built,
-//! decimated to the plot's width.
+//! The waveform as a logic analyser stacks it (PulseView): the signal with its amplitude axis on top and,
+//! under it on the same time axis, rows of their own ([`rows`]) for the chips, the chip clock and each
+//! beacon's frames. The caller says which time and amplitude range to show; the mouse's gestures come back
+//! ([`navigation`]) for it to apply. Only what is visible is built, decimated to the plot's width. The
+//! amplitude axis has a fixed width, so the plot never shifts sideways as its labels change.
 
-use egui_plot::{HoverPosition, Line, Plot, PlotPoint, PlotPoints, PlotResponse, Polygon, Text, VLine};
+pub mod navigation;
+pub mod rows;
+
+use egui_plot::{HoverPosition, Line, Plot, PlotPoints, Polygon, VLine};
 use lumisurvey_core::audio::FrameMark;
 
 use crate::gui::session::data::Window;
 use crate::gui::theme::Palette;
+pub use navigation::{Gesture, SteadyRange, TimeView};
+use rows::{RowsResponse, rows_ui};
 
-/// Chips are drawn when each gets at least this many pixels.
-const MIN_PX_PER_CHIP: f64 = 3.0;
-/// Bits are written when each gets at least this many pixels.
-const MIN_PX_PER_BIT: f64 = 8.0;
+/// The amplitude axis's width, and the rows' label column's: points.
+const Y_AXIS_PX: f32 = 64.0;
+/// The signal plot is never shorter than this, points.
+const MIN_SIGNAL_PX: f32 = 80.0;
 
-/// How the plot behaves.
+/// What to draw: a time range, the amplitude shown (`-half..half`), the cursors and a frame to mark.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PlotOptions {
-    /// `Some((from_s, to_s, y_half_span))`: follow the capture, no zoom or pan; `None`: free zoom and pan.
-    pub follow: Option<(f64, f64, f64)>,
-    /// For a free plot: start over from this time range, forgetting any zoom and pan.
-    pub reset_to: Option<(f64, f64)>,
+pub struct Shown {
+    pub from_s: f64,
+    pub to_s: f64,
+    pub half: f64,
     pub cursors: Option<(f64, f64)>,
+    /// An index into the frames, drawn marked.
+    pub selected: Option<usize>,
+    /// The height for the signal and its rows together, points.
     pub height: f32,
 }
 
-/// What is on screen: the time range drawn, the samples' range in it, and the scale.
-struct Drawn {
+/// What the mouse did, and where the signal was drawn (for a label over it).
+pub struct WaveformResponse {
+    pub gestures: Vec<Gesture>,
+    /// A frame clicked on its row.
+    pub clicked_frame: Option<usize>,
+    pub signal_rect: egui::Rect,
+}
+
+/// What is on screen: the time range drawn and the scale.
+#[derive(Debug, Clone, Copy)]
+pub struct Drawn {
     from_s: f64,
     to_s: f64,
     fs: f64,
     px_per_s: f64,
-    /// The signal's lowest and highest value in view.
-    lo: f64,
-    hi: f64,
+    cursors: Option<(f64, f64)>,
 }
 
 impl Drawn {
@@ -42,129 +57,133 @@ impl Drawn {
     }
 }
 
-/// Draws `window` with its `frames`.
+/// A plot with the plot's own zoom, pan and reset off (the gestures are read by [`navigation`]), its
+/// amplitude axis a fixed width, sharing the time grid of its stack.
+fn still_plot(salt: (&str, &str)) -> Plot<'static> {
+    Plot::new(salt)
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .allow_boxed_zoom(false)
+        .allow_double_click_reset(false)
+        .allow_axis_zoom_drag(false)
+        .y_axis_min_width(Y_AXIS_PX)
+        .show_grid([true, false])
+}
+
+/// Draws `window` with its `frames` as `shown` says.
 pub fn waveform_ui(
     ui: &mut egui::Ui,
     id: &str,
     window: &Window,
     frames: &[FrameMark],
-    options: PlotOptions,
+    shown: Shown,
     scratch: &mut Vec<[f64; 2]>,
-) -> PlotResponse<()> {
+) -> WaveformResponse {
     let palette = Palette::of(ui);
-    let response = plot(id, window, options).show(ui, |plot_ui| {
-        let drawn = signal_ui(plot_ui, window, options, scratch, palette);
-        chips_ui(plot_ui, window, &drawn, palette);
-        frames_ui(plot_ui, frames, &drawn, palette);
-        if let Some((a, b)) = options.cursors {
-            plot_ui.vline(VLine::new("cursor A", a).color(palette.cursor_a).width(1.5));
-            plot_ui.vline(VLine::new("cursor B", b).color(palette.cursor_b).width(1.5));
-        }
-    });
-    if options.follow.is_none() && (response.response.hovered() || response.response.dragged()) {
+    let rows_px = rows::rows_height(&rows::rows_of(window, frames)) + rows::TIME_AXIS_PX;
+    let signal_px = (shown.height - rows_px).max(MIN_SIGNAL_PX);
+    let width_px = f64::from(ui.available_width() - Y_AXIS_PX).max(1.0);
+    let (from_s, to_s) = (shown.from_s, shown.to_s.max(shown.from_s + 1e-9));
+    let drawn = Drawn {
+        from_s,
+        to_s,
+        fs: window.sample_rate_hz.max(1.0),
+        px_per_s: width_px / (to_s - from_s),
+        cursors: shown.cursors,
+    };
+    envelope(window, from_s, to_s, width_px as usize, scratch);
+    let box_key = ui.make_persistent_id((id, "box"));
+    let boxed: Option<(f64, f64)> = ui.data(|d| d.get_temp(box_key));
+    let (signal, rows) = ui
+        .scope(|ui| {
+            ui.spacing_mut().item_spacing.y = 0.0;
+            let signal = signal_plot((id, "signal"), signal_px)
+                .show(ui, |p| signal_ui(p, scratch, frames, &drawn, (shown, boxed), palette));
+            let plot = still_plot((id, "rows")).x_axis_label("capture time (s)").y_axis_label(" ");
+            let rows = rows_ui(ui, plot, window, frames, &drawn, shown.selected);
+            (signal, rows)
+        })
+        .inner;
+    let RowsResponse { plot: rows_plot, clicked_frame } = rows;
+    let mut gestures = Vec::new();
+    for (response, transform) in [(&signal.response, &signal.transform), (&rows_plot.response, &rows_plot.transform)] {
+        let x_of = |x: f32| transform.value_from_position(egui::pos2(x, 0.0)).x;
+        let s_per_px = 1.0 / drawn.px_per_s;
+        gestures.extend(navigation::gestures(ui, response, x_of, s_per_px, to_s - from_s));
+    }
+    if clicked_frame.is_some() {
+        gestures.retain(|g| !matches!(g, Gesture::Click { .. }));
+    }
+    let dragging = signal.response.dragged() || rows_plot.response.dragged();
+    if dragging || signal.response.hovered() || rows_plot.response.hovered() {
         ui.ctx().request_repaint();
     }
-    response
+    let box_zoom = [(&signal.response, &signal.transform), (&rows_plot.response, &rows_plot.transform)]
+        .into_iter()
+        .find_map(|(r, t)| navigation::box_in_progress(ui, r, |x| t.value_from_position(egui::pos2(x, 0.0)).x));
+    ui.data_mut(|d| match box_zoom {
+        Some(range) => {
+            d.insert_temp(box_key, range);
+        }
+        None => d.remove::<(f64, f64)>(box_key),
+    });
+    WaveformResponse { gestures, clicked_frame, signal_rect: signal.response.rect }
 }
-
-fn plot(id: &str, window: &Window, options: PlotOptions) -> Plot<'static> {
-    let plot = Plot::new(id)
-        .height(options.height)
-        .x_axis_label("capture time (s)")
+fn signal_plot(salt: (&str, &str), height: f32) -> Plot<'static> {
+    still_plot(salt)
+        .height(height)
+        .show_axes([false, true])
         .y_axis_label("full scale")
-        .show_grid(true)
+        .y_axis_formatter(|mark, _| {
+            let decimals = (-mark.step_size.log10().floor()).clamp(0.0, 6.0) as usize;
+            format!("{:.decimals$}", mark.value)
+        })
         .label_formatter(|hover| {
             let (HoverPosition::NearDataPoint { position: p, .. } | HoverPosition::Elsewhere { position: p }) = hover;
-            Some(format!("{:.6} s\n{:.4}", p.x, p.y))
-        });
-    if options.follow.is_some() {
-        return plot.allow_drag(false).allow_zoom(false).allow_scroll(false).allow_boxed_zoom(false);
-    }
-    let (from, to) = options.reset_to.unwrap_or((window.start_s(), window.end_s()));
-    let plot = plot.allow_boxed_zoom(true).allow_double_click_reset(true).default_x_bounds(from, to.max(from + 1e-3));
-    if options.reset_to.is_some() { plot.reset() } else { plot }
+            Some(format!("{:.6} s\n{:.4} of full scale", p.x, p.y))
+        })
 }
 
-/// The samples' envelope over what is visible.
+/// The samples' envelope, the selected frame's span, the cursors and a right-drag's range.
 fn signal_ui(
-    plot_ui: &mut egui_plot::PlotUi<'_>,
-    window: &Window,
-    options: PlotOptions,
-    scratch: &mut Vec<[f64; 2]>,
+    p: &mut egui_plot::PlotUi<'_>,
+    scratch: &[[f64; 2]],
+    frames: &[FrameMark],
+    d: &Drawn,
+    (shown, boxed): (Shown, Option<(f64, f64)>),
     palette: Palette,
-) -> Drawn {
-    // Bounds set here apply after this closure, so the visible range is computed, not read back: the
-    // followed one exactly, a free one as last frame's widened by half on each side (a pan or zoom in
-    // progress then shows no gap, and the repaint after it draws it exact).
-    let (from_s, to_s) = if let Some((from, to, half_span)) = options.follow {
-        plot_ui.set_plot_bounds_x(from..=to);
-        plot_ui.set_plot_bounds_y(-half_span * 2.1..=half_span * 1.8);
-        (from, to)
-    } else {
-        let bounds = plot_ui.plot_bounds();
-        let (a, b) = (bounds.min()[0], bounds.max()[0]);
-        (a - 0.5 * (b - a), b + 0.5 * (b - a))
-    };
-    let widening = if options.follow.is_some() { 1.0 } else { 2.0 };
-    let width_px = widening * f64::from(plot_ui.transform().frame().width()).max(1.0);
-    envelope(window, from_s, to_s, width_px as usize, scratch);
-    let (lo, hi) = scratch.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p[1]), hi.max(p[1])));
-    let (lo, hi) = if lo.is_finite() { (lo, hi.max(lo + 1e-6)) } else { (-1.0, 1.0) };
-    plot_ui.line(Line::new("signal", PlotPoints::new(scratch.clone())).color(palette.waveform).width(1.0));
-    let px_per_s = width_px / (to_s - from_s).max(1e-12);
-    Drawn { from_s, to_s, fs: window.sample_rate_hz.max(1.0), px_per_s, lo, hi }
-}
-
-/// Chips, as a logic analyser draws them: the decision as a digital trace under the signal, and the chip
-/// boundaries as a ruler under that.
-fn chips_ui(plot_ui: &mut egui_plot::PlotUi<'_>, window: &Window, d: &Drawn, palette: Palette) {
-    let fs = d.fs;
-    let chips: Vec<_> = window.chips.iter().filter(|c| d.visible(c.start_sample / fs, c.end_sample() / fs)).collect();
-    let Some(first) = chips.first() else { return };
-    if first.period_samples / fs * d.px_per_s < MIN_PX_PER_CHIP {
-        return;
-    }
-    let span = d.hi - d.lo;
-    let (y_hi, y_lo) = (d.lo - 0.12 * span, d.lo - 0.38 * span);
-    let ruler_y = d.lo - 0.45 * span;
-    let mut steps = Vec::with_capacity(2 * chips.len());
-    let mut ruler = Vec::with_capacity(3 * chips.len());
-    for c in &chips {
-        let y = if c.high { y_hi } else { y_lo };
-        steps.push([c.start_sample / fs, y]);
-        steps.push([c.end_sample() / fs, y]);
-        let x = c.start_sample / fs;
-        ruler.extend([[x, ruler_y], [x, ruler_y - 0.05 * span], [x, ruler_y]]);
-    }
-    plot_ui.line(Line::new("decision", PlotPoints::new(steps)).color(palette.decision).width(1.5).allow_band(false));
-    plot_ui.line(Line::new("chip boundaries", PlotPoints::new(ruler)).color(palette.chip_edge).allow_band(false));
-}
-
-/// Frames: a band above the signal, green or red by the CRC, with the ID and (zoomed in) the bits.
-fn frames_ui(plot_ui: &mut egui_plot::PlotUi<'_>, frames: &[FrameMark], d: &Drawn, palette: Palette) {
-    let (fs, span) = (d.fs, d.hi - d.lo);
-    let (band_lo, band_hi) = (d.hi + 0.05 * span, d.hi + 0.25 * span);
-    for f in frames.iter().filter(|f| d.visible(f.start_sample / fs, f.end_sample / fs)) {
-        let (a, b) = (f.start_sample / fs, f.end_sample / fs);
+) {
+    p.set_plot_bounds_x(d.from_s..=d.to_s);
+    p.set_plot_bounds_y(-shown.half..=shown.half);
+    let span = |a: f64, b: f64| vec![[a, -shown.half], [b, -shown.half], [b, shown.half], [a, shown.half]];
+    if let Some(f) = shown.selected.and_then(|i| frames.get(i)) {
         let colour = if f.crc_ok { palette.frame_ok } else { palette.frame_bad };
-        let rect = vec![[a, band_lo], [b, band_lo], [b, band_hi], [a, band_hi]];
-        plot_ui.polygon(
-            Polygon::new("frames", PlotPoints::new(rect)).fill_color(colour.gamma_multiply(0.25)).stroke((1.0, colour)),
+        let rect = span(f.start_sample / d.fs, f.end_sample / d.fs);
+        p.polygon(
+            Polygon::new("selected frame", PlotPoints::new(rect))
+                .fill_color(colour.gamma_multiply(0.12))
+                .stroke((0.0, colour)),
         );
-        let bit_px = f.bits.first().map_or(0.0, |bit| (bit.end_sample - bit.start_sample) / fs * d.px_per_s);
-        if (b - a) * d.px_per_s > 40.0 {
-            let label = format!("{}{}", f.id, if f.crc_ok { "" } else { " CRC bad" });
-            plot_ui
-                .text(Text::new("frames", PlotPoint::new(0.5 * (a + b), band_hi + 0.06 * span), label).color(colour));
-        }
-        if bit_px >= MIN_PX_PER_BIT {
-            for bit in &f.bits {
-                let x = 0.5 * (bit.start_sample + bit.end_sample) / fs;
-                let text = if bit.bit { "1" } else { "0" };
-                plot_ui.text(Text::new("bits", PlotPoint::new(x, 0.5 * (band_lo + band_hi)), text).color(colour));
-            }
-        }
     }
+    if let Some((a, b)) = boxed {
+        let rect = span(a.min(b), a.max(b));
+        p.polygon(
+            Polygon::new("zoom to", PlotPoints::new(rect))
+                .fill_color(palette.dim.gamma_multiply(0.25))
+                .stroke((1.0, palette.dim)),
+        );
+    }
+    p.line(Line::new("signal", PlotPoints::new(scratch.to_vec())).color(palette.waveform).width(1.0));
+    if let Some((a, b)) = d.cursors {
+        p.vline(VLine::new("cursor A", a).color(palette.cursor_a).width(1.5));
+        p.vline(VLine::new("cursor B", b).color(palette.cursor_b).width(1.5));
+    }
+}
+
+/// The highest absolute sample between two times, for an amplitude range that holds them.
+pub fn peak_between(window: &Window, from_s: f64, to_s: f64) -> f64 {
+    f64::from(window.slice_s(from_s, to_s).iter().fold(0f32, |m, &x| m.max(x.abs())))
 }
 
 /// Min/max decimation of the samples between `from_s` and `to_s` into `buckets` columns: two points a
