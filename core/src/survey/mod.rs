@@ -8,11 +8,13 @@
 //! - [`validate`]: NaN values, duplicate beacons, fingerprints off their floor plan, beacons never heard.
 //! - [`csv`]: the wide CSV layout of DESIGN.md, in and out. [`merge`]: two surveys of one building.
 //! - [`edit`]: undoable edits; [`journal`]: the edits on disk as they happen, replayed after a crash.
+//! - [`check`]: a tag doubted against its neighbours before it is accepted.
 //! - [`tally`]: detections into a fingerprint's readings (and a walk into many); [`coverage`]: a beacon's
 //!   strength over the floor and where the map is sparse.
 //!
 //! Amplitudes are the decoder's on-minus-off level in dBFS (`20 log10` of full-scale units).
 
+pub mod check;
 pub mod coverage;
 pub mod csv;
 pub mod edit;
