@@ -129,13 +129,18 @@ impl Document {
         Ok((doc, applied))
     }
 
-    /// The name for the title bar: the file's, or the survey's with "(not saved)".
-    pub fn title(&self) -> String {
-        let name = match &self.path {
+    /// The name to write in a sentence: the file's, or the survey's with "(no file)".
+    pub fn name(&self) -> String {
+        match &self.path {
             Some(p) => p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned()),
             None => format!("{} (no file)", self.survey.name),
-        };
-        if self.dirty { format!("{name} *") } else { name }
+        }
+    }
+
+    /// The name for the heading, with "unsaved changes" after it (in words: a "*" reads as nothing).
+    pub fn title(&self) -> String {
+        let name = self.name();
+        if self.dirty { format!("{name}, unsaved changes") } else { name }
     }
 
     fn journal(&mut self) -> anyhow::Result<&mut Journal> {

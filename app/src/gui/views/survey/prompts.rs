@@ -53,7 +53,7 @@ impl SurveyView {
                 Then::Quit => "before quitting",
                 Then::New | Then::Open(_) | Then::ChooseOpen => "before closing it",
             };
-            ui.label(format!("{} has unsaved changes: save them {what}?", self.doc.title()));
+            ui.label(format!("{} has unsaved changes: save them {what}?", self.doc.name()));
             ui.horizontal(|ui| {
                 for (text, answer) in [
                     ("Save", UnsavedAnswer::Save),
