@@ -63,6 +63,8 @@ pub enum Shape {
     Diamond,
     Plus,
     Cross,
+    /// A hollow square: a point not yet in the map (a tag waiting for Accept).
+    Square,
 }
 
 /// A marked point, with a label above it if any.
@@ -162,6 +164,7 @@ fn mark_ui(plot_ui: &mut egui_plot::PlotUi<'_>, mark: Mark) {
         Shape::Diamond => points.shape(MarkerShape::Diamond),
         Shape::Plus => points.shape(MarkerShape::Plus),
         Shape::Cross => points.shape(MarkerShape::Cross),
+        Shape::Square => points.shape(MarkerShape::Square).filled(false),
     });
     if let Some((text, above_m)) = mark.label {
         plot_ui.text(Text::new(mark.name, PlotPoint::new(x, y + above_m), text).color(mark.colour));

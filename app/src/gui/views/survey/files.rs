@@ -20,6 +20,7 @@ impl SurveyView {
         self.doc = doc;
         self.plan.reset(&self.doc);
         self.tagging = None;
+        self.pending = None;
         self.tag_spot = None;
         if let Some(path) = self.doc.path.clone() {
             settings.remember_survey(&path);
@@ -126,7 +127,8 @@ impl SurveyView {
         cx.out.choose(FileDialog::open_file("A floor plan (PNG or JPEG)", start, "png,jpg,jpeg", chosen));
     }
 
-    /// A new floor with the plan at `path`, 50 px a metre until calibrated, shown at once.
+    /// A new floor with the plan at `path`, shown at once and asking for its scale (50 px a metre, a guess,
+    /// until calibrated).
     pub(super) fn add_floor(&mut self, path: &Path, cx: &mut Context<'_>) {
         let size = std::fs::read(path)
             .map_err(|e| format!("cannot read {} ({e})", path.display()))
@@ -156,8 +158,10 @@ impl SurveyView {
             plan_size_px: Some((w, h)),
         };
         let change = Change::Floor { index: n, before: None, after: Some(floor) };
-        self.edit(Edit::new("add a floor", vec![change]), cx.out);
+        // Shown even if the journal failed: the edit is made (and the warning says so).
+        let _made = self.edit(Edit::new("add a floor", vec![change]), cx.out);
         self.plan.show_floor(&id);
+        self.plan.ask_calibration(&id);
         cx.settings.view = ViewId::Survey;
     }
 

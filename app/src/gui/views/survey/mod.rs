@@ -18,16 +18,17 @@ use std::path::PathBuf;
 use egui::Key;
 use lumisurvey_core::frame::BeaconId;
 use lumisurvey_core::survey::journal::Recovered;
-use lumisurvey_core::survey::{Change, Edit, Receiver, Survey};
+use lumisurvey_core::survey::{Change, Edit, Fingerprint, Receiver, Survey};
 
 use crate::gui::actions::{ActionStates, Menu, Spec, ctrl, ctrl_shift, plain};
 use crate::gui::context::{Context, Outbox};
 use crate::gui::session::Status;
 use crate::gui::settings::{Settings, SourceKind};
 use crate::gui::views::View;
+use crate::gui::words::{count, position_m};
 use document::Document;
 use plan::{ClickMode, PlanView};
-use tagging::{Kind, Tagging};
+use tagging::{Kind, Pending, Tagging};
 
 /// The embedded default survey: `surveys/demo.ron`, built into the binary so that a fresh install opens it.
 pub const DEMO_SURVEY: &str = include_str!("../../../../../surveys/demo.ron");
@@ -50,6 +51,11 @@ pub enum SurveyCommand {
     Undo,
     Redo,
     DeleteSelected,
+    /// Fingerprint `index` moved to `to_m` on its floor.
+    MoveFingerprint {
+        index: usize,
+        to_m: (f64, f64),
+    },
     /// The next click on the plan sets the spot to tag.
     PickSpot,
     SetTagSpot(f64, f64),
@@ -159,6 +165,8 @@ pub struct SurveyView {
     panel: panel::SurveyPanel,
     tag_spot: Option<(f64, f64)>,
     tagging: Option<Tagging>,
+    /// The finished tag's fingerprints and their doubts, before Accept.
+    pending: Option<Pending>,
     /// A journal found at start (or on opening), waiting for the user's answer.
     recovery: Option<(PathBuf, anyhow::Result<Recovered>)>,
     /// Unsaved changes would be lost by this: the prompt is showing.
@@ -204,6 +212,7 @@ impl SurveyView {
             panel: panel::SurveyPanel::default(),
             tag_spot: None,
             tagging: None,
+            pending: None,
             recovery,
             unsaved_prompt: None,
             after_save: None,
@@ -233,6 +242,11 @@ impl SurveyView {
         self.tagging.as_ref()
     }
 
+    /// The finished tag's fingerprints, checked, waiting for Accept.
+    pub fn pending(&self) -> Option<&Pending> {
+        self.pending.as_ref()
+    }
+
     /// A journal is offered for recovery.
     pub fn offers_recovery(&self) -> bool {
         self.recovery.is_some()
@@ -256,15 +270,13 @@ impl SurveyView {
             SurveyCommand::ChooseSaveAs => self.choose_save_as(cx),
             SurveyCommand::SaveAs(path) => self.save_as(path, cx),
             SurveyCommand::SaveAsCancelled => self.after_save = None,
-            SurveyCommand::Edit(edit) => self.edit(edit, cx.out),
+            SurveyCommand::Edit(edit) => {
+                self.edit(edit, cx.out);
+            }
             SurveyCommand::Undo => self.step(false, cx.out),
             SurveyCommand::Redo => self.step(true, cx.out),
-            SurveyCommand::DeleteSelected => {
-                if let Some(i) = self.plan.selected.take() {
-                    let edit = Edit::remove_fingerprints(&self.doc.survey, "delete a fingerprint", &[i]);
-                    self.edit(edit, cx.out);
-                }
-            }
+            SurveyCommand::DeleteSelected => self.delete_selected(cx.out),
+            SurveyCommand::MoveFingerprint { index, to_m } => self.move_fingerprint(index, to_m, cx.out),
             SurveyCommand::PickSpot => self.plan.mode = ClickMode::Tag,
             SurveyCommand::SetTagSpot(x, y) => self.tag_spot = Some((x, y)),
             SurveyCommand::StartTag => self.start_tag(false, cx),
@@ -276,7 +288,10 @@ impl SurveyView {
                 self.tag_spot = Some((x, y));
             }
             SurveyCommand::AcceptTag => self.accept_tag(cx),
-            SurveyCommand::DiscardTag => self.tagging = None,
+            SurveyCommand::DiscardTag => {
+                self.tagging = None;
+                self.pending = None;
+            }
             SurveyCommand::ChooseFloorPlan => self.choose_floor_plan(cx),
             SurveyCommand::AddFloor(path) => self.add_floor(&path, cx),
             SurveyCommand::Recover(yes) => self.answer_recovery(yes, cx),
@@ -284,9 +299,41 @@ impl SurveyView {
         }
     }
 
-    fn edit(&mut self, edit: Edit, out: &mut Outbox) {
-        if let Err(e) = self.doc.apply(edit) {
+    /// Applies `edit`; true if it was made and journaled, else the user is told what went wrong.
+    fn edit(&mut self, edit: Edit, out: &mut Outbox) -> bool {
+        let result = self.doc.apply(edit);
+        if let Err(e) = &result {
             out.warn(format!("{e:#}"));
+        }
+        result.is_ok()
+    }
+
+    /// "8 fingerprints in the survey", for the end of a message.
+    fn in_the_survey(&self) -> String {
+        format!("{} in the survey", self.doc.survey.fingerprints.len())
+    }
+
+    fn delete_selected(&mut self, out: &mut Outbox) {
+        let Some(i) = self.plan.selected.take() else { return };
+        let Some(f) = self.doc.survey.fingerprints.get(i) else { return };
+        let said = format!("Deleted fingerprint #{i} at {} on floor {}", position_m((f.x_m, f.y_m)), f.floor);
+        let edit = Edit::remove_fingerprints(&self.doc.survey, "delete a fingerprint", &[i]);
+        if self.edit(edit, out) {
+            out.say(format!("{said}; {}", self.in_the_survey()));
+        }
+    }
+
+    fn move_fingerprint(&mut self, i: usize, (x_m, y_m): (f64, f64), out: &mut Outbox) {
+        let Some(f) = self.doc.survey.fingerprints.get(i) else { return };
+        let said = format!(
+            "Moved fingerprint #{i} from {} to {} on floor {}",
+            position_m((f.x_m, f.y_m)),
+            position_m((x_m, y_m)),
+            f.floor
+        );
+        let moved = Fingerprint { x_m, y_m, ..f.clone() };
+        if self.edit(Edit::replace_fingerprint(&self.doc.survey, "move a fingerprint", i, moved), out) {
+            out.say(said);
         }
     }
 
@@ -330,15 +377,32 @@ impl SurveyView {
         }
         let n = fingerprints.len();
         let what = if n == 1 { "tag a fingerprint".to_owned() } else { format!("tag a walk of {n} fingerprints") };
+        let said = accepted(&fingerprints, &tag.floor);
         let mut edit = Edit::add_fingerprints(&self.doc.survey, &what, fingerprints);
         if !self.doc.survey.receivers.iter().any(|r| r.name == receiver.name) {
             let index = self.doc.survey.receivers.len();
             edit.changes.insert(0, Change::Receiver { index, before: None, after: Some(receiver) });
         }
-        match self.doc.apply(edit) {
-            Ok(()) => self.plan.selected = self.doc.survey.fingerprints.len().checked_sub(1),
-            Err(e) => cx.out.warn(format!("{e:#}")),
+        self.pending = None;
+        if self.edit(edit, cx.out) {
+            self.plan.selected = self.doc.survey.fingerprints.len().checked_sub(1);
+            cx.out.say(format!("{said}; {}", self.in_the_survey()));
         }
+    }
+}
+
+/// "Accepted 1 fingerprint at (3.25, 4.10) m on floor 0", or a walk's "5 fingerprints from .. to ..".
+fn accepted(fingerprints: &[Fingerprint], floor: &str) -> String {
+    let at = |f: &Fingerprint| position_m((f.x_m, f.y_m));
+    match fingerprints {
+        [one] => format!("Accepted 1 fingerprint at {} on floor {floor}", at(one)),
+        [first, .., last] => format!(
+            "Accepted {} from {} to {} on floor {floor}",
+            count(fingerprints.len(), "fingerprint", "fingerprints"),
+            at(first),
+            at(last)
+        ),
+        [] => "Accepted no fingerprint".to_owned(),
     }
 }
 
@@ -369,6 +433,16 @@ impl View for SurveyView {
             t.add(cx.session.fresh_detections());
             t.advance(cx.session.now_s());
         }
+        // Checked once the tag is done, and again if the survey changes under it.
+        let generation = self.doc.generation;
+        match &self.tagging {
+            Some(t) if t.is_done() => {
+                if self.pending.as_ref().is_none_or(|p| p.generation != generation) {
+                    self.pending = Some(Pending::of(t, &self.doc.survey, generation));
+                }
+            }
+            Some(_) | None => self.pending = None,
+        }
     }
 
     fn ui(&mut self, ui: &mut egui::Ui, cx: &mut Context<'_>) {
@@ -379,6 +453,7 @@ impl View for SurveyView {
                     plan: &mut self.plan,
                     tag_spot: &mut self.tag_spot,
                     tagging: self.tagging.as_ref(),
+                    pending: self.pending.as_ref(),
                 };
                 self.panel.ui(ui, parts, cx);
             });
@@ -389,7 +464,8 @@ impl View for SurveyView {
                 Some(Kind::Walk { start_m, .. }) => Some(*start_m),
                 None => self.tag_spot,
             };
-            self.plan.ui(ui, &self.doc, spot, cx);
+            let pending = self.pending.as_ref().map_or(&[][..], |p| p.fingerprints.as_slice());
+            self.plan.ui(ui, &self.doc, plan::Tag { spot, pending }, cx);
         });
     }
 

@@ -1,20 +1,20 @@
 //! The surveying side panel: the survey file, its floors (add a plan, calibrate the scale, set the origin),
 //! tagging (a spot and a dwell, or a walk; progress and live counts; accept or discard), the selected
 //! fingerprint (move, delete), the beacons (label, place on the plan, add one heard but not listed) and the
-//! coverage heatmap.
+//! coverage heatmap. A finished tag's fingerprints are shown with what their neighbours make doubtful.
 
 use lumisurvey_core::frame::BeaconId;
-use lumisurvey_core::survey::{Change, Edit, Fingerprint, Floor, SurveyBeacon};
+use lumisurvey_core::survey::{Change, Edit, Floor, SurveyBeacon};
 
 use super::document::Document;
-use super::plan::{Calibration, ClickMode, PlanView};
-use super::tagging::{Kind, Tagging};
+use super::plan::{CALIBRATE_PROMPT, Calibration, ClickMode, PlanView};
+use super::tagging::{Kind, Pending, Tagging};
 use super::{SurveyAction, SurveyCommand};
 use crate::gui::actions::Action;
 use crate::gui::context::Context;
 use crate::gui::session::data::BeaconTable;
 use crate::gui::theme::Palette;
-use crate::gui::words::count;
+use crate::gui::words::{count, position_m};
 
 /// What the panel keeps between frames: text being typed.
 #[derive(Debug, Default)]
@@ -33,6 +33,7 @@ pub struct Parts<'a> {
     pub plan: &'a mut PlanView,
     pub tag_spot: &'a mut Option<(f64, f64)>,
     pub tagging: Option<&'a Tagging>,
+    pub pending: Option<&'a Pending>,
 }
 
 fn hover(action: SurveyAction) -> String {
@@ -49,6 +50,7 @@ impl SurveyPanel {
     pub fn ui(&mut self, ui: &mut egui::Ui, mut parts: Parts<'_>, cx: &mut Context<'_>) {
         let doc = parts.doc;
         file_ui(ui, doc, cx);
+        progress_ui(ui, doc, parts.plan);
         ui.separator();
         egui::CollapsingHeader::new("Floors").default_open(true).show(ui, |ui| {
             floors_ui(ui, doc, parts.plan, cx);
@@ -76,7 +78,8 @@ impl SurveyPanel {
             self.move_to = (f.x_m, f.y_m);
             self.move_for = Some(i);
         }
-        ui.label(format!("#{i} at ({:.2}, {:.2}) m, floor {}, {} s, {}", f.x_m, f.y_m, f.floor, f.dwell_s, f.time));
+        let when = if f.time.is_empty() { String::new() } else { format!(", {}", f.time) };
+        ui.label(format!("#{i} at {}, floor {}, {:.1} s{when}", position_m((f.x_m, f.y_m)), f.floor, f.dwell_s));
         for h in &f.heard {
             ui.label(format!(
                 "  {}: {:.1} dBFS ± {:.1}, {} good, {} failed",
@@ -87,9 +90,7 @@ impl SurveyPanel {
             ui.add(egui::DragValue::new(&mut self.move_to.0).speed(0.05).prefix("x ").suffix(" m"));
             ui.add(egui::DragValue::new(&mut self.move_to.1).speed(0.05).prefix("y ").suffix(" m"));
             if ui.button("Move").clicked() {
-                let moved = Fingerprint { x_m: self.move_to.0, y_m: self.move_to.1, ..f.clone() };
-                let edit = Edit::replace_fingerprint(&doc.survey, "move a fingerprint", i, moved);
-                cx.out.ask(SurveyCommand::Edit(edit));
+                cx.out.ask(SurveyCommand::MoveFingerprint { index: i, to_m: self.move_to });
             }
         });
         ui.horizontal(|ui| {
@@ -97,9 +98,7 @@ impl SurveyPanel {
                 plan.mode = ClickMode::MoveSelected;
             }
             if ui.button("Delete").on_hover_text(hover(SurveyAction::DeleteSelected)).clicked() {
-                let edit = Edit::remove_fingerprints(&doc.survey, "delete a fingerprint", &[i]);
-                cx.out.ask(SurveyCommand::Edit(edit));
-                plan.selected = None;
+                cx.out.ask(SurveyCommand::DeleteSelected);
             }
         });
     }
@@ -119,7 +118,7 @@ impl SurveyPanel {
                 }
                 let position = b
                     .position_m
-                    .map_or_else(|| "not placed".to_owned(), |(x, y, z)| format!("({x:.1}, {y:.1}, {z:.1})"));
+                    .map_or_else(|| "not placed".to_owned(), |(x, y, z)| format!("({x:.2}, {y:.2}, {z:.2}) m"));
                 ui.horizontal(|ui| {
                     ui.label(position);
                     if ui.small_button("Place").on_hover_text("Click on the plan where it is").clicked() {
@@ -196,10 +195,14 @@ fn floors_ui(ui: &mut egui::Ui, doc: &Document, plan: &mut PlanView, cx: &mut Co
         ui.colored_label(Palette::of(ui).warning, e);
     }
     let t = floor.plan_from_floor;
+    let guess = if plan.needs_calibration(&floor.id) { " (a guess)" } else { "" };
     ui.label(format!(
-        "Scale {:.2} px/m, origin at pixel ({:.0}, {:.0})",
+        "Scale {:.2} px/m{guess}, origin at pixel ({:.0}, {:.0})",
         t.scale_px_per_m, t.origin_px.0, t.origin_px.1
     ));
+    if plan.needs_calibration(&floor.id) {
+        ui.colored_label(Palette::of(ui).warning, CALIBRATE_PROMPT);
+    }
     ui.horizontal(|ui| {
         if ui.button("Calibrate scale").on_hover_text(ClickMode::Calibrate.hint()).clicked() {
             plan.calibration.a_px = None;
@@ -210,19 +213,23 @@ fn floors_ui(ui: &mut egui::Ui, doc: &Document, plan: &mut PlanView, cx: &mut Co
             plan.mode = ClickMode::Origin;
         }
     });
-    if plan.calibration.a_px.is_some() || plan.mode == ClickMode::Calibrate {
-        calibration_ui(ui, doc, (index, &floor), &mut plan.calibration, cx);
+    if (plan.calibration.a_px.is_some() || plan.mode == ClickMode::Calibrate)
+        && calibration_ui(ui, doc, (index, &floor), &mut plan.calibration, cx)
+    {
+        plan.calibrated(&floor.id);
     }
 }
 
-/// The two picked points and the distance between them; Apply sets the floor's scale.
+/// The two picked points and the distance between them (at first, what the scale makes it); Apply sets the
+/// floor's scale. True once applied.
 fn calibration_ui(
     ui: &mut egui::Ui,
     doc: &Document,
     (index, floor): (usize, &Floor),
     c: &mut Calibration,
     cx: &mut Context<'_>,
-) {
+) -> bool {
+    let mut applied = false;
     let show = |p: Option<(f64, f64)>| {
         p.map_or_else(|| "click on the plan".to_owned(), |p| format!("pixel ({:.1}, {:.1})", p.0, p.1))
     };
@@ -230,16 +237,19 @@ fn calibration_ui(
     ui.label(format!("B: {}", show(c.b_px)));
     ui.horizontal(|ui| {
         let label = ui.label("A to B is");
-        let distance = egui::DragValue::new(&mut c.distance_m).range(0.001..=10_000.0).speed(0.05).suffix(" m");
+        let distance =
+            egui::DragValue::new(&mut c.distance_m).range(0.001..=10_000.0).speed(0.01).max_decimals(2).suffix(" m");
         ui.add(distance).labelled_by(label.id);
         if let Some(new) = c.apply(&floor.plan_from_floor) {
             if ui.button("Apply").clicked() {
                 let f = Floor { plan_from_floor: new, ..floor.clone() };
                 cx.out.ask(SurveyCommand::Edit(Edit::replace_floor(&doc.survey, "calibrate the scale", index, f)));
                 *c = Calibration { distance_m: c.distance_m, ..Default::default() };
+                applied = true;
             }
         }
     });
+    applied
 }
 
 /// The spot, the dwell and the walk's step; then the tag's start, or the tag in progress.
@@ -266,8 +276,11 @@ fn tag_ui(ui: &mut egui::Ui, parts: &mut Parts<'_>, cx: &mut Context<'_>) {
         Some(t) => {
             tag_progress_ui(ui, t, parts, cx);
             tag_counts_ui(ui, t);
+            if let Some(pending) = parts.pending {
+                doubts_ui(ui, pending);
+            }
             ui.horizontal(|ui| {
-                let n = if t.is_done() { t.fingerprints(0.0, "", "").len() } else { 0 };
+                let n = parts.pending.map_or(0, |p| p.fingerprints.len());
                 let accept = ui.add_enabled(n > 0, egui::Button::new(format!("Accept ({n})")));
                 let accept = accept.on_hover_text(hover(SurveyAction::AcceptTag));
                 if accept.on_disabled_hover_text("Nothing heard yet, or still listening").clicked() {
@@ -349,6 +362,40 @@ fn tag_counts_ui(ui: &mut egui::Ui, t: &Tagging) {
     if t.tally.counts().next().is_none() {
         ui.colored_label(Palette::of(ui).dim, "No frame yet.");
     }
+}
+
+/// The finished tag's fingerprints that their neighbours make doubtful, and why, in the warning colour; they
+/// can still be accepted.
+fn doubts_ui(ui: &mut egui::Ui, pending: &Pending) {
+    let warning = Palette::of(ui).warning;
+    let walk = pending.fingerprints.len() > 1;
+    for (i, f, doubts) in pending.doubted() {
+        let which = if walk { format!("Point {} of the walk", i + 1) } else { "This tag".to_owned() };
+        for d in doubts {
+            ui.colored_label(warning, format!("{which} at {} {d}.", position_m((f.x_m, f.y_m))));
+        }
+    }
+    if pending.doubted().next().is_some() {
+        ui.label(
+            egui::RichText::new("Check the receiver and the spot; accept if it is right.").color(Palette::of(ui).dim),
+        );
+    }
+}
+
+/// The survey's progress: the points tagged, and the share of the floor shown that has a fingerprint within the
+/// sparse distance (from the heatmap's grid, when one is drawn).
+fn progress_ui(ui: &mut egui::Ui, doc: &Document, plan: &PlanView) {
+    let tagged = count(doc.survey.fingerprints.len(), "point tagged", "points tagged");
+    let covered = plan.covered_fraction().map_or_else(String::new, |covered| {
+        format!(" · {:.0} % of floor {} covered at {} m spacing", 100.0 * covered, plan.floor, spacing(plan.sparse_m))
+    });
+    ui.label(format!("{tagged}{covered}"));
+}
+
+/// A spacing as people write it: "1", "0.5", "1.25".
+fn spacing(m: f64) -> String {
+    let s = format!("{m:.2}");
+    s.trim_end_matches('0').trim_end_matches('.').to_owned()
 }
 
 /// The beacons heard that the survey does not list, each with a button that adds it.

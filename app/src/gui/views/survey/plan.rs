@@ -3,8 +3,10 @@
 //! a click on it does in the current mode: select the nearest fingerprint, set the spot to tag, end a walk,
 //! place a beacon, pick a calibration point, set the origin, or move the selected fingerprint. The heatmap
 //! is worked out by a job, for the survey's generation; the last one stays drawn until the next lands.
+//! Beside it, the heatmap's colour bar; over it, a finished tag's points (hollow squares) before Accept,
+//! the calibration's line from A to B, and a dot's readings on hover.
 
-use std::collections::HashMap;
+use std::collections::{BTreeSet, HashMap};
 
 use egui_plot::PlotPoint;
 use lumisurvey_core::frame::BeaconId;
@@ -17,8 +19,11 @@ use super::document::Document;
 use crate::gui::context::Context;
 use crate::gui::jobs::{Latest, Spawner};
 use crate::gui::theme::Palette;
-use crate::gui::widgets::floor_plot::{Extent, FloorPlot, Mark, Overlay, Plan, Shape, decode_plan, plan_extent_m};
-use crate::gui::widgets::heatmap::grid_extent_m;
+use crate::gui::widgets::floor_plot::{
+    Extent, FloorPlot, Mark, Overlay, Path, Plan, Shape, decode_plan, plan_extent_m,
+};
+use crate::gui::widgets::heatmap::{colour_bar_ui, grid_extent_m};
+use crate::gui::words::position_m;
 
 /// A fingerprint a simulator made (its receiver is the simulator, as a tag from a simulated source records):
 /// drawn as a ring, not a dot, so a map of simulated readings is never taken for a measured one.
@@ -28,6 +33,16 @@ pub fn is_simulated(f: &Fingerprint) -> bool {
 
 /// A click selects a fingerprint within this many points of the pointer.
 const PICK_RADIUS_PT: f32 = 12.0;
+
+/// What a new floor asks for until its scale is set.
+pub const CALIBRATE_PROMPT: &str = "Calibrate the scale: click two points a known distance apart.";
+
+/// The tag drawn over the plan: the spot, and the points a finished tag would add.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Tag<'a> {
+    pub spot: Option<(f64, f64)>,
+    pub pending: &'a [Fingerprint],
+}
 
 /// What a click on the plan does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -73,6 +88,13 @@ impl Default for Calibration {
 }
 
 impl Calibration {
+    /// How far apart A and B are at `transform`'s scale, metres.
+    pub fn distance_at(&self, transform: &PlanTransform) -> Option<f64> {
+        let (a, b) = (self.a_px?, self.b_px?);
+        let px = (b.0 - a.0).hypot(b.1 - a.1);
+        (transform.scale_px_per_m > 0.0).then(|| px / transform.scale_px_per_m)
+    }
+
     /// The floor's transform with the scale that puts A and B `distance_m` apart (origin kept).
     pub fn apply(&self, transform: &PlanTransform) -> Option<PlanTransform> {
         let (a, b) = (self.a_px?, self.b_px?);
@@ -115,6 +137,10 @@ pub struct PlanView {
     heat_job: Latest<HeatKey, Option<Coverage>>,
     /// The last frame's plot transform: where a floor point is on the screen (tests click through it).
     pub transform: Option<egui_plot::PlotTransform>,
+    /// The last frame's marks, as drawn (tests read them).
+    pub marks_drawn: Vec<Mark>,
+    /// Floors (by ID) added here whose scale is still the guess they were added with.
+    uncalibrated: BTreeSet<String>,
     fit: bool,
 }
 
@@ -136,6 +162,23 @@ impl PlanView {
         self.fit = true;
     }
 
+    /// Asks for `floor`'s scale: it was added with a guess. The next two clicks are the calibration's.
+    pub fn ask_calibration(&mut self, floor: &str) {
+        self.uncalibrated.insert(floor.to_owned());
+        self.calibration = Calibration::default();
+        self.mode = ClickMode::Calibrate;
+    }
+
+    /// `floor`'s scale is still a guess.
+    pub fn needs_calibration(&self, floor: &str) -> bool {
+        self.uncalibrated.contains(floor)
+    }
+
+    /// `floor`'s scale was set.
+    pub fn calibrated(&mut self, floor: &str) {
+        self.uncalibrated.remove(floor);
+    }
+
     /// Forgets the selection and a pending pick of an item by index (after an undo or redo).
     pub fn forget_picks(&mut self) {
         self.selected = None;
@@ -153,6 +196,7 @@ impl PlanView {
         self.selected = None;
         self.mode = ClickMode::Select;
         self.calibration = Calibration::default();
+        self.uncalibrated.clear();
         self.show_floor(doc.survey.floors.first().map_or("0", |f| f.id.as_str()));
         self.heat_beacon = doc.survey.beacons.first().map(|b| b.id);
     }
@@ -170,6 +214,13 @@ impl PlanView {
     /// The strength range and sparse share of the heatmap drawn, for the legend.
     pub fn heat_legend(&self) -> Option<((f64, f64), f64)> {
         self.heat.as_ref().map(|h| (h.range_dbfs, h.grid.sparse_fraction(self.sparse_m)))
+    }
+
+    /// The share of the floor shown that has a fingerprint within the sparse distance, from the heatmap's grid
+    /// when it is this floor's at this distance.
+    pub fn covered_fraction(&self) -> Option<f64> {
+        let h = self.heat.as_ref().filter(|h| h.key.1 == self.floor && h.key.3 == sparse_mm(self.sparse_m))?;
+        Some(1.0 - h.grid.sparse_fraction(self.sparse_m))
     }
 
     /// A heatmap is being worked out.
@@ -203,7 +254,7 @@ impl PlanView {
             self.heat_job.cancel();
             return None;
         };
-        let key = (doc.generation, self.floor.clone(), beacon, (self.sparse_m * 1000.0) as u32);
+        let key = (doc.generation, self.floor.clone(), beacon, sparse_mm(self.sparse_m));
         let drawn = self.heat.as_ref().is_some_and(|h| h.key == key);
         if !drawn && self.heat_job.wants(&key) {
             let fingerprints = doc.survey.fingerprints.iter().filter(|f| f.floor == self.floor).cloned().collect();
@@ -222,49 +273,82 @@ impl PlanView {
         Some(Overlay { texture: heat.texture.id(), extent_m: grid_extent_m(&heat.grid) })
     }
 
-    pub fn ui(&mut self, ui: &mut egui::Ui, doc: &Document, tag_spot: Option<(f64, f64)>, cx: &mut Context<'_>) {
+    pub fn ui(&mut self, ui: &mut egui::Ui, doc: &Document, tag: Tag<'_>, cx: &mut Context<'_>) {
         let palette = Palette::of(ui);
         let Some((floor_index, floor)) = self.current_floor(doc).map(|(i, f)| (i, f.clone())) else {
             ui.label("This survey has no floor yet: add one with a plan (Survey panel, Floors).");
             return;
         };
-        ui.horizontal(|ui| {
-            ui.label(egui::RichText::new(self.mode.hint()).color(palette.dim));
-            if self.mode != ClickMode::Select && ui.small_button("Cancel").clicked() {
-                self.mode = ClickMode::Select;
-            }
-        });
+        self.hint_ui(ui, &floor.id, palette);
         let plan = self.plan_image(ui.ctx(), doc, &floor);
         let fps: Vec<&Fingerprint> = doc.survey.fingerprints.iter().filter(|f| f.floor == floor.id).collect();
         let extent = extent_m(&floor, plan.map(|p| p.size_px), &fps);
         let overlay = self.heat_overlay(ui.ctx(), doc, extent, cx.jobs);
+        // The bar's room is kept while a heatmap is asked for, so that the plan does not jump when it lands.
+        if self.heat_beacon.is_some() {
+            let legend = overlay.and(self.heat_legend());
+            egui::Panel::right("heat scale").resizable(false).exact_size(72.0).show(ui, |ui| {
+                if let Some((range_dbfs, _)) = legend {
+                    colour_bar_ui(ui, range_dbfs);
+                }
+            });
+        }
+        self.marks_drawn = self.marks(doc, &floor, tag, palette);
         let plot = FloorPlot {
             plan,
             overlay,
             dots: fps.iter().filter(|f| !is_simulated(f)).map(|f| [f.x_m, f.y_m]).collect(),
             dot_colour: palette.fingerprint,
             hollow_dots: fps.iter().filter(|f| is_simulated(f)).map(|f| [f.x_m, f.y_m]).collect(),
-            lines: Vec::new(),
-            marks: self.marks(doc, &floor, tag_spot, palette),
+            lines: self.calibration_line(&floor, palette).into_iter().collect(),
+            marks: self.marks_drawn.clone(),
             fit_m: std::mem::take(&mut self.fit).then_some(extent),
         };
         let response = plot.ui(ui, "plan");
         self.transform = Some(response.transform);
+        let screen_distance = |f: &Fingerprint, pos: egui::Pos2| {
+            response.transform.position_from_point(&PlotPoint::new(f.x_m, f.y_m)).distance(pos)
+        };
+        if let Some(pos) = response.response.hover_pos() {
+            if let Some(f) = nearest(&fps, |f| screen_distance(f, pos)) {
+                response.response.clone().on_hover_ui_at_pointer(|ui| readings_ui(ui, doc, f));
+            }
+        }
         if !response.response.clicked() {
             return;
         }
         let Some(pos) = response.response.interact_pointer_pos() else { return };
         let at = response.transform.value_from_position(pos);
-        let command = self.click(doc, floor_index, &floor, (at.x, at.y), |f: &Fingerprint| {
-            response.transform.position_from_point(&PlotPoint::new(f.x_m, f.y_m)).distance(pos)
-        });
+        let command = self.click(doc, floor_index, &floor, (at.x, at.y), |f: &Fingerprint| screen_distance(f, pos));
         if let Some(command) = command {
             cx.out.ask(command);
         }
     }
 
-    /// The selected fingerprint, the floor's beacons, the spot, the calibration's points.
-    fn marks(&self, doc: &Document, floor: &Floor, tag_spot: Option<(f64, f64)>, palette: Palette) -> Vec<Mark> {
+    /// What a click does now, and (for a floor added with a guessed scale) the request to calibrate it.
+    fn hint_ui(&mut self, ui: &mut egui::Ui, floor: &str, palette: Palette) {
+        if self.needs_calibration(floor) {
+            ui.colored_label(palette.warning, CALIBRATE_PROMPT);
+        }
+        ui.horizontal(|ui| {
+            ui.label(egui::RichText::new(self.mode.hint()).color(palette.dim));
+            if self.mode != ClickMode::Select && ui.small_button("Cancel").clicked() {
+                self.mode = ClickMode::Select;
+            }
+        });
+    }
+
+    /// The line from calibration point A to B, once both are picked.
+    fn calibration_line(&self, floor: &Floor, palette: Palette) -> Option<Path> {
+        let (a, b) = (self.calibration.a_px?, self.calibration.b_px?);
+        let t = &floor.plan_from_floor;
+        let (a, b) = (t.floor_from_plan(a.0, a.1), t.floor_from_plan(b.0, b.1));
+        Some(Path { name: "A to B".into(), points: vec![[a.0, a.1], [b.0, b.1]], colour: palette.cursor_a, width: 2.0 })
+    }
+
+    /// The selected fingerprint (ringed twice, to be found at a glance), the floor's beacons, the spot (a
+    /// ringed cross), the tag's points waiting for Accept, the calibration's points.
+    fn marks(&self, doc: &Document, floor: &Floor, tag: Tag<'_>, palette: Palette) -> Vec<Mark> {
         let mark = |name: &str, at_m, shape, radius, colour| Mark {
             name: name.into(),
             at_m,
@@ -274,8 +358,12 @@ impl PlanView {
             label: None,
         };
         let mut marks = Vec::new();
+        for f in tag.pending.iter().filter(|f| f.floor == floor.id) {
+            marks.push(mark("pending", (f.x_m, f.y_m), Shape::Square, 5.0, palette.tag_spot));
+        }
         if let Some(f) = self.selected.and_then(|i| doc.survey.fingerprints.get(i)) {
             marks.push(mark("selected", (f.x_m, f.y_m), Shape::Ring, 6.0, palette.selected));
+            marks.push(mark("selected", (f.x_m, f.y_m), Shape::Ring, 10.0, palette.selected));
         }
         for b in doc.survey.beacons.iter().filter(|b| b.floor.as_deref().is_none_or(|f| f == floor.id)) {
             let Some((x, y, _)) = b.position_m else { continue };
@@ -283,8 +371,9 @@ impl PlanView {
             let diamond = mark(&b.id.to_string(), (x, y), Shape::Diamond, 6.0, palette.beacon);
             marks.push(Mark { label: Some((label, 0.35)), ..diamond });
         }
-        if let Some(spot) = tag_spot {
-            marks.push(mark("spot", spot, Shape::Plus, 9.0, palette.tag_spot));
+        if let Some(spot) = tag.spot {
+            marks.push(mark("spot", spot, Shape::Plus, 12.0, palette.tag_spot));
+            marks.push(mark("spot", spot, Shape::Ring, 8.0, palette.tag_spot));
         }
         let t = &floor.plan_from_floor;
         for (name, p) in [("A", self.calibration.a_px), ("B", self.calibration.b_px)] {
@@ -307,15 +396,9 @@ impl PlanView {
         let (x, y) = at_m;
         match self.mode {
             ClickMode::Select => {
-                let nearest = doc
-                    .survey
-                    .fingerprints
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, f)| f.floor == floor.id)
-                    .map(|(i, f)| (i, screen_distance(f)))
-                    .min_by(|a, b| a.1.total_cmp(&b.1));
-                self.selected = nearest.filter(|n| n.1 <= PICK_RADIUS_PT).map(|n| n.0);
+                let on_floor: Vec<(usize, &Fingerprint)> =
+                    doc.survey.fingerprints.iter().enumerate().filter(|(_, f)| f.floor == floor.id).collect();
+                self.selected = nearest(&on_floor, |(_, f)| screen_distance(f)).map(|(i, _)| *i);
                 None
             }
             ClickMode::Tag => {
@@ -341,6 +424,9 @@ impl PlanView {
                     *c = Calibration { a_px: Some(p), b_px: None, distance_m: c.distance_m };
                 } else {
                     c.b_px = Some(p);
+                    // The distance starts at what the scale says now, to the centimetre: right if the scale is.
+                    c.distance_m =
+                        c.distance_at(&floor.plan_from_floor).map_or(c.distance_m, |d| (d * 100.0).round() / 100.0);
                     self.mode = ClickMode::Select;
                 }
                 None
@@ -354,12 +440,15 @@ impl PlanView {
             }
             ClickMode::MoveSelected => {
                 self.mode = ClickMode::Select;
-                let i = self.selected?;
-                let f = Fingerprint { x_m: x, y_m: y, ..doc.survey.fingerprints.get(i)?.clone() };
-                Some(SurveyCommand::Edit(Edit::replace_fingerprint(&doc.survey, "move a fingerprint", i, f)))
+                Some(SurveyCommand::MoveFingerprint { index: self.selected?, to_m: (x, y) })
             }
         }
     }
+}
+
+/// The sparse distance in whole millimetres, for a heatmap's key.
+fn sparse_mm(sparse_m: f64) -> u32 {
+    (sparse_m * 1000.0) as u32
 }
 
 /// The rectangle of floor metres the plan covers, or around the fingerprints when there is no plan.
@@ -374,4 +463,21 @@ fn extent_m(floor: &Floor, size_px: Option<(u32, u32)>, fingerprints: &[&Fingerp
         hi = (hi.0.max(f.x_m + 1.0), hi.1.max(f.y_m + 1.0));
     }
     (lo, hi)
+}
+
+/// The item nearest the pointer by `screen_distance`, if within [`PICK_RADIUS_PT`].
+fn nearest<T>(items: &[T], screen_distance: impl Fn(&T) -> f32) -> Option<&T> {
+    let (item, d) = items.iter().map(|t| (t, screen_distance(t))).min_by(|a, b| a.1.total_cmp(&b.1))?;
+    (d <= PICK_RADIUS_PT).then_some(item)
+}
+
+/// A fingerprint's readings, for the tooltip of its dot: where, how long, and each beacon heard.
+fn readings_ui(ui: &mut egui::Ui, doc: &Document, f: &Fingerprint) {
+    ui.strong(format!("{} on floor {}", position_m((f.x_m, f.y_m)), f.floor));
+    ui.label(format!("dwell {:.1} s, {}", f.dwell_s, crate::gui::words::count(f.heard.len(), "beacon", "beacons")));
+    for h in &f.heard {
+        let label = doc.survey.beacon(h.id).map(|b| b.label.as_str()).filter(|l| !l.is_empty());
+        let name = label.map_or_else(|| h.id.to_string(), |l| format!("{} ({l})", h.id));
+        ui.label(format!("{name}: {:.1} dBFS", h.mean_dbfs));
+    }
 }

@@ -1,10 +1,41 @@
 //! Tagging a fingerprint: the capture's detections gathered for a dwell at one spot, or over a walk from a
 //! start to an end, then accepted into the survey or discarded. Time is the capture's own clock (seconds of
-//! samples), so a dwell is as long in the samples as it says, whatever the frame rate.
+//! samples), so a dwell is as long in the samples as it says, whatever the frame rate. A finished tag's
+//! fingerprints wait as [`Pending`], each checked against its neighbours in the survey (core's
+//! [`check_tag`]) so that a doubtful reading is seen before it is accepted.
 
 use lumisurvey_core::audio::Detection;
+use lumisurvey_core::survey::check::{Doubt, check_tag};
 use lumisurvey_core::survey::tally::{Tally, WalkSpan, spread_walk};
-use lumisurvey_core::survey::{Fingerprint, Heard};
+use lumisurvey_core::survey::{Fingerprint, Heard, Survey};
+
+/// The fingerprints a finished tag would make, with the doubts about each, for the survey of `generation`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Pending {
+    pub generation: u64,
+    pub fingerprints: Vec<Fingerprint>,
+    /// One list a fingerprint, empty where nothing is doubted.
+    pub doubts: Vec<Vec<Doubt>>,
+}
+
+impl Pending {
+    /// What `tag` would add to `survey` (of `generation`), checked against the survey's fingerprints.
+    pub fn of(tag: &Tagging, survey: &Survey, generation: u64) -> Self {
+        let fingerprints = tag.fingerprints(0.0, "", "");
+        let doubts = fingerprints.iter().map(|f| check_tag(f, &survey.fingerprints)).collect();
+        Self { generation, fingerprints, doubts }
+    }
+
+    /// The fingerprints doubted, by their place in the tag, with the doubts.
+    pub fn doubted(&self) -> impl Iterator<Item = (usize, &Fingerprint, &[Doubt])> {
+        self.fingerprints
+            .iter()
+            .zip(&self.doubts)
+            .enumerate()
+            .filter(|(_, (_, d))| !d.is_empty())
+            .map(|(i, (f, d))| (i, f, d.as_slice()))
+    }
+}
 
 /// What is being tagged.
 #[derive(Debug, Clone, PartialEq)]
