@@ -464,8 +464,7 @@ impl View for SurveyView {
                 Some(Kind::Walk { start_m, .. }) => Some(*start_m),
                 None => self.tag_spot,
             };
-            let pending = self.pending.as_ref().map_or(&[][..], |p| p.fingerprints.as_slice());
-            self.plan.ui(ui, &self.doc, plan::Tag { spot, pending }, cx);
+            self.plan.ui(ui, &self.doc, plan::Tag { spot, pending: self.pending.as_ref() }, cx);
         });
     }
 

@@ -16,6 +16,7 @@ use lumisurvey_core::survey::{Edit, Fingerprint, Floor, PlanTransform};
 use super::SurveyCommand;
 use super::coverage::{Ask, Coverage, coverage};
 use super::document::Document;
+use super::tagging::Pending;
 use crate::gui::context::Context;
 use crate::gui::jobs::{Latest, Spawner};
 use crate::gui::theme::Palette;
@@ -41,7 +42,7 @@ pub const CALIBRATE_PROMPT: &str = "Calibrate the scale: click two points a know
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Tag<'a> {
     pub spot: Option<(f64, f64)>,
-    pub pending: &'a [Fingerprint],
+    pub pending: Option<&'a Pending>,
 }
 
 /// What a click on the plan does.
@@ -347,7 +348,8 @@ impl PlanView {
     }
 
     /// The selected fingerprint (ringed twice, to be found at a glance), the floor's beacons, the spot (a
-    /// ringed cross), the tag's points waiting for Accept, the calibration's points.
+    /// ringed cross), the tag's points waiting for Accept (those doubted in the warning colour), the
+    /// calibration's points.
     fn marks(&self, doc: &Document, floor: &Floor, tag: Tag<'_>, palette: Palette) -> Vec<Mark> {
         let mark = |name: &str, at_m, shape, radius, colour| Mark {
             name: name.into(),
@@ -358,8 +360,11 @@ impl PlanView {
             label: None,
         };
         let mut marks = Vec::new();
-        for f in tag.pending.iter().filter(|f| f.floor == floor.id) {
-            marks.push(mark("pending", (f.x_m, f.y_m), Shape::Square, 5.0, palette.tag_spot));
+        let pending = tag.pending.map(|p| p.fingerprints.iter().zip(&p.doubts)).into_iter().flatten();
+        for (f, doubts) in pending.filter(|(f, _)| f.floor == floor.id) {
+            let (name, colour) =
+                if doubts.is_empty() { ("pending", palette.tag_spot) } else { ("doubted", palette.warning) };
+            marks.push(mark(name, (f.x_m, f.y_m), Shape::Square, 5.0, colour));
         }
         if let Some(f) = self.selected.and_then(|i| doc.survey.fingerprints.get(i)) {
             marks.push(mark("selected", (f.x_m, f.y_m), Shape::Ring, 6.0, palette.selected));

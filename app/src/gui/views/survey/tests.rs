@@ -252,16 +252,18 @@ fn a_tag_hearing_one_lamp_where_its_neighbours_hear_six_is_flagged_and_can_still
     h.state_mut().view.tagging = Some(dwell((5.0, 4.0), &SIX[..1]));
     h.run_steps(3);
     h.get_by_label("This tag at (5.00, 4.00) m hears 1 beacon; its 5 neighbours within 3 m hear 6 on average.");
-    // Drawn on the plan before Accept, as a point waiting.
-    let pending: Vec<_> = h.state().view.plan().marks_drawn.iter().filter(|m| m.name == "pending").collect();
-    assert_eq!(pending.len(), 1);
-    assert_eq!(pending[0].at_m, (5.0, 4.0));
+    // Drawn on the plan before Accept, as a point waiting that is doubted.
+    let marks = &h.state().view.plan().marks_drawn;
+    let doubted: Vec<_> = marks.iter().filter(|m| m.name == "doubted").collect();
+    assert_eq!(doubted.len(), 1);
+    assert_eq!(doubted[0].at_m, (5.0, 4.0));
+    assert!(marks.iter().all(|m| m.name != "pending"));
 
     h.get_by_role_and_label(Role::Button, "Accept (1)").click();
     h.run_steps(2);
     assert_eq!(h.state().view.doc().survey.fingerprints.len(), 6, "flagged, and accepted all the same");
     assert_eq!(h.state().last_said(), "Accepted 1 fingerprint at (5.00, 4.00) m on floor 0; 6 in the survey");
-    assert!(h.state().view.plan().marks_drawn.iter().all(|m| m.name != "pending"), "no longer waiting");
+    assert!(h.state().view.plan().marks_drawn.iter().all(|m| m.name != "doubted"), "no longer waiting");
 }
 
 #[test]
@@ -272,6 +274,9 @@ fn a_tag_that_agrees_with_its_neighbours_is_not_flagged() {
     h.run_steps(3);
     assert!(h.query_by_label_contains("neighbours").is_none(), "nothing doubted");
     assert_eq!(h.state().view.pending().map(|p| p.doubted().count()), Some(0));
+    let marks = &h.state().view.plan().marks_drawn;
+    assert_eq!(marks.iter().filter(|m| m.name == "pending").count(), 1);
+    assert!(marks.iter().all(|m| m.name != "doubted"));
     h.get_by_role_and_label(Role::Button, "Accept (1)");
 }
 
