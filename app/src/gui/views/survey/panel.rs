@@ -87,8 +87,8 @@ impl SurveyPanel {
             ));
         }
         ui.horizontal(|ui| {
-            ui.add(egui::DragValue::new(&mut self.move_to.0).speed(0.05).prefix("x ").suffix(" m"));
-            ui.add(egui::DragValue::new(&mut self.move_to.1).speed(0.05).prefix("y ").suffix(" m"));
+            ui.add(egui::DragValue::new(&mut self.move_to.0).speed(0.05).fixed_decimals(2).prefix("x ").suffix(" m"));
+            ui.add(egui::DragValue::new(&mut self.move_to.1).speed(0.05).fixed_decimals(2).prefix("y ").suffix(" m"));
             if ui.button("Move").clicked() {
                 cx.out.ask(SurveyCommand::MoveFingerprint { index: i, to_m: self.move_to });
             }
@@ -257,9 +257,11 @@ fn tag_ui(ui: &mut egui::Ui, parts: &mut Parts<'_>, cx: &mut Context<'_>) {
     ui.horizontal(|ui| {
         let mut spot = parts.tag_spot.unwrap_or_default();
         let label = ui.label("Spot x");
-        let x = ui.add(egui::DragValue::new(&mut spot.0).speed(0.05).suffix(" m")).labelled_by(label.id);
+        let x =
+            ui.add(egui::DragValue::new(&mut spot.0).speed(0.05).fixed_decimals(2).suffix(" m")).labelled_by(label.id);
         let label = ui.label("Spot y");
-        let y = ui.add(egui::DragValue::new(&mut spot.1).speed(0.05).suffix(" m")).labelled_by(label.id);
+        let y =
+            ui.add(egui::DragValue::new(&mut spot.1).speed(0.05).fixed_decimals(2).suffix(" m")).labelled_by(label.id);
         if x.changed() || y.changed() {
             *parts.tag_spot = Some(spot);
         }
