@@ -37,6 +37,7 @@ pub enum Action {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum WindowAction {
     ShowView(ViewId),
+    ToggleSourcePanel,
     ShowHelp,
     Quit,
 }
@@ -99,9 +100,9 @@ pub const fn plain(key: Key) -> KeyboardShortcut {
 }
 
 impl WindowAction {
-    /// A view shown by each key of [`ViewId::ALL`], then Help and Quit.
+    /// A view shown by each key of [`ViewId::ALL`], then the source panel, Help and Quit.
     pub fn all() -> impl Iterator<Item = Self> {
-        ViewId::ALL.into_iter().map(Self::ShowView).chain([Self::ShowHelp, Self::Quit])
+        ViewId::ALL.into_iter().map(Self::ShowView).chain([Self::ToggleSourcePanel, Self::ShowHelp, Self::Quit])
     }
 
     pub fn spec(self) -> Spec {
@@ -109,6 +110,13 @@ impl WindowAction {
             Self::ShowView(view) => Spec::new(view.menu_text(), view.help(), AppCommand::ShowView(view))
                 .keys(view.keys())
                 .in_menu(Menu::View, 0),
+            Self::ToggleSourcePanel => Spec::new(
+                "Source panel",
+                "show or hide the source panel (a window under 1200 points wide starts without it)",
+                AppCommand::ToggleSourcePanel,
+            )
+            .keys(const { &[plain(Key::F9)] })
+            .in_menu(Menu::View, 25),
             Self::ShowHelp => {
                 Spec::new("Keyboard shortcuts", "list the keys", AppCommand::ShowHelp).in_menu(Menu::Help, 0)
             }

@@ -24,6 +24,8 @@ pub enum AppCommand {
     ShowView(ViewId),
     /// The Help window with the list of keys.
     ShowHelp,
+    /// Show or hide the source panel.
+    ToggleSourcePanel,
     /// Asks the window to close; a view may hold it (unsaved work).
     Close,
 }

@@ -57,6 +57,10 @@ pub struct LumiApp {
     notice: Option<Notice>,
     dialog: Option<FileDialog>,
     show_help: bool,
+    /// The theme the context was last given.
+    applied_theme: Option<Theme>,
+    /// The window's width last frame, points (the source panel hides itself in a narrow one).
+    width_px: f32,
     /// The window's context once known (eframe's, or a test's harness): jobs wake it, Quit closes it.
     ctx: Option<egui::Context>,
 }
@@ -91,6 +95,8 @@ impl LumiApp {
             notice,
             dialog: None,
             show_help: false,
+            width_px: settings::WIDE_WINDOW_PX,
+            applied_theme: None,
             ctx: None,
         }
     }
@@ -204,6 +210,7 @@ impl LumiApp {
         match command {
             AppCommand::ShowView(view) => self.settings.view = view,
             AppCommand::ShowHelp => self.show_help = true,
+            AppCommand::ToggleSourcePanel => self.settings.source_panel = Some(!self.shows_source_panel()),
             AppCommand::Close => {
                 if let Some(ctx) = &self.ctx {
                     ctx.send_viewport_cmd(egui::ViewportCommand::Close);
@@ -238,6 +245,7 @@ impl LumiApp {
         for view in ViewId::ALL {
             states.set_checked(WindowAction::ShowView(view), self.settings.view == view);
         }
+        states.set_checked(WindowAction::ToggleSourcePanel, self.shows_source_panel());
         self.session.action_states(&self.settings, &mut states);
         for view in self.views.iter() {
             view.action_states(&mut states);
@@ -300,14 +308,21 @@ impl LumiApp {
             panels::help::ui(ui.ctx(), &mut self.show_help);
         }
         self.dialog_ui(ui.ctx(), &mut out);
-        let theme = self.settings.theme;
         for command in self.take(out) {
             self.apply(command);
         }
-        if theme != self.settings.theme {
+        // The menu's radio buttons change the setting while drawing: the theme follows it here, at once.
+        if self.applied_theme != Some(self.settings.theme) {
             self.settings.theme.apply(ui.ctx());
+            self.applied_theme = Some(self.settings.theme);
+            ui.ctx().request_repaint();
         }
         self.session.add_frame_time(started.elapsed(), false);
+    }
+
+    /// The source panel shows as the user said, else in a wide window.
+    fn shows_source_panel(&self) -> bool {
+        self.settings.source_panel.unwrap_or(self.width_px >= settings::WIDE_WINDOW_PX)
     }
 
     /// The menu bar, the status bar, the source panel and the table of beacons heard.
@@ -322,11 +337,14 @@ impl LumiApp {
         egui::Panel::bottom("status").show(ui, |ui| {
             out.extend(panels::status_bar::ui(ui, &self.session, &self.settings, self.notice.as_ref()));
         });
-        egui::Panel::left("source").resizable(true).default_size(290.0).show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| {
-                out.extend(self.source_panel.ui(ui, &mut self.settings, &self.session));
+        self.width_px = ui.ctx().content_rect().width();
+        if self.shows_source_panel() {
+            egui::Panel::left("source").resizable(true).default_size(290.0).show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    out.extend(self.source_panel.ui(ui, &mut self.settings, &self.session));
+                });
             });
-        });
+        }
         let labels = self.views.survey.labels();
         egui::Panel::bottom("beacons").resizable(true).default_size(170.0).show(ui, |ui| {
             out.extend(panels::beacons::ui(ui, self.session.table(), &labels, self.session.now_s()));

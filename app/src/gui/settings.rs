@@ -121,6 +121,9 @@ pub struct Settings {
     /// Where recordings and exports go; `None` for the folder the app was started in.
     pub export_dir: Option<PathBuf>,
     pub view: ViewId,
+    /// The source panel shown or hidden by the user; `None` shows it in a window at least
+    /// [`WIDE_WINDOW_PX`] wide, so that a small screen starts with room for the view.
+    pub source_panel: Option<bool>,
     /// The survey open last; `None` for the embedded demo.
     pub survey_path: Option<PathBuf>,
     /// Most recent first.
@@ -151,6 +154,7 @@ impl Default for Settings {
             theme: Theme::Dark,
             export_dir: None,
             view: ViewId::Live,
+            source_panel: None,
             survey_path: None,
             recent_surveys: Vec::new(),
             dwell_s: 2.0,
@@ -202,6 +206,9 @@ impl Settings {
 }
 
 /// The live view's shortest and longest window, seconds.
+/// A window this wide (points) shows the source panel unless told not to.
+pub const WIDE_WINDOW_PX: f32 = 1200.0;
+
 pub const WINDOW_RANGE_S: (f64, f64) = (0.01, 10.0);
 
 #[cfg(test)]

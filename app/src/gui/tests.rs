@@ -352,3 +352,40 @@ fn with_no_microphone_the_fallback_is_said_in_the_source_panel_and_the_plot_whil
     assert!(harness.query_by_label_contains("No microphone:").is_none());
     assert!(harness.query_by_label("SIMULATED beacon").is_none());
 }
+
+#[test]
+fn a_small_window_starts_without_the_source_panel_and_f9_brings_it_back() {
+    let mut small = Harness::builder().with_size(egui::vec2(1024.0, 640.0)).build_ui_state(
+        |ui, app: &mut LumiApp| {
+            app.logic(ui.ctx());
+            app.show(ui);
+        },
+        LumiApp::with_data_dir(Settings::default(), std::env::temp_dir().join("lumisurvey-gui-tests-small")),
+    );
+    small.run_steps(2);
+    assert!(small.query_by_role_and_label(Role::RadioButton, "Simulated beacon").is_none(), "hidden at 1024");
+    small.key_press(egui::Key::F9);
+    small.run_steps(2);
+    small.get_by_role_and_label(Role::RadioButton, "Simulated beacon");
+    assert_eq!(small.state().settings().source_panel, Some(true), "the choice is kept");
+    // A wide window shows it from the start.
+    let mut wide = harness(Settings::default());
+    wide.run_steps(2);
+    wide.get_by_role_and_label(Role::RadioButton, "Simulated beacon");
+}
+
+#[test]
+fn the_theme_switch_changes_the_visuals_in_the_same_run() {
+    let mut h = harness(Settings::default());
+    h.run_steps(2);
+    assert!(h.ctx.global_style().visuals.dark_mode);
+    for (label, dark) in [("Light", false), ("Dark", true)] {
+        h.get_by_label("View").click();
+        h.run_steps(2);
+        h.get_by_label(label).click();
+        h.run_steps(1);
+        assert_eq!(h.ctx.global_style().visuals.dark_mode, dark, "{label} at the next frame");
+        h.key_press(egui::Key::Escape);
+        h.run_steps(2);
+    }
+}
