@@ -109,7 +109,17 @@ pub struct Player {
     position: AtomicU64,
     /// The end was reached without looping.
     ended: AtomicBool,
+    /// Samples played so far: the capture's own count (a file's samples are all it plays).
+    played: AtomicU64,
+    /// Times the file started over.
+    loops: AtomicU64,
+    /// The capture samples at which the last few seams fell (a loop's start, a seek): the signal jumps
+    /// there, and a frame across one is the replay's doing, not the beacon's.
+    seams: std::sync::Mutex<std::collections::VecDeque<u64>>,
 }
+
+/// How many seams are remembered.
+const SEAMS_KEPT: usize = 16;
 
 impl Player {
     pub fn set_paused(&self, paused: bool) {
@@ -140,6 +150,37 @@ impl Player {
 
     pub fn has_ended(&self) -> bool {
         self.ended.load(Ordering::Relaxed)
+    }
+
+    /// Times the file has started over from its end.
+    pub fn loops(&self) -> u64 {
+        self.loops.load(Ordering::Relaxed)
+    }
+
+    /// Where the replay is in the file, as the window says it: `file time 1.25 s of 6.00 s, loop 3`
+    /// (the first pass is loop 1).
+    pub fn file_time_text(&self, wav: &WavSource) -> String {
+        let fs = f64::from(wav.sample_rate_hz.max(1));
+        format!(
+            "file time {:.2} s of {:.2} s, loop {}",
+            self.position() as f64 / fs,
+            wav.duration_s(),
+            self.loops() + 1
+        )
+    }
+
+    /// Whether a seam falls between capture samples `from` and `to`.
+    pub fn seam_between(&self, from: f64, to: f64) -> bool {
+        self.seams.lock().is_ok_and(|s| s.iter().any(|&seam| (from..=to).contains(&(seam as f64))))
+    }
+
+    fn mark_seam(&self, at: u64) {
+        if let Ok(mut seams) = self.seams.lock() {
+            if seams.len() == SEAMS_KEPT {
+                seams.pop_front();
+            }
+            seams.push_back(at);
+        }
     }
 }
 
@@ -603,9 +644,11 @@ fn update_renderer(renderer: &mut sim::Renderer, new: sim::Capture) {
 /// Fills `out` from a WAV file at the player's position, following its controls; returns how many samples
 /// it played (none while paused or past the end).
 fn replay(samples: &[f32], player: &Player, out: &mut [f32]) -> usize {
+    let played = player.played.load(Ordering::Relaxed);
     let seek = player.seek.swap(u64::MAX, Ordering::Relaxed);
     if seek != u64::MAX {
         player.position.store(seek.min(samples.len() as u64), Ordering::Relaxed);
+        player.mark_seam(played);
     }
     if player.is_paused() || samples.is_empty() {
         return 0;
@@ -619,6 +662,8 @@ fn replay(samples: &[f32], player: &Player, out: &mut [f32]) -> usize {
                 break;
             }
             at = 0;
+            player.loops.fetch_add(1, Ordering::Relaxed);
+            player.mark_seam(played + filled as u64);
         }
         let n = (out.len() - filled).min(samples.len() - at);
         out[filled..filled + n].copy_from_slice(&samples[at..at + n]);
@@ -626,6 +671,7 @@ fn replay(samples: &[f32], player: &Player, out: &mut [f32]) -> usize {
         at += n;
     }
     player.position.store(at as u64, Ordering::Relaxed);
+    player.played.fetch_add(filled as u64, Ordering::Relaxed);
     filled
 }
 

@@ -247,6 +247,34 @@ fn a_wav_file_replays_in_real_time_with_pause_and_seek() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+#[test]
+fn a_looped_wav_shows_its_file_time_and_counts_no_bad_frame_at_the_seam() {
+    use lumisurvey_core::audio::wav::{SampleFormat, write_wav};
+    use lumisurvey_core::sim::{AudioScenario, Beacon};
+
+    let dir = std::env::temp_dir().join(format!("lumisurvey-gui-loop-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("short.wav");
+    // 0.52 s: 38.5 frames, so each seam cuts a frame and jumps the phase.
+    let scenario = AudioScenario { seconds: 0.52, ..AudioScenario::new(Beacon::new("0x0042".parse().unwrap())) };
+    write_wav(&path, &scenario.render(), 48_000, SampleFormat::Int(16)).unwrap();
+    let mut harness = harness(Settings { source: SourceKind::Wav, wav_loop: true, ..Settings::default() });
+    harness.state_mut().apply(SessionCommand::LoadWav(path.clone()));
+    run_until(&mut harness, Duration::from_secs(30), |h| {
+        h.state().session().wav().is_some_and(|w| w.player.loops() >= 5)
+    });
+    harness.run_steps(2);
+    assert_eq!(
+        harness.get_all_by_label_contains("of 0.52 s, loop ").count(),
+        2,
+        "in the source panel and over the plot"
+    );
+    let row = harness.state().session().table().rows.values().next().cloned().expect("0x0042 heard");
+    assert!(row.frames_ok >= 100, "{row:?}");
+    assert_eq!(row.frames_bad, 0, "5 seams, no bad frame counted: {row:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// The real capture path (PulseAudio, ALSA's pulse plugin, cpal): the default input's sink is unloaded while
 /// the window captures from it, and the window says the capture stopped, offering Restart.
 #[test]

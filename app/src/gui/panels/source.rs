@@ -119,6 +119,7 @@ impl SourcePanel {
         if ui.add(slider).changed() {
             command = Some(SessionCommand::WavSeek(position_s));
         }
+        ui.label(player.file_time_text(wav));
         if player.has_ended() {
             ui.label("At the end: press Play after seeking, or tick Loop.");
         }

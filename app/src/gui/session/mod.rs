@@ -275,6 +275,10 @@ pub fn decoder_config(s: &Settings) -> DecoderConfig {
     }
 }
 
+/// Frames around a replay's seam whose bad CRC is not counted: the one across it, and the decoder's
+/// three misses before it gives up the old phase, with one to spare.
+const SEAM_FRAMES: f64 = 5.0;
+
 /// A new file in the export folder, named by what it holds and the time (UTC), never an existing one.
 pub fn export_path(settings: &Settings, what: &str, extension: &str) -> PathBuf {
     let dir = settings.export_dir.clone().unwrap_or_default();
@@ -516,6 +520,15 @@ impl Session {
         self.perf.log(dropped);
     }
 
+    /// Whether a frame at `t_s` falls at a WAV replay's seam (its loop, a seek): across one, and for the few
+    /// frames a locked decoder takes to give up the old phase, a bad frame is the replay's, not the beacon's.
+    fn at_a_seam(&self, t_s: f64, frame_s: f64) -> bool {
+        let Some(wav) = self.wav() else { return false };
+        let fs = f64::from(wav.sample_rate_hz);
+        let frame_s = frame_s.max(1e-3);
+        wav.player.seam_between((t_s - (SEAM_FRAMES - 1.0) * frame_s) * fs, (t_s + frame_s) * fs)
+    }
+
     fn take_event(&mut self, event: CaptureEvent, settings: &Settings, out: &mut Outbox) {
         match event {
             CaptureEvent::Started { device, sample_rate_hz, channels } => {
@@ -525,8 +538,10 @@ impl Session {
             CaptureEvent::Detections(found) => {
                 let now = Instant::now();
                 for d in &found {
-                    self.table.add(d);
                     let frame_s = frame_duration_s(settings, d.chip_rate_hz);
+                    if d.crc_ok || !self.at_a_seam(d.t_s, frame_s) {
+                        self.table.add(d);
+                    }
                     let end = (d.t_s + frame_s) * self.window.sample_rate_hz.max(1.0);
                     if let Some(due) = self.capture.as_ref().and_then(|c| c.sample_due(end)) {
                         self.perf.push_delay(now.checked_duration_since(due).unwrap_or_default());

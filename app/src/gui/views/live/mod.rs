@@ -289,6 +289,12 @@ impl LiveView {
             meter_ui(ui, session.meter(), session.now_s(), session.is_delivering(cx.settings));
             ui.separator();
             chip_rate_ui(ui, session.table(), cx.settings);
+            if let (Some(wav), SourceKind::Wav) = (session.wav(), cx.settings.source) {
+                ui.separator();
+                ui.label(wav.player.file_time_text(wav)).on_hover_text(
+                    "the plot's time is the capture's, counted from the replay's start; bad frames at a loop's seam are not counted",
+                );
+            }
         });
         ui.label(egui::RichText::new(MOUSE_HINT).color(Palette::of(ui).dim).small());
         self.scrolling_ui(ui, cx);
