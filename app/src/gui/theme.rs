@@ -88,13 +88,14 @@ impl Palette {
     const LIGHT: Self = Self {
         waveform: Color32::from_rgb(20, 90, 200),
         decision: Color32::from_rgb(190, 120, 0),
-        chip_edge: Color32::from_rgba_premultiplied(120, 120, 120, 90),
+        chip_edge: Color32::from_gray(120),
         frame_ok: Color32::from_rgb(30, 140, 50),
         frame_bad: Color32::from_rgb(200, 40, 30),
         cursor_a: Color32::from_rgb(170, 40, 170),
         cursor_b: Color32::from_rgb(0, 140, 140),
-        meter: Color32::from_rgb(30, 150, 50),
-        meter_hot: Color32::from_rgb(210, 140, 0),
+        // Light enough that the bar's dark text reads on it.
+        meter: Color32::from_rgb(130, 210, 140),
+        meter_hot: Color32::from_rgb(245, 190, 90),
         clip: Color32::from_rgb(210, 30, 20),
         warning: Color32::from_rgb(190, 100, 0),
         dim: Color32::from_gray(110),
