@@ -28,11 +28,16 @@ fn need(tool: &str) {
     assert!(found, "{tool} is missing: `make deps` installs it (see the Makefile's DEB_PACKAGES)");
 }
 
-/// Starts Xvfb on a free display it picks itself; returns it and the display (`:N`).
+/// Starts Xvfb (1280x800) on a free display it picks itself; returns it and the display (`:N`).
 fn start_xvfb() -> (Killed, String) {
+    start_xvfb_sized("1280x800x24")
+}
+
+/// Starts Xvfb with a screen of `geometry` (`WxHxDEPTH`).
+fn start_xvfb_sized(geometry: &str) -> (Killed, String) {
     let mut child = Command::new("Xvfb")
         // -noreset: a killed client must not make the server reset under the next one.
-        .args(["-displayfd", "1", "-screen", "0", "1280x800x24", "-nolisten", "tcp", "-noreset"])
+        .args(["-displayfd", "1", "-screen", "0", geometry, "-nolisten", "tcp", "-noreset"])
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
@@ -222,6 +227,86 @@ fn the_window_draws_its_panels_and_freezes_into_the_debugger() {
     for (name, (x0, y0, x1, y1)) in panels {
         let ink = localize.ink_in(x0, y0, x1, y1);
         assert!(ink > 0.02, "the {name} looks empty ({:.1} % ink)", 100.0 * ink);
+    }
+}
+
+/// At a laptop's 1024x640 and a desktop's 1920x1080, in both themes: the live view with its rows, the status
+/// bar and the beacon table all drawn on screen (nothing pushed off it), text in each; the frozen debugger
+/// and the survey view too at 1024x640.
+#[test]
+fn the_window_fits_a_small_and_a_large_screen_in_both_themes() {
+    for tool in ["Xvfb", "xwd", "convert", "xdotool"] {
+        need(tool);
+    }
+    let out = out_dir();
+    for ((w, h), theme) in
+        [((1024, 640), "dark"), ((1024, 640), "light"), ((1920, 1080), "dark"), ((1920, 1080), "light")]
+    {
+        let home = scratch_dir(&format!("window-{w}x{h}-{theme}"));
+        let (_xvfb, display) = start_xvfb_sized(&format!("{w}x{h}x24"));
+        let log = std::fs::File::create(home.join("app.log")).unwrap();
+        let app = Command::new(binary())
+            .args(["--source", "simulated", "--theme", theme])
+            .env("DISPLAY", &display)
+            .env_remove("WAYLAND_DISPLAY")
+            .env("HOME", &home)
+            .env("XDG_DATA_HOME", home.join("data"))
+            .env("XDG_CONFIG_HOME", home.join("config"))
+            .current_dir(&home)
+            .stdout(Stdio::null())
+            .stderr(log)
+            .spawn()
+            .expect("lumisurvey starts");
+        let _app = Killed(app);
+        let window = wait_for_window(&display, Duration::from_secs(30));
+        // No window manager here: the window is made the screen's size, as a maximized one would be.
+        let (ws, hs) = (w.to_string(), h.to_string());
+        let (corner_x, corner_y) = ((w - 1).to_string(), (h - 1).to_string());
+        let moves = [
+            &["windowmove", &window, "0", "0"][..],
+            &["windowsize", &window, &ws, &hs],
+            // The pointer off the plot, so the picture has no crosshair.
+            &["mousemove", &corner_x, &corner_y],
+        ];
+        for args in moves {
+            let status = Command::new("xdotool").args(args).env("DISPLAY", &display).status().expect("xdotool");
+            assert!(status.success(), "xdotool {args:?} failed");
+        }
+        std::thread::sleep(Duration::from_secs(5));
+        let name = format!("screenshot_{w}x{h}_{theme}");
+        let live = Shot::take(&display, &out.join(format!("{name}_live.png")));
+        let app_log = std::fs::read_to_string(home.join("app.log")).unwrap_or_default();
+        assert_eq!((live.width, live.height), (w, h));
+        // The background's brightness says the theme.
+        let [r, g, b] = live.pixel(w - 5, h / 2);
+        let light = u32::from(r) + u32::from(g) + u32::from(b) > 3 * 128;
+        assert_eq!(light, theme == "light", "{name}: background {:?}", [r, g, b]);
+        // Top to bottom on screen: the plot, its rows and time axis, the beacon table, the status bar.
+        let bands = [
+            ("plot", (w / 3, 60, w - 10, h / 2)),
+            ("beacon table", (w / 3, h - 110, w - 10, h - 45)),
+            ("status bar", (0, h - 22, w, h)),
+        ];
+        for (part, (x0, y0, x1, y1)) in bands {
+            let ink = live.ink_in(x0, y0, x1, y1);
+            assert!(ink > 0.01, "{name}: the {part} looks empty ({:.1} % ink)\n{app_log}", 100.0 * ink);
+        }
+        if w == 1024 {
+            let focus = |args: &[&str]| {
+                let status = Command::new("xdotool").args(args).env("DISPLAY", &display).status().expect("xdotool");
+                assert!(status.success(), "xdotool {args:?} failed");
+            };
+            focus(&["windowfocus", "--sync", &window]);
+            focus(&["key", "--window", &window, "space"]);
+            std::thread::sleep(Duration::from_secs(2));
+            let frozen = Shot::take(&display, &out.join(format!("{name}_debugger.png")));
+            assert!(frozen.ink_in(10, 300, w - 10, h - 120) > 0.01, "{name}: no frame list under the plot");
+            focus(&["key", "--window", &window, "space"]);
+            focus(&["key", "--window", &window, "F3"]);
+            std::thread::sleep(Duration::from_secs(2));
+            let survey = Shot::take(&display, &out.join(format!("{name}_survey.png")));
+            assert!(survey.ink_in(10, 40, w / 2, h - 120) > 0.02, "{name}: the plan looks empty");
+        }
     }
 }
 

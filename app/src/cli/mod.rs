@@ -57,6 +57,17 @@ struct WindowArgs {
     /// The live view's width in seconds (0.01 to 10).
     #[arg(long, value_name = "S", value_parser = args::number(0.01, 10.0))]
     window: Option<f64>,
+    /// The window's colours (kept for the next start).
+    #[arg(long, value_enum, value_name = "THEME")]
+    theme: Option<ThemeArg>,
+}
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum ThemeArg {
+    Dark,
+    Light,
+    /// As the desktop says.
+    System,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -107,13 +118,18 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> ExitC
         Some(Command::Localize(args)) => localize::run(&args),
         Some(Command::Track(args)) => track::run(&args),
         None => {
-            use crate::gui::{Overrides, SourceKind};
+            use crate::gui::{Overrides, SourceKind, Theme};
             let source = cli.window.source.map(|s| match s {
                 SourceArg::Auto => SourceKind::Auto,
                 SourceArg::Device => SourceKind::Device,
                 SourceArg::Simulated => SourceKind::Simulated,
             });
-            crate::gui::run(Overrides { source, wav: cli.window.wav, window_s: cli.window.window })
+            let theme = cli.window.theme.map(|t| match t {
+                ThemeArg::Dark => Theme::Dark,
+                ThemeArg::Light => Theme::Light,
+                ThemeArg::System => Theme::System,
+            });
+            crate::gui::run(Overrides { source, wav: cli.window.wav, window_s: cli.window.window, theme })
         }
     };
     match result {

@@ -116,6 +116,9 @@ impl LumiApp {
         if let Some(window_s) = overrides.window_s.filter(|w| w.is_finite()) {
             settings.window_s = window_s.clamp(settings::WINDOW_RANGE_S.0, settings::WINDOW_RANGE_S.1);
         }
+        if let Some(theme) = overrides.theme {
+            settings.theme = theme;
+        }
         settings.theme.apply(&cc.egui_ctx);
         let mut app = Self::new(settings);
         app.set_repaint_context(cc.egui_ctx.clone());
@@ -387,6 +390,7 @@ pub struct Overrides {
     pub source: Option<SourceKind>,
     pub wav: Option<PathBuf>,
     pub window_s: Option<f64>,
+    pub theme: Option<Theme>,
 }
 
 /// Opens the window on the saved settings (the first time: the microphone, else a simulated beacon).
