@@ -101,6 +101,9 @@ impl Path {
     }
 }
 
+/// More simulated fingerprints than this are drawn as faint dots, not rings (see [`FloorPlot::ui`]).
+pub const MAX_RINGS: usize = 2_000;
+
 /// What to draw, bottom to top.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FloorPlot {
@@ -108,7 +111,7 @@ pub struct FloorPlot {
     pub overlay: Option<Overlay>,
     pub dots: Vec<[f64; 2]>,
     pub dot_colour: Color32,
-    /// Fingerprints drawn as rings: those a simulator made.
+    /// Fingerprints drawn as rings: those a simulator made (faint dots when more than [`MAX_RINGS`]).
     pub hollow_dots: Vec<[f64; 2]>,
     pub lines: Vec<Path>,
     pub marks: Vec<Mark>,
@@ -141,7 +144,12 @@ impl FloorPlot {
                 let dots = Points::new("fingerprints", PlotPoints::from(self.dots));
                 plot_ui.points(dots.radius(2.5).color(self.dot_colour));
             }
-            if !self.hollow_dots.is_empty() {
+            if self.hollow_dots.len() > MAX_RINGS {
+                // A ring is a stroked circle, tessellated with its feathering: 10,000 of them cost 18 ms a
+                // frame against 1 ms for dots. Many are drawn as faint dots instead.
+                let dots = Points::new("simulated fingerprints", PlotPoints::from(self.hollow_dots));
+                plot_ui.points(dots.radius(2.0).color(self.dot_colour.gamma_multiply(0.45)));
+            } else if !self.hollow_dots.is_empty() {
                 let dots = Points::new("simulated fingerprints", PlotPoints::from(self.hollow_dots));
                 plot_ui.points(dots.radius(3.0).filled(false).color(self.dot_colour));
             }
