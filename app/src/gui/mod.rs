@@ -9,8 +9,10 @@ mod actions;
 mod command;
 mod context;
 mod dialog;
+mod dropped;
 mod jobs;
 mod panels;
+mod places;
 mod session;
 mod settings;
 mod theme;
@@ -219,7 +221,8 @@ impl LumiApp {
         if notice.is_some() {
             self.notice = notice;
         }
-        for dialog in dialogs {
+        for mut dialog in dialogs {
+            dialog.open_in(&self.settings);
             if let Some(old) = self.dialog.replace(dialog) {
                 commands.extend(old.cancel());
             }
@@ -288,6 +291,7 @@ impl LumiApp {
                 out.ask(command);
             }
         }
+        dropped::ask(&ui.ctx().input(|i| i.raw.dropped_files.clone()), &mut out);
         self.panels_ui(ui, &states, &mut out);
         let jobs = self.spawner();
         let shown = self.settings.view;
@@ -337,7 +341,10 @@ impl LumiApp {
         let Some(dialog) = &mut self.dialog else { return };
         match dialog.ui(ctx) {
             Answer::Open => return,
-            Answer::Chosen(command) => out.ask(command),
+            Answer::Chosen(command, folder) => {
+                self.settings.remember_folder(&folder);
+                out.ask(command);
+            }
             Answer::Cancelled(command) => out.extend(command),
         }
         self.dialog = None;

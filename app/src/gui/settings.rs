@@ -41,6 +41,8 @@ impl SourceKind {
 
 /// How many recent surveys the File menu lists.
 pub const RECENT_SURVEYS: usize = 8;
+/// How many recent folders a file dialog offers.
+pub const RECENT_FOLDERS: usize = 5;
 
 /// The simulated beacon's sliders.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -118,13 +120,16 @@ pub struct Settings {
     /// The live view's width, seconds.
     pub window_s: f64,
     pub theme: Theme,
-    /// Where recordings and exports go; `None` for the folder the app was started in.
+    /// Where recordings and exports go; `None` for `lumisurvey` in the documents folder
+    /// ([`crate::gui::places::default_export_dir`]).
     pub export_dir: Option<PathBuf>,
     pub view: ViewId,
     /// The survey open last; `None` for the embedded demo.
     pub survey_path: Option<PathBuf>,
     /// Most recent first.
     pub recent_surveys: Vec<PathBuf>,
+    /// The folders files were last chosen in by a file dialog, most recent first.
+    pub recent_folders: Vec<PathBuf>,
     /// How long a tag listens, seconds.
     pub dwell_s: f64,
     /// A walk makes a fingerprint every this many metres.
@@ -153,6 +158,7 @@ impl Default for Settings {
             view: ViewId::Live,
             survey_path: None,
             recent_surveys: Vec::new(),
+            recent_folders: Vec::new(),
             dwell_s: 2.0,
             walk_step_m: 0.5,
             receiver_height_m: 0.8,
@@ -198,6 +204,18 @@ impl Settings {
         self.recent_surveys.insert(0, path.to_owned());
         self.recent_surveys.truncate(RECENT_SURVEYS);
         self.survey_path = Some(path.to_owned());
+    }
+
+    /// Puts `dir` first in the recent folders.
+    pub fn remember_folder(&mut self, dir: &std::path::Path) {
+        self.recent_folders.retain(|p| p != dir);
+        self.recent_folders.insert(0, dir.to_owned());
+        self.recent_folders.truncate(RECENT_FOLDERS);
+    }
+
+    /// Where recordings and exports go: the folder chosen, else the default.
+    pub fn export_folder(&self) -> PathBuf {
+        self.export_dir.clone().unwrap_or_else(crate::gui::places::default_export_dir)
     }
 }
 

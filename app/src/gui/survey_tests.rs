@@ -442,3 +442,69 @@ fn setting_the_origin_makes_the_clicked_point_zero() {
     assert!(x.abs() < 0.05 && y.abs() < 0.05, "({x}, {y})");
     assert_eq!(after.scale_px_per_m, before.scale_px_per_m);
 }
+
+/// A file dropped on the window, as eframe hands it over.
+#[derive(Debug)]
+struct Dropped(PathBuf);
+
+impl egui::DroppedFile for Dropped {
+    fn path(&self) -> &Path {
+        &self.0
+    }
+
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        std::fs::read(&self.0).map_err(|e| e.to_string())
+    }
+}
+
+fn drop_files(h: &mut Harness<'_, LumiApp>, paths: &[&Path]) {
+    for path in paths {
+        let file: egui::DroppedFileHandle = std::sync::Arc::new(Dropped(path.to_path_buf()));
+        h.input_mut().dropped_files.push(file);
+    }
+    h.run_steps(3);
+}
+
+#[test]
+fn files_dropped_on_the_window_open_a_survey_its_plan_and_a_wav_source() {
+    use lumisurvey_core::audio::wav::{SampleFormat, write_wav};
+    use lumisurvey_core::survey::{Floor, PlanTransform, Survey};
+
+    let dir = scratch("dropped");
+    let survey_path = dir.join("office.ron");
+    let mut survey = Survey::new("office");
+    let floor = Floor {
+        id: "0".into(),
+        name: "ground".into(),
+        height_m: 0.0,
+        plan: None,
+        plan_from_floor: PlanTransform::default(),
+        plan_size_px: None,
+    };
+    survey.floors.push(floor);
+    lumisurvey_core::survey::save(&survey_path, &survey).unwrap();
+    let (png, second) = (dir.join("ground.png"), dir.join("upstairs.png"));
+    image::RgbaImage::from_pixel(320, 200, image::Rgba([200, 220, 240, 255])).save(&png).unwrap();
+    std::fs::copy(&png, &second).unwrap();
+    let wav = dir.join("take.wav");
+    write_wav(&wav, &vec![0.0; 4800], 48_000, SampleFormat::Int(16)).unwrap();
+
+    let mut h = harness(Settings { source: SourceKind::Simulated, ..Settings::default() }, &dir);
+    h.run_steps(3);
+    drop_files(&mut h, &[&wav, &png, &survey_path]);
+    let app = h.state();
+    assert_eq!(app.settings().view, ViewId::Survey);
+    assert_eq!(app.survey().doc().path.as_deref(), Some(survey_path.as_path()));
+    let floor = &app.survey().doc().survey.floors[0];
+    assert_eq!((floor.plan.as_deref(), floor.plan_size_px), (Some("ground.png"), Some((320, 200))));
+    assert_eq!(app.settings().source, SourceKind::Wav);
+    assert_eq!(app.session().wav().map(|w| w.path.clone()), Some(wav.clone()));
+
+    // The floor has its plan now: another image is a new floor, said so.
+    drop_files(&mut h, &[&second]);
+    let app = h.state();
+    assert_eq!(app.survey().doc().survey.floors.len(), 2);
+    assert!(app.notice().is_some_and(|n| n.text.contains("new floor")), "{:?}", app.notice());
+    drop_files(&mut h, &[&dir.join("notes.txt")]);
+    assert!(h.state().notice().is_some_and(|n| n.is_error && n.text.ends_with("notes.txt")));
+}

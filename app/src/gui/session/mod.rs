@@ -249,9 +249,8 @@ impl Session {
         if self.recording.is_some() {
             states.set_text(SessionAction::ToggleRecording, "Stop recording");
         }
-        let folder =
-            settings.export_dir.as_ref().map_or_else(|| "the start folder".into(), |d| d.display().to_string());
-        states.set_hover(SessionAction::ChooseExportFolder, format!("Now: {folder}"));
+        let folder = crate::gui::places::absolute(&settings.export_folder());
+        states.set_hover(SessionAction::ChooseExportFolder, format!("Now: {}", folder.display()));
     }
 
     /// The last `seconds` of the capture (at least what the window holds now), copied for a view to keep.
@@ -275,9 +274,10 @@ pub fn decoder_config(s: &Settings) -> DecoderConfig {
     }
 }
 
-/// A new file in the export folder, named by what it holds and the time (UTC), never an existing one.
-pub fn export_path(settings: &Settings, what: &str, extension: &str) -> PathBuf {
-    let dir = settings.export_dir.clone().unwrap_or_default();
+/// A new file in the export folder (made if it is not there yet), named by what it holds and the time (UTC),
+/// never an existing one; an absolute path, for the message that names it.
+pub fn export_path(settings: &Settings, what: &str, extension: &str) -> anyhow::Result<PathBuf> {
+    let dir = crate::gui::places::export_folder(settings)?;
     let stamp = utc_stamp(std::time::SystemTime::now());
     let mut path = dir.join(format!("lumisurvey-{what}-{stamp}.{extension}"));
     let mut n = 2;
@@ -285,7 +285,7 @@ pub fn export_path(settings: &Settings, what: &str, extension: &str) -> PathBuf 
         path = dir.join(format!("lumisurvey-{what}-{stamp}-{n}.{extension}"));
         n += 1;
     }
-    path
+    Ok(path)
 }
 
 /// `20261214-163012`: a UTC time for file names.
@@ -344,12 +344,16 @@ impl Session {
             SessionCommand::ClearTable => self.table = BeaconTable::default(),
             SessionCommand::ChooseWav => out.choose(wav_dialog(settings)),
             SessionCommand::ChooseExportFolder => {
-                let start = settings.export_dir.clone();
+                let start = Some(settings.export_folder());
                 out.choose(FileDialog::folder("Where recordings and exports go", start, |dir| {
                     SessionCommand::SetExportFolder(dir).into()
                 }));
             }
-            SessionCommand::SetExportFolder(dir) => settings.export_dir = Some(dir),
+            SessionCommand::SetExportFolder(dir) => {
+                let dir = crate::gui::places::absolute(&dir);
+                out.say(format!("Recordings and exports now go to {}", dir.display()));
+                settings.export_dir = Some(dir);
+            }
             SessionCommand::PlayWalk(capture) => {
                 self.walk = Some(*capture);
                 settings.source = SourceKind::Walk;
@@ -454,7 +458,7 @@ impl Session {
         let Some(capture) = &self.capture else { return };
         if self.recording.take().is_some() {
             match capture.stop_recording() {
-                Ok(Some(path)) => out.say(format!("Recorded to {}", path.display())),
+                Ok(Some(path)) => out.say(format!("Recorded to {}", crate::gui::places::absolute(&path).display())),
                 Ok(None) => out.warn("The recording had already stopped."),
                 Err(e) => out.warn(format!("{e:#}")),
             }
@@ -470,9 +474,15 @@ impl Session {
             out.warn("Start a capture to record it.");
             return;
         };
-        let path = export_path(settings, "recording", "wav");
-        match capture.start_recording(&path) {
-            Ok(()) => self.recording = Some(path),
+        let started = export_path(settings, "recording", "wav").and_then(|path| {
+            capture.start_recording(&path)?;
+            Ok(path)
+        });
+        match started {
+            Ok(path) => {
+                out.say(format!("Recording to {}", path.display()));
+                self.recording = Some(path);
+            }
             Err(e) => out.warn(format!("{e:#}")),
         }
     }
@@ -480,7 +490,7 @@ impl Session {
 
 /// The dialog for a WAV file to replay, starting where the last one was.
 fn wav_dialog(settings: &Settings) -> FileDialog {
-    let start = settings.wav_path.clone().or_else(|| settings.export_dir.clone());
+    let start = settings.wav_path.clone().or_else(|| settings.recent_folders.first().cloned());
     FileDialog::open_file("Open a WAV file", start, "wav", |path| SessionCommand::LoadWav(path).into())
         .without_new_folder()
 }

@@ -157,11 +157,14 @@ impl LiveView {
 
     fn export_window_wav(&self, settings: &Settings, out: &mut Outbox) {
         let Some(f) = &self.frozen else { return };
-        let path = export_path(settings, "window", "wav");
         let rate = f.window.sample_rate_hz.round() as u32;
-        match write_wav(&path, &f.window.samples, rate, SampleFormat::Float32) {
-            Ok(()) => out.say(format!("Saved the window to {}", path.display())),
-            Err(e) => out.warn(e.to_string()),
+        let written = export_path(settings, "window", "wav").and_then(|path| {
+            write_wav(&path, &f.window.samples, rate, SampleFormat::Float32)?;
+            Ok(path)
+        });
+        match written {
+            Ok(path) => out.say(format!("Saved the window to {}", path.display())),
+            Err(e) => out.warn(format!("{e:#}")),
         }
     }
 
@@ -171,9 +174,12 @@ impl LiveView {
             out.warn("The frozen window's frames are still being found: export its bits in a moment.");
             return;
         }
-        let path = export_path(settings, "bits", "txt");
-        match crate::files::write_atomically(&path, f.bits_text().as_bytes()) {
-            Ok(()) => out.say(format!("Saved the bits to {}", path.display())),
+        let written = export_path(settings, "bits", "txt").and_then(|path| {
+            crate::files::write_atomically(&path, f.bits_text().as_bytes())?;
+            Ok(path)
+        });
+        match written {
+            Ok(path) => out.say(format!("Saved the bits to {}", path.display())),
             Err(e) => out.warn(format!("{e:#}")),
         }
     }

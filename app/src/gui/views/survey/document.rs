@@ -211,11 +211,13 @@ impl Document {
     }
 
     /// Saves at `path` (atomically, the old file kept as `.bak`), plan paths made relative to its folder;
-    /// then the journal is removed.
-    pub fn save(&mut self, path: &Path) -> anyhow::Result<()> {
+    /// then the journal is removed. Returns the plan images it wrote beside the survey (the embedded demo's,
+    /// which has no file of its own).
+    pub fn save(&mut self, path: &Path) -> anyhow::Result<Vec<PathBuf>> {
         let mut out = self.survey.clone();
         out.modified = modified_stamp(std::time::SystemTime::now());
         let dir = path.parent().unwrap_or(Path::new("."));
+        let mut written = Vec::new();
         for floor in &mut out.floors {
             let Some(plan) = &floor.plan else { continue };
             if let Some(absolute) = self.plan_file(plan) {
@@ -225,6 +227,7 @@ impl Document {
                 let file = dir.join("demo_floor.png");
                 if !file.exists() {
                     crate::files::write_atomically(&file, DEMO_PLAN_PNG)?;
+                    written.push(file);
                 }
                 floor.plan = Some("demo_floor.png".into());
             }
@@ -246,7 +249,7 @@ impl Document {
                 log::warn!("cannot remove the journal ({e}): {}", old.display());
             }
         }
-        Ok(())
+        Ok(written)
     }
 
     /// Forgets the unsaved work: the journal is removed (when the user chose not to save).

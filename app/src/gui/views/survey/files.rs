@@ -10,6 +10,7 @@ use super::{SurveyCommand, SurveyView, Then, UnsavedAnswer};
 use crate::gui::command::AppCommand;
 use crate::gui::context::Context;
 use crate::gui::dialog::FileDialog;
+use crate::gui::places;
 use crate::gui::settings::Settings;
 use crate::gui::views::ViewId;
 use crate::gui::widgets::floor_plot::decode_plan;
@@ -84,7 +85,7 @@ impl SurveyView {
     }
 
     pub(super) fn choose_save_as(&mut self, cx: &mut Context<'_>) {
-        let start = self.doc.path.clone().or_else(|| cx.settings.export_dir.clone());
+        let start = self.doc.path.clone().or_else(|| cx.settings.recent_surveys.first().cloned());
         let chosen = |p| SurveyCommand::SaveAs(p).into();
         let dialog = FileDialog::save_file("Save the survey as", start, "ron", "survey.ron", chosen);
         cx.out.choose(dialog.on_cancel(SurveyCommand::SaveAsCancelled));
@@ -92,10 +93,13 @@ impl SurveyView {
 
     pub(super) fn save_as(&mut self, path: PathBuf, cx: &mut Context<'_>) {
         let path = if path.extension().is_none() { path.with_extension("ron") } else { path };
+        let path = places::absolute(&path);
         match self.doc.save(&path) {
-            Ok(()) => {
+            Ok(plans) => {
                 cx.settings.remember_survey(&path);
-                cx.out.say(format!("Saved {} fingerprints to {}", self.doc.survey.fingerprints.len(), path.display()));
+                let n = crate::gui::words::count(self.doc.survey.fingerprints.len(), "fingerprint", "fingerprints");
+                let beside: String = plans.iter().map(|p| format!(", and its plan image to {}", p.display())).collect();
+                cx.out.say(format!("Saved {n} to {}{beside}", path.display()));
                 if let Some(then) = self.after_save.take() {
                     self.run(then, cx);
                 }
@@ -120,45 +124,87 @@ impl SurveyView {
     }
 
     pub(super) fn choose_floor_plan(&mut self, cx: &mut Context<'_>) {
-        let start = self.doc.path.clone().or_else(|| cx.settings.export_dir.clone());
+        let start = self.doc.path.clone();
         self.after_save = None;
         let chosen = |p| SurveyCommand::AddFloor(p).into();
         cx.out.choose(FileDialog::open_file("A floor plan (PNG or JPEG)", start, "png,jpg,jpeg", chosen));
     }
 
-    /// A new floor with the plan at `path`, 50 px a metre until calibrated, shown at once.
-    pub(super) fn add_floor(&mut self, path: &Path, cx: &mut Context<'_>) {
+    /// The plan image at `path` as a floor names it (relative to the survey's folder once it has one), and
+    /// its size in pixels; or why it cannot be a plan.
+    fn plan_at(&self, path: &Path) -> Result<(String, (u32, u32)), String> {
         let size = std::fs::read(path)
             .map_err(|e| format!("cannot read {} ({e})", path.display()))
-            .and_then(|bytes| decode_plan(&bytes).map(|(_, size)| size));
-        let (w, h) = match size {
-            Ok(size) => size,
+            .and_then(|bytes| decode_plan(&bytes).map(|(_, size)| size))?;
+        let plan = match &self.doc.path {
+            Some(survey) => document::relative_to(path, survey.parent().unwrap_or(Path::new("."))),
+            None => places::absolute(path).display().to_string(),
+        };
+        Ok((plan, size))
+    }
+
+    /// A new floor with the plan at `path`, 50 px a metre until calibrated, shown at once.
+    pub(super) fn add_floor(&mut self, path: &Path, cx: &mut Context<'_>) {
+        let (plan, (w, h)) = match self.plan_at(path) {
+            Ok(found) => found,
             Err(e) => {
                 cx.out.warn(e);
                 return;
             }
         };
-        let plan = match &self.doc.path {
-            Some(survey) => document::relative_to(path, survey.parent().unwrap_or(Path::new("."))),
-            None => std::path::absolute(path).unwrap_or_else(|_| path.to_owned()).display().to_string(),
-        };
         let n = self.doc.survey.floors.len();
         let id = (0..).map(|i: usize| i.to_string()).find(|id| self.doc.survey.floor(id).is_none()).unwrap_or_default();
         let name = path.file_stem().map_or_else(|| format!("floor {id}"), |s| s.to_string_lossy().into_owned());
-        // Until calibrated: 50 px a metre, the origin at the plan's bottom-left corner.
-        let transform = PlanTransform { origin_px: (0.0, f64::from(h)), scale_px_per_m: 50.0, rotation_deg: 0.0 };
         let floor = Floor {
             id: id.clone(),
             name,
             height_m: 0.0,
             plan: Some(plan),
-            plan_from_floor: transform,
+            plan_from_floor: uncalibrated(h),
             plan_size_px: Some((w, h)),
         };
         let change = Change::Floor { index: n, before: None, after: Some(floor) };
         self.edit(Edit::new("add a floor", vec![change]), cx.out);
         self.plan.show_floor(&id);
         cx.settings.view = ViewId::Survey;
+    }
+
+    /// An image dropped on the window: the plan of the floor shown if it has none yet, else a new floor (an
+    /// edit like any other, undone by Undo), said so.
+    pub(super) fn use_dropped_plan(&mut self, path: &Path, cx: &mut Context<'_>) {
+        cx.settings.view = ViewId::Survey;
+        if self.unsaved_prompt.is_some() {
+            cx.out.warn(format!("Answer about the unsaved changes, then drop the plan again: {}", path.display()));
+            return;
+        }
+        let Some((index, floor)) = self.plan.current_floor(&self.doc).map(|(i, f)| (i, f.clone())) else {
+            self.add_floor(path, cx);
+            return;
+        };
+        if floor.plan.is_some() {
+            let floors = self.doc.survey.floors.len();
+            self.add_floor(path, cx);
+            if self.doc.survey.floors.len() > floors {
+                cx.out.say(format!(
+                    "Floor {} has a plan already: added {} as a new floor (Undo takes it back).",
+                    floor.name,
+                    places::absolute(path).display()
+                ));
+            }
+            return;
+        }
+        let (plan, (w, h)) = match self.plan_at(path) {
+            Ok(found) => found,
+            Err(e) => {
+                cx.out.warn(e);
+                return;
+            }
+        };
+        let after =
+            Floor { plan: Some(plan), plan_from_floor: uncalibrated(h), plan_size_px: Some((w, h)), ..floor.clone() };
+        let change = Change::Floor { index, before: Some(floor.clone()), after: Some(after) };
+        self.edit(Edit::new("set the floor's plan", vec![change]), cx.out);
+        cx.out.say(format!("Floor {} now has the plan {}", floor.name, places::absolute(path).display()));
     }
 
     pub(super) fn answer_recovery(&mut self, recover: bool, cx: &mut Context<'_>) {
@@ -188,4 +234,9 @@ impl SurveyView {
             (_, Err(_)) => {}
         }
     }
+}
+
+/// Until calibrated: 50 px a metre, the origin at the bottom-left corner of a plan `height_px` high.
+fn uncalibrated(height_px: u32) -> PlanTransform {
+    PlanTransform { origin_px: (0.0, f64::from(height_px)), scale_px_per_m: 50.0, rotation_deg: 0.0 }
 }

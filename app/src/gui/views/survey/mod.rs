@@ -60,6 +60,8 @@ pub enum SurveyCommand {
     DiscardTag,
     ChooseFloorPlan,
     AddFloor(PathBuf),
+    /// An image dropped on the window: the shown floor's plan if it has none, else a new floor.
+    DropPlan(PathBuf),
     /// The answer to the recovery prompt.
     Recover(bool),
     /// The answer to the unsaved-changes prompt.
@@ -279,6 +281,7 @@ impl SurveyView {
             SurveyCommand::DiscardTag => self.tagging = None,
             SurveyCommand::ChooseFloorPlan => self.choose_floor_plan(cx),
             SurveyCommand::AddFloor(path) => self.add_floor(&path, cx),
+            SurveyCommand::DropPlan(path) => self.use_dropped_plan(&path, cx),
             SurveyCommand::Recover(yes) => self.answer_recovery(yes, cx),
             SurveyCommand::Unsaved(answer) => self.answer_unsaved(answer, cx),
         }
