@@ -2,6 +2,7 @@
 //! action table), the source panel, the table of beacons heard, and the status bar.
 
 pub mod beacons;
+pub mod devices;
 pub mod help;
 pub mod menu;
 pub mod source;

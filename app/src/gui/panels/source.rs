@@ -7,9 +7,11 @@ use lumisurvey_core::frame::{CHIP_RATE_RANGE_HZ, Mode};
 
 use crate::capture::{DeviceInfo, WavSource};
 use crate::gui::actions::Action;
+use crate::gui::panels::devices::{self, Group};
 use crate::gui::session::{Session, SessionAction, SessionCommand};
 use crate::gui::settings::{Settings, SourceKind};
 use crate::gui::theme::Palette;
+use crate::gui::words;
 
 /// Sample rates offered, where the device supports them.
 const COMMON_RATES_HZ: [u32; 8] = [8_000, 16_000, 22_050, 32_000, 44_100, 48_000, 96_000, 192_000];
@@ -149,26 +151,25 @@ fn device_ui(
         }
         Some(Ok(list)) => list.as_slice(),
     };
-    let current = settings.device.clone().unwrap_or_else(|| "Default input".into());
     let before = (settings.device.clone(), settings.sample_rate_hz, settings.channel);
-    egui::ComboBox::from_label("Device").selected_text(current).show_ui(ui, |ui| {
-        ui.selectable_value(&mut settings.device, None, "Default input");
-        for d in list {
-            let label = if d.is_default { format!("{} (default)", d.name) } else { d.name.clone() };
-            ui.selectable_value(&mut settings.device, Some(d.name.clone()), label);
-        }
-    });
+    device_combo_ui(ui, settings, list);
+    // The device as saved: by ID, or by name (settings from before IDs were kept).
     let chosen = list.iter().find(|d| match &settings.device {
-        Some(name) => &d.name == name,
+        Some(wanted) => &d.id == wanted || &d.name == wanted,
         None => d.is_default,
     });
     if let Some(d) = chosen {
         if let Some((rate, channels, format)) = &d.default_config {
-            ui.label(format!("Default: {rate} Hz, {channels} channel(s), {format}"));
+            ui.label(format!(
+                "Default: {rate} Hz, {}, {format}",
+                words::count(usize::from(*channels), "channel", "channels")
+            ));
         }
-        let ranges: Vec<String> =
+        let mut rates: Vec<String> =
             d.sample_rates.iter().map(|(a, b)| if a == b { format!("{a}") } else { format!("{a}–{b}") }).collect();
-        ui.label(format!("Rates: {} Hz; channels: {:?}", ranges.join(", "), d.channels));
+        rates.dedup();
+        let channels: Vec<u32> = d.channels.iter().copied().map(u32::from).collect();
+        ui.label(format!("Rates: {} Hz; channels {}", rates.join(", "), devices::runs(&channels)));
     }
     let supported = |rate: u32| chosen.is_none_or(|d| d.sample_rates.iter().any(|&(a, b)| (a..=b).contains(&rate)));
     let rate_text = settings.sample_rate_hz.map_or_else(|| "device default".to_owned(), |r| format!("{r} Hz"));
@@ -187,6 +188,41 @@ fn device_ui(
         command = Some(SessionCommand::Restart);
     }
     command
+}
+
+/// The device list, grouped (system and servers, sound cards, plugins), each by its plain name with the raw
+/// one in its tooltip; a choice is kept by the device's ID, which is unique where names repeat.
+fn device_combo_ui(ui: &mut egui::Ui, settings: &mut Settings, list: &[DeviceInfo]) {
+    let named: Vec<(&DeviceInfo, String, Group)> = list
+        .iter()
+        .map(|d| {
+            let (plain, group) = devices::plain_name(&d.id, &d.name);
+            (d, if d.is_default { format!("{plain} (default)") } else { plain }, group)
+        })
+        .collect();
+    let current = match &settings.device {
+        None => "Default input".to_owned(),
+        Some(wanted) => named
+            .iter()
+            .find(|(d, _, _)| &d.id == wanted || &d.name == wanted)
+            .map_or_else(|| wanted.clone(), |(_, plain, _)| plain.clone()),
+    };
+    let combo = egui::ComboBox::from_label("Device").selected_text(current).width(220.0);
+    combo.show_ui(ui, |ui| {
+        ui.selectable_value(&mut settings.device, None, "Default input");
+        for group in Group::ALL {
+            let mut members = named.iter().filter(|(_, _, g)| *g == group).peekable();
+            if members.peek().is_none() {
+                continue;
+            }
+            ui.separator();
+            ui.weak(group.heading());
+            for (d, plain, _) in members {
+                ui.selectable_value(&mut settings.device, Some(d.id.clone()), plain)
+                    .on_hover_text(format!("{}\n{}", d.name, d.id));
+            }
+        }
+    });
 }
 
 fn simulated_ui(ui: &mut egui::Ui, settings: &mut Settings) -> Option<SessionCommand> {
