@@ -8,7 +8,7 @@ DEB_PACKAGES := pkg-config libasound2-dev fonts-dejavu-core pulseaudio pulseaudi
 	libgl1-mesa-dri libegl1 libxkbcommon-x11-0 libxcursor1 libxrandr2 libxi6 libwayland-client0 \
 	xvfb x11-apps imagemagick xdotool
 
-.PHONY: run test deps lint fmt sweep bench screenshots demo fuzz
+.PHONY: run test deps lint fmt sweep bench screenshots demo fuzz install uninstall
 
 deps:
 	@missing=""; for p in $(DEB_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
@@ -21,6 +21,30 @@ deps:
 
 run: deps
 	$(CARGO) run --release -p lumisurvey
+
+# A desktop install for this user: the release binary in ~/.local/bin, a menu entry and its icon where the
+# desktop looks (XDG). `make uninstall` removes just those three files.
+PREFIX ?= $(HOME)/.local
+BIN_DIR := $(PREFIX)/bin
+APPS_DIR := $(PREFIX)/share/applications
+ICON_DIR := $(PREFIX)/share/icons/hicolor/256x256/apps
+# Where cargo builds (a CARGO_TARGET_DIR in the environment is honoured).
+TARGET_DIR ?= $(or $(CARGO_TARGET_DIR),target)
+
+install: deps
+	$(CARGO) build --release -p lumisurvey
+	install -D -m 755 "$(TARGET_DIR)/release/lumisurvey" "$(BIN_DIR)/lumisurvey"
+	install -D -m 644 assets/icon/lumisurvey.png "$(ICON_DIR)/lumisurvey.png"
+	mkdir -p "$(APPS_DIR)"
+	sed 's|^Exec=lumisurvey|Exec=$(BIN_DIR)/lumisurvey|' assets/icon/lumisurvey.desktop > "$(APPS_DIR)/lumisurvey.desktop"
+	-update-desktop-database "$(APPS_DIR)" 2>/dev/null
+	-gtk-update-icon-cache -q -t "$(PREFIX)/share/icons/hicolor" 2>/dev/null
+	@echo "installed $(BIN_DIR)/lumisurvey, its menu entry and its icon"
+
+uninstall:
+	rm -f "$(BIN_DIR)/lumisurvey" "$(APPS_DIR)/lumisurvey.desktop" "$(ICON_DIR)/lumisurvey.png"
+	-update-desktop-database "$(APPS_DIR)" 2>/dev/null
+	-gtk-update-icon-cache -q -t "$(PREFIX)/share/icons/hicolor" 2>/dev/null
 
 lint: deps
 	$(CARGO) fmt --all -- --check

@@ -378,16 +378,26 @@ pub struct Overrides {
     pub window_s: Option<f64>,
 }
 
+/// The window's icon, built into the binary (`assets/icon/lumisurvey.svg` drawn at 256 px; `make install`
+/// puts the same file where the desktop finds it).
+const ICON_PNG: &[u8] = include_bytes!("../../../assets/icon/lumisurvey.png");
+
+/// The window's icon; `None` (the desktop's default icon) if it cannot be decoded.
+fn window_icon() -> Option<egui::IconData> {
+    eframe::icon_data::from_png_bytes(ICON_PNG).map_err(|e| log::warn!("the window icon does not decode: {e}")).ok()
+}
+
 /// Opens the window on the saved settings (the first time: the microphone, else a simulated beacon).
 pub fn run(overrides: Overrides) -> anyhow::Result<()> {
-    let options = eframe::NativeOptions {
-        viewport: egui::ViewportBuilder::default()
-            .with_title("lumisurvey")
-            .with_app_id("lumisurvey")
-            .with_inner_size([1280.0, 800.0])
-            .with_min_inner_size([640.0, 420.0]),
-        ..Default::default()
-    };
+    let mut viewport = egui::ViewportBuilder::default()
+        .with_title("lumisurvey")
+        .with_app_id("lumisurvey")
+        .with_inner_size([1280.0, 800.0])
+        .with_min_inner_size([640.0, 420.0]);
+    if let Some(icon) = window_icon() {
+        viewport = viewport.with_icon(icon);
+    }
+    let options = eframe::NativeOptions { viewport, ..Default::default() };
     eframe::run_native("lumisurvey", options, Box::new(|cc| Ok(Box::new(LumiApp::from_storage(cc, overrides)))))
         .map_err(|e| anyhow::anyhow!("cannot open the window: {e}"))
 }
