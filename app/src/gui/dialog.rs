@@ -2,9 +2,9 @@
 //! path becomes: a command, applied like any other. Closing it without a choice, or opening another over it,
 //! cancels it.
 //!
-//! The window opens it ([`FileDialog::open_in`]) in the folder asked for (a file's folder), else the folder
-//! last chosen in, else home, with a strip of places beside it (home, documents, the export folder, the
-//! survey's folder, recent folders). Its folder and file icons are emoji that egui draws from its embedded
+//! The window opens it ([`FileDialog::open_in`]) in the folder asked for (a file's folder), else the open
+//! survey's folder, else the folder last chosen in, else home, with a strip of places beside it (home,
+//! documents, the export folder, the survey's folder, recent folders). Its folder and file icons are emoji that egui draws from its embedded
 //! emoji fonts (egui's `monochrome_emoji_fonts` feature, which the workspace turns on).
 
 use std::path::{Path, PathBuf};
@@ -63,13 +63,13 @@ impl FileDialog {
         Self { dialog, chosen: Box::new(chosen), cancelled: None, start, places: Vec::new() }
     }
 
-    /// Shows it: in the folder asked for, else the one last chosen in, else home; with the places of
-    /// [`places::shortcuts`].
+    /// Shows it: in the folder asked for, else the open survey's, else the one last chosen in, else home;
+    /// with the places of [`places::shortcuts`].
     pub fn open_in(&mut self, settings: &Settings) {
         let asked = self.start.as_deref().and_then(places::existing_folder);
-        let folder = asked
-            .or_else(|| settings.recent_folders.iter().find_map(|d| places::existing_folder(d)))
-            .or_else(places::home_dir);
+        let survey = || settings.survey_path.as_deref().and_then(Path::parent).and_then(places::existing_folder);
+        let recent = || settings.recent_folders.iter().find_map(|d| places::existing_folder(d));
+        let folder = asked.or_else(survey).or_else(recent).or_else(places::home_dir);
         if let Some(folder) = folder {
             self.dialog.set_path(folder);
         }
