@@ -110,7 +110,8 @@ impl WindowAction {
                 .keys(view.keys())
                 .in_menu(Menu::View, 0),
             Self::ShowHelp => {
-                Spec::new("Keyboard shortcuts", "list the keys", AppCommand::ShowHelp).in_menu(Menu::Help, 0)
+                Spec::new("Guide and shortcuts", "explain the window and list the keys", AppCommand::ShowHelp)
+                    .in_menu(Menu::Help, 0)
             }
             Self::Quit => Spec::new("Quit", "close the window, asking first about unsaved work", AppCommand::Close)
                 .in_menu(Menu::File, 30),

@@ -326,7 +326,7 @@ fn the_menus_and_the_help_window_are_made_from_the_action_table() {
     harness.run_steps(2);
     harness.get_by_label("Help").click();
     harness.run_steps(2);
-    harness.get_by_label("Keyboard shortcuts").click();
+    harness.get_by_label("Guide and shortcuts").click();
     harness.run_steps(3);
     harness.get_by_label("Shortcuts");
     harness.get_by_label(&undo.keys_text().unwrap_or_default());
