@@ -28,6 +28,9 @@ PREFIX ?= $(HOME)/.local
 BIN_DIR := $(PREFIX)/bin
 APPS_DIR := $(PREFIX)/share/applications
 ICON_DIR := $(PREFIX)/share/icons/hicolor/256x256/apps
+# Tells the desktop of the new entry and icon, where its tools are installed.
+REFRESH_DESKTOP := (command -v update-desktop-database >/dev/null && update-desktop-database "$(APPS_DIR)"; \
+	command -v gtk-update-icon-cache >/dev/null && gtk-update-icon-cache -q -t "$(PREFIX)/share/icons/hicolor"; true)
 # Where cargo builds (a CARGO_TARGET_DIR in the environment is honoured).
 TARGET_DIR ?= $(or $(CARGO_TARGET_DIR),target)
 
@@ -37,14 +40,12 @@ install: deps
 	install -D -m 644 assets/icon/lumisurvey.png "$(ICON_DIR)/lumisurvey.png"
 	mkdir -p "$(APPS_DIR)"
 	sed 's|^Exec=lumisurvey|Exec=$(BIN_DIR)/lumisurvey|' assets/icon/lumisurvey.desktop > "$(APPS_DIR)/lumisurvey.desktop"
-	-update-desktop-database "$(APPS_DIR)" 2>/dev/null
-	-gtk-update-icon-cache -q -t "$(PREFIX)/share/icons/hicolor" 2>/dev/null
+	@$(REFRESH_DESKTOP)
 	@echo "installed $(BIN_DIR)/lumisurvey, its menu entry and its icon"
 
 uninstall:
 	rm -f "$(BIN_DIR)/lumisurvey" "$(APPS_DIR)/lumisurvey.desktop" "$(ICON_DIR)/lumisurvey.png"
-	-update-desktop-database "$(APPS_DIR)" 2>/dev/null
-	-gtk-update-icon-cache -q -t "$(PREFIX)/share/icons/hicolor" 2>/dev/null
+	@$(REFRESH_DESKTOP)
 
 lint: deps
 	$(CARGO) fmt --all -- --check

@@ -378,9 +378,10 @@ pub struct Overrides {
     pub window_s: Option<f64>,
 }
 
-/// The window's icon, built into the binary (`assets/icon/lumisurvey.svg` drawn at 256 px; `make install`
-/// puts the same file where the desktop finds it).
-const ICON_PNG: &[u8] = include_bytes!("../../../assets/icon/lumisurvey.png");
+/// The window's icon, built into the binary: `assets/icon/lumisurvey.svg` drawn at 128 px (`make install`
+/// gives the desktop the 256 px one). Not 256 px here: X11 sets a window's icon in one request, and 256 x 256
+/// pixels of 4 bytes are more than an X server takes in one, so that icon was silently left empty.
+const ICON_PNG: &[u8] = include_bytes!("../../../assets/icon/lumisurvey-128.png");
 
 /// The window's icon; `None` (the desktop's default icon) if it cannot be decoded.
 fn window_icon() -> Option<egui::IconData> {

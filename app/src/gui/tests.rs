@@ -356,6 +356,6 @@ fn with_no_microphone_the_fallback_is_said_in_the_source_panel_and_the_plot_whil
 #[test]
 fn the_window_icon_is_built_in_and_decodes() {
     let icon = super::window_icon().expect("the icon decodes");
-    assert_eq!((icon.width, icon.height), (256, 256));
-    assert_eq!(icon.rgba.len(), 256 * 256 * 4);
+    assert_eq!((icon.width, icon.height), (128, 128));
+    assert_eq!(icon.rgba.len(), 128 * 128 * 4);
 }
