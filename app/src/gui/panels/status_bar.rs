@@ -62,8 +62,15 @@ fn status_ui(ui: &mut egui::Ui, session: &Session, settings: &Settings) -> Optio
             ui.label("Starting...");
         }
         Status::Running { device, sample_rate_hz, channels } => {
-            ui.label(format!("{device} · {sample_rate_hz} Hz · channel {} of {channels}", settings.channel))
-                .on_hover_text(SOURCE_HELP);
+            // A listed device by its plain name, as the source panel shows it.
+            let listed =
+                session.devices().and_then(|d| d.as_ref().ok()).and_then(|l| l.iter().find(|d| &d.name == device));
+            let (shown, raw) = match listed {
+                Some(d) => (super::devices::plain_name(&d.id, &d.name).0, format!("\n\n{}\n{}", d.name, d.id)),
+                None => (device.clone(), String::new()),
+            };
+            ui.label(format!("{shown} · {sample_rate_hz} Hz · channel {} of {channels}", settings.channel))
+                .on_hover_text(format!("{SOURCE_HELP}{raw}"));
             if let Some(silent_s) = session.stalled_s(settings) {
                 ui.colored_label(
                     palette.warning,
