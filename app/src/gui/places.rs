@@ -38,10 +38,16 @@ fn documents_dir_from(env: Option<PathBuf>, user_dirs: &str, home: &Path) -> Opt
 }
 
 /// Where recordings and exports go unless the user chose a folder: `lumisurvey` in the documents folder if
-/// there is one, else in the home folder (the working directory only where there is no home).
+/// there is one, else in the home folder (the working directory only where there is no home). Found once
+/// a run: the File menu asks every frame.
 pub fn default_export_dir() -> PathBuf {
-    let base = documents_dir().or_else(home_dir).unwrap_or_else(|| std::env::current_dir().unwrap_or_default());
-    base.join("lumisurvey")
+    static FOUND: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    FOUND
+        .get_or_init(|| {
+            let base = documents_dir().or_else(home_dir).unwrap_or_else(|| std::env::current_dir().unwrap_or_default());
+            absolute(&base.join("lumisurvey"))
+        })
+        .clone()
 }
 
 /// The export folder now, made if it is not there yet, as an absolute path.
