@@ -9,8 +9,10 @@ mod actions;
 mod command;
 mod context;
 mod dialog;
+mod dropped;
 mod jobs;
 mod panels;
+mod places;
 mod session;
 mod settings;
 mod theme;
@@ -229,7 +231,8 @@ impl LumiApp {
         if notice.is_some() {
             self.notice = notice;
         }
-        for dialog in dialogs {
+        for mut dialog in dialogs {
+            dialog.open_in(&self.settings);
             if let Some(old) = self.dialog.replace(dialog) {
                 commands.extend(old.cancel());
             }
@@ -299,6 +302,7 @@ impl LumiApp {
                 out.ask(command);
             }
         }
+        dropped::ask(&ui.ctx().input(|i| i.raw.dropped_files.clone()), &mut out);
         self.panels_ui(ui, &states, &mut out);
         let jobs = self.spawner();
         let shown = self.settings.view;
@@ -358,7 +362,10 @@ impl LumiApp {
         let Some(dialog) = &mut self.dialog else { return };
         match dialog.ui(ctx) {
             Answer::Open => return,
-            Answer::Chosen(command) => out.ask(command),
+            Answer::Chosen(command, folder) => {
+                self.settings.remember_folder(&folder);
+                out.ask(command);
+            }
             Answer::Cancelled(command) => out.extend(command),
         }
         self.dialog = None;
@@ -393,16 +400,27 @@ pub struct Overrides {
     pub theme: Option<Theme>,
 }
 
+/// The window's icon, built into the binary: `assets/icon/lumisurvey.svg` drawn at 128 px (`make install`
+/// gives the desktop the 256 px one). Not 256 px here: X11 sets a window's icon in one request, and 256 x 256
+/// pixels of 4 bytes are more than an X server takes in one, so that icon was silently left empty.
+const ICON_PNG: &[u8] = include_bytes!("../../../assets/icon/lumisurvey-128.png");
+
+/// The window's icon; `None` (the desktop's default icon) if it cannot be decoded.
+fn window_icon() -> Option<egui::IconData> {
+    eframe::icon_data::from_png_bytes(ICON_PNG).map_err(|e| log::warn!("the window icon does not decode: {e}")).ok()
+}
+
 /// Opens the window on the saved settings (the first time: the microphone, else a simulated beacon).
 pub fn run(overrides: Overrides) -> anyhow::Result<()> {
-    let options = eframe::NativeOptions {
-        viewport: egui::ViewportBuilder::default()
-            .with_title("lumisurvey")
-            .with_app_id("lumisurvey")
-            .with_inner_size([1280.0, 800.0])
-            .with_min_inner_size([640.0, 420.0]),
-        ..Default::default()
-    };
+    let mut viewport = egui::ViewportBuilder::default()
+        .with_title("lumisurvey")
+        .with_app_id("lumisurvey")
+        .with_inner_size([1280.0, 800.0])
+        .with_min_inner_size([640.0, 420.0]);
+    if let Some(icon) = window_icon() {
+        viewport = viewport.with_icon(icon);
+    }
+    let options = eframe::NativeOptions { viewport, ..Default::default() };
     eframe::run_native("lumisurvey", options, Box::new(|cc| Ok(Box::new(LumiApp::from_storage(cc, overrides)))))
         .map_err(|e| anyhow::anyhow!("cannot open the window: {e}"))
 }

@@ -354,7 +354,7 @@ fn the_menus_and_the_help_window_are_made_from_the_action_table() {
     harness.run_steps(2);
     harness.get_by_label("Help").click();
     harness.run_steps(2);
-    harness.get_by_label("Keyboard shortcuts").click();
+    harness.get_by_label("Guide and shortcuts").click();
     harness.run_steps(3);
     harness.get_by_label("Shortcuts");
     harness.get_by_label(&undo.keys_text().unwrap_or_default());
@@ -416,4 +416,11 @@ fn the_theme_switch_changes_the_visuals_in_the_same_run() {
         h.key_press(egui::Key::Escape);
         h.run_steps(2);
     }
+}
+
+#[test]
+fn the_window_icon_is_built_in_and_decodes() {
+    let icon = super::window_icon().expect("the icon decodes");
+    assert_eq!((icon.width, icon.height), (128, 128));
+    assert_eq!(icon.rgba.len(), 128 * 128 * 4);
 }
