@@ -24,7 +24,9 @@ pub fn ui(
     notice: Option<&Notice>,
 ) -> Option<SessionCommand> {
     let mut command = None;
-    ui.horizontal_wrapped(|ui| {
+    // One line, so the bar never grows over the view: a long notice is cut at the window's edge, whole on
+    // hover.
+    ui.horizontal(|ui| {
         command = status_ui(ui, session, settings);
         ui.separator();
         let palette = Palette::of(ui);
@@ -41,11 +43,9 @@ pub fn ui(
         }
         if let Some(notice) = notice {
             ui.separator();
-            if notice.is_error {
-                ui.colored_label(palette.warning, &notice.text)
-            } else {
-                ui.label(&notice.text)
-            };
+            let text = egui::RichText::new(&notice.text);
+            let text = if notice.is_error { text.color(palette.warning) } else { text };
+            ui.add(egui::Label::new(text).truncate());
         }
     });
     command
