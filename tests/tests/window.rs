@@ -154,21 +154,7 @@ fn the_window_draws_its_panels_and_freezes_into_the_debugger() {
     }
     let home = scratch_dir("window-home");
     let (_xvfb, display) = start_xvfb();
-    let log = std::fs::File::create(home.join("app.log")).unwrap();
-    let app = Command::new(binary())
-        .args(["--source", "simulated"])
-        .env("DISPLAY", &display)
-        .env_remove("WAYLAND_DISPLAY")
-        .env("HOME", &home)
-        .env("XDG_DATA_HOME", home.join("data"))
-        .env("XDG_CONFIG_HOME", home.join("config"))
-        .env("RUST_LOG", "info")
-        .current_dir(&home)
-        .stdout(Stdio::null())
-        .stderr(log)
-        .spawn()
-        .expect("lumisurvey starts");
-    let _app = Killed(app);
+    let _app = start_app(&display, &home, "app.log");
     let window = wait_for_window(&display, Duration::from_secs(30));
     // Let the simulated beacon play and its frames decode.
     std::thread::sleep(Duration::from_secs(6));
@@ -244,20 +230,7 @@ fn the_window_fits_a_small_and_a_large_screen_in_both_themes() {
     {
         let home = scratch_dir(&format!("window-{w}x{h}-{theme}"));
         let (_xvfb, display) = start_xvfb_sized(&format!("{w}x{h}x24"));
-        let log = std::fs::File::create(home.join("app.log")).unwrap();
-        let app = Command::new(binary())
-            .args(["--source", "simulated", "--theme", theme])
-            .env("DISPLAY", &display)
-            .env_remove("WAYLAND_DISPLAY")
-            .env("HOME", &home)
-            .env("XDG_DATA_HOME", home.join("data"))
-            .env("XDG_CONFIG_HOME", home.join("config"))
-            .current_dir(&home)
-            .stdout(Stdio::null())
-            .stderr(log)
-            .spawn()
-            .expect("lumisurvey starts");
-        let _app = Killed(app);
+        let _app = start_app_with(&display, &home, "app.log", &["--theme", theme]);
         let window = wait_for_window(&display, Duration::from_secs(30));
         // No window manager here: the window is made the screen's size, as a maximized one would be.
         let (ws, hs) = (w.to_string(), h.to_string());
@@ -313,9 +286,15 @@ fn the_window_fits_a_small_and_a_large_screen_in_both_themes() {
 /// Starts the binary on `display` with its home in `home` (its journal of an unsaved survey goes to
 /// `home/data/lumisurvey/`), its log to `log`.
 fn start_app(display: &str, home: &Path, log: &str) -> Killed {
+    start_app_with(display, home, log, &[])
+}
+
+/// [`start_app`] with more arguments after `--source simulated`.
+fn start_app_with(display: &str, home: &Path, log: &str, args: &[&str]) -> Killed {
     let log = std::fs::File::create(home.join(log)).expect("a log file");
     let app = Command::new(binary())
         .args(["--source", "simulated"])
+        .args(args)
         .env("DISPLAY", display)
         .env_remove("WAYLAND_DISPLAY")
         .env("HOME", home)
