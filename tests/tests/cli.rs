@@ -57,6 +57,33 @@ fn simulate_then_decode_every_mode() {
     assert!((rate / 3940.0 - 1.0).abs() < 1e-3, "measured chip rate {rate}");
 }
 
+/// `simulate audio --id A,B --level-dbfs LA,LB --clock-ppm CA,CB`: both lamps summed in one file, each on
+/// its own clock; the decoder of the first's mode reads the first at its level; a wrong list is one line.
+#[test]
+fn simulate_audio_sums_several_beacons() {
+    let dir = scratch_dir("several");
+    let wav = dir.join("two.wav");
+    let wav = wav.to_str().unwrap();
+    let args = ["simulate", "audio", "-o", wav, "--id", "0x1a2b,f:2500", "--level-dbfs", "-20,-26"];
+    let out = run(&[&args[..], &["--clock-ppm", "300,-200", "--seconds", "2"]].concat());
+    assert!(out.status.success(), "simulate: {}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("beacons 0x1a2b at -20 dBFS, f:2500 at -26 dBFS"), "{}", text(&out.stderr));
+    let v = decode_json(wav, &[]);
+    let beacons = v["beacons"].as_array().unwrap();
+    assert_eq!(beacons.len(), 1, "{beacons:?}");
+    assert_eq!(beacons[0]["id"], "0x1a2b");
+    let dbfs = beacons[0]["amplitude_dbfs"].as_f64().unwrap();
+    assert!((dbfs + 20.0).abs() < 1.0, "{dbfs} dBFS under a tone 6 dB below");
+    for (bad, says) in [
+        (vec!["--id", "0x1a2b,0x3c4d"], "--level-dbfs gives 1 for 2 beacons"),
+        (vec!["--id", "0x1a2b,0x1a2b", "--level-dbfs", "-20,-30"], "names 0x1a2b twice"),
+        (vec!["--id", "0x1a2b,0x3c4d", "--level-dbfs", "-20,-30", "--clock-ppm", "1,2,3"], "3 clocks for 2 beacons"),
+    ] {
+        let out = run(&[&["simulate", "audio", "-o", wav][..], &bad].concat());
+        assert!(!out.status.success() && text(&out.stderr).contains(says), "{bad:?}: {}", text(&out.stderr));
+    }
+}
+
 #[test]
 fn human_summary_names_the_beacon() {
     let dir = scratch_dir("summary");

@@ -125,15 +125,17 @@ pub struct AudioArgs {
     /// manchester, nrz-pattern or tone; by default the mode of --id, else manchester.
     #[arg(long, value_name = "M")]
     mode: Option<Mode>,
-    /// The beacon: 0x1234, p:0f3a9c55 or f:2500 (by default one of these, for the mode).
-    #[arg(long, value_name = "ID")]
-    id: Option<BeaconId>,
+    /// The beacon: 0x1234, p:0f3a9c55 or f:2500 (by default one of these, for the mode); or several, comma-
+    /// separated, summed at the one photodiode (each on its own clock, at a random place in its frame).
+    #[arg(long, value_name = "ID,...", value_delimiter = ',')]
+    id: Vec<BeaconId>,
     /// Chip SNR of the matched filter, dB ((a/2)^2 x samples a chip / noise variance).
     #[arg(long, value_name = "DB", default_value_t = 30.0, allow_negative_numbers = true, value_parser = number(-30.0, 120.0))]
     snr_db: f64,
-    /// The beacon's clock error, parts per million (20000 = 2 %).
-    #[arg(long, value_name = "PPM", default_value_t = 0.0, allow_negative_numbers = true, value_parser = number(-200_000.0, 200_000.0))]
-    clock_ppm: f64,
+    /// The beacon's clock error, parts per million (20000 = 2 %); with several beacons, one for each (or one
+    /// for all).
+    #[arg(long, value_name = "PPM,...", default_value = "0", value_delimiter = ',', allow_hyphen_values = true, value_parser = number(-200_000.0, 200_000.0))]
+    clock_ppm: Vec<f64>,
     /// Peak of a slow wander of the clock on top of --clock-ppm, parts per million.
     #[arg(long, value_name = "PPM", default_value_t = 0.0, value_parser = number(0.0, 200_000.0))]
     drift_ppm: f64,
@@ -146,9 +148,10 @@ pub struct AudioArgs {
     /// Flicker frequency: 100 (50 Hz mains) or 120 (60 Hz mains).
     #[arg(long, value_name = "HZ", default_value_t = 100.0, value_parser = number(1.0, 1000.0))]
     flicker_hz: f64,
-    /// The beacon's on-minus-off swing at the sound card, dB of full scale.
-    #[arg(long, value_name = "DB", default_value_t = -20.0, allow_negative_numbers = true, value_parser = number(-120.0, 6.0))]
-    level_dbfs: f64,
+    /// The beacon's on-minus-off swing at the sound card, dB of full scale; with several beacons, one for
+    /// each. --snr-db is the first beacon's.
+    #[arg(long, value_name = "DB,...", default_value = "-20", value_delimiter = ',', allow_hyphen_values = true, value_parser = number(-120.0, 6.0))]
+    level_dbfs: Vec<f64>,
     /// An inverting amplifier: more light, lower sample.
     #[arg(long)]
     invert: bool,
@@ -179,43 +182,18 @@ fn default_id(mode: Mode) -> BeaconId {
 }
 
 fn audio(args: &AudioArgs) -> anyhow::Result<()> {
-    let id = match (args.mode, args.id) {
-        (Some(mode), Some(id)) if id.mode() != mode => {
-            bail!("--id {id} is a {} beacon, but --mode says {mode}", id.mode())
-        }
-        (_, Some(id)) => id,
-        (mode, None) => default_id(mode.unwrap_or_default()),
-    };
     let fs = f64::from(args.sample_rate);
-    let rate = match id {
-        BeaconId::Tone(hz) => 2.0 * f64::from(hz),
-        _ => args.chip_rate,
-    };
-    if rate > fs / 2.0 {
-        bail!(
-            "a chip rate of {} chips/s is impossible at {fs} Hz: it must be at most half the sample rate",
-            Compact(rate)
-        );
-    }
-    if id.mode() != Mode::Tone && !(CHIP_RATE_RANGE_HZ.0..=CHIP_RATE_RANGE_HZ.1).contains(&args.chip_rate) {
-        note!("--chip-rate {} is outside the 1000 to 8000 chips/s beacons use", Compact(args.chip_rate));
-    }
-    if args.clock_ppm.abs() + args.drift_ppm > 200_000.0 {
-        bail!("--clock-ppm and --drift-ppm together reach more than 200000 ppm (20 %) from the chip rate");
-    }
+    let beacons = audio_beacons(args)?;
     if args.hpf_hz >= fs / 2.0 {
         bail!("--hpf-hz {} must be below half the sample rate", Compact(args.hpf_hz));
     }
-    let beacon = Beacon {
-        chip_rate_hz: args.chip_rate,
-        clock_ppm: args.clock_ppm,
-        drift_ppm: args.drift_ppm,
-        ..Beacon::new(id)
-    };
+    let mut beacons = beacons.into_iter();
+    let Some((beacon, level_dbfs)) = beacons.next() else { bail!("no beacon to simulate") };
     let scenario = AudioScenario {
         sample_rate_hz: fs,
         seconds: args.seconds,
-        level_dbfs: args.level_dbfs,
+        level_dbfs,
+        others: beacons.collect(),
         snr_db: Some(args.snr_db),
         flicker_db: args.flicker_db,
         flicker_hz: args.flicker_hz,
@@ -238,13 +216,77 @@ fn audio(args: &AudioArgs) -> anyhow::Result<()> {
         );
     }
     write_capture(&capture, &args.output, format)?;
+    let heard: Vec<String> = std::iter::once((&scenario.beacon, scenario.level_dbfs))
+        .chain(scenario.others.iter().map(|(b, l)| (b, *l)))
+        .map(|(b, level)| format!("{} at {} dBFS", b.id, Compact(level)))
+        .collect();
+    let beacons = if heard.len() == 1 { "beacon" } else { "beacons" };
     note!(
-        "wrote {}: {total} samples at {} Hz ({} s), beacon {id}, {format}",
+        "wrote {}: {total} samples at {} Hz ({} s), {beacons} {}, {format}",
         args.output.display(),
         args.sample_rate,
-        args.seconds
+        args.seconds,
+        heard.join(", ")
     );
     Ok(())
+}
+
+/// The beacons of `simulate audio` with their levels: `--id`'s (or the mode's default), each with its own
+/// `--level-dbfs` and `--clock-ppm` (one clock may serve all), checked against the sample rate. Beacons after
+/// the first start at a place in their frame drawn from `--seed`, as lamps switched on at different times.
+fn audio_beacons(args: &AudioArgs) -> anyhow::Result<Vec<(Beacon, f64)>> {
+    let ids = if args.id.is_empty() { vec![default_id(args.mode.unwrap_or_default())] } else { args.id.clone() };
+    let n = ids.len();
+    if args.level_dbfs.len() != n {
+        bail!("--level-dbfs gives {} for {n} beacons: give a level for each, in --id's order", args.level_dbfs.len());
+    }
+    if args.clock_ppm.len() != n && args.clock_ppm.len() != 1 {
+        bail!("--clock-ppm gives {} clocks for {n} beacons: give one for each, or one for all", args.clock_ppm.len());
+    }
+    let fs = f64::from(args.sample_rate);
+    let mut beacons = Vec::with_capacity(n);
+    for (k, id) in ids.into_iter().enumerate() {
+        if let Some(mode) = args.mode.filter(|&m| m != id.mode()) {
+            bail!("--id {id} is a {} beacon, but --mode says {mode}", id.mode());
+        }
+        if ids_repeat(&beacons, id) {
+            bail!("--id names {id} twice: a beacon is one lamp");
+        }
+        let rate = match id {
+            BeaconId::Tone(hz) => 2.0 * f64::from(hz),
+            _ => args.chip_rate,
+        };
+        if rate > fs / 2.0 {
+            bail!(
+                "a chip rate of {} chips/s is impossible at {fs} Hz: it must be at most half the sample rate",
+                Compact(rate)
+            );
+        }
+        if id.mode() != Mode::Tone && !(CHIP_RATE_RANGE_HZ.0..=CHIP_RATE_RANGE_HZ.1).contains(&args.chip_rate) {
+            note!("--chip-rate {} is outside the 1000 to 8000 chips/s beacons use", Compact(args.chip_rate));
+        }
+        let clock_ppm = args.clock_ppm[k.min(args.clock_ppm.len() - 1)];
+        if clock_ppm.abs() + args.drift_ppm > 200_000.0 {
+            bail!("--clock-ppm and --drift-ppm together reach more than 200000 ppm (20 %) from the chip rate");
+        }
+        let beacon = Beacon { chip_rate_hz: args.chip_rate, clock_ppm, drift_ppm: args.drift_ppm, ..Beacon::new(id) };
+        let start_chip = if k == 0 { 0.0 } else { unit(args.seed, k) * beacon.period_chips().len() as f64 };
+        beacons.push((Beacon { start_chip, ..beacon }, args.level_dbfs[k.min(args.level_dbfs.len() - 1)]));
+    }
+    Ok(beacons)
+}
+
+fn ids_repeat(beacons: &[(Beacon, f64)], id: BeaconId) -> bool {
+    beacons.iter().any(|(b, _)| b.id == id)
+}
+
+/// A number in `0..1` from `seed` and `k` (splitmix64): the same options give the same file.
+fn unit(seed: u64, k: usize) -> f64 {
+    let mut z = seed.wrapping_add(0x9E37_79B9_7F4A_7C15u64.wrapping_mul(k as u64 + 1));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    (z >> 11) as f64 / (1u64 << 53) as f64
 }
 
 /// Renders `capture` into `path` a block at a time: an hour at 384 kHz needs no more memory than a second.

@@ -351,12 +351,16 @@ impl Renderer {
     }
 }
 
-/// A single-beacon capture described as the command line describes it: levels relative to the beacon.
+/// A capture described as the command line describes it: levels relative to the beacon, and any other
+/// beacons heard with it at one photodiode (summed, each on its own clock and at its own level).
 #[derive(Debug, Clone, PartialEq)]
 pub struct AudioScenario {
     pub sample_rate_hz: f64,
     pub seconds: f64,
     pub beacon: Beacon,
+    /// Other beacons in the same capture and their on-minus-off swings, dBFS. The noise is set by the
+    /// first beacon's chip SNR.
+    pub others: Vec<(Beacon, f64)>,
     /// The beacon's on-minus-off swing at the ADC, dB relative to full scale.
     pub level_dbfs: f64,
     /// Chip SNR of the matched filter, dB; `None` for no noise but the ADC's.
@@ -375,6 +379,7 @@ impl AudioScenario {
             sample_rate_hz: 48_000.0,
             seconds: 2.0,
             beacon,
+            others: Vec::new(),
             level_dbfs: -20.0,
             snr_db: Some(20.0),
             flicker_db: None,
@@ -402,6 +407,10 @@ impl AudioScenario {
         let a = self.amplitude();
         let mut capture = Capture::new(self.sample_rate_hz, self.seconds, self.seed);
         capture.sources.push(Source { beacon: self.beacon.clone(), amplitude: Envelope::constant(a) });
+        for (beacon, level_dbfs) in &self.others {
+            let amplitude = Envelope::constant(10f64.powf(level_dbfs / 20.0));
+            capture.sources.push(Source { beacon: beacon.clone(), amplitude });
+        }
         capture.noise_rms = self.noise_rms();
         capture.flicker = self
             .flicker_db
@@ -524,6 +533,26 @@ mod tests {
 
     fn manchester(id: u16) -> Beacon {
         Beacon::new(BeaconId::manchester(id).unwrap())
+    }
+
+    #[test]
+    fn several_beacons_render_as_the_sum_of_each_alone() {
+        let other = Beacon { clock_ppm: 700.0, start_chip: 17.5, ..manchester(0x3c4d) };
+        let quiet = |beacon: Beacon, others: Vec<(Beacon, f64)>, level_dbfs: f64| AudioScenario {
+            snr_db: None,
+            seconds: 0.5,
+            level_dbfs,
+            others,
+            ..AudioScenario::new(beacon)
+        };
+        let both = quiet(manchester(0x1a2b), vec![(other.clone(), -32.0)], -20.0).render();
+        let first = quiet(manchester(0x1a2b), Vec::new(), -20.0).render();
+        let second = quiet(other, Vec::new(), -32.0).render();
+        // Linear up to the ADC: within two 16-bit steps of rounding.
+        let worst =
+            both.iter().zip(first.iter().zip(&second)).map(|(s, (a, b))| (s - a - b).abs()).fold(0f32, f32::max);
+        assert!(worst <= 2.0 / 32768.0 + 1e-7, "{worst}");
+        assert!(second.iter().any(|&x| x.abs() > 0.01), "the second beacon is in it");
     }
 
     #[test]
