@@ -4,7 +4,9 @@
 //! positions so any chunking gives the same blocks), Hann-windowed and transformed. A peak is a beacon's
 //! tone when it stands 18 dB above the band's median (the noise floor), stands 10 dB above the spectrum at
 //! 100 and 120 Hz on either side (mains flicker is a comb of harmonics 100 or 120 Hz apart, a beacon a lone
-//! line), and is not the 3rd or 5th harmonic of a stronger tone (a square wave has them). Its frequency is
+//! line), and is not the 3rd or 5th harmonic of a stronger tone (a square wave has them), nor of a local
+//! maximum of the spectrum stronger than itself at a third or a fifth of its frequency (a fundamental refused
+//! for what surrounds it, as under a Manchester lamp, still makes its harmonics). Its frequency is
 //! refined by a parabola through the log magnitudes of the peak bin and its neighbours; its amplitude is the
 //! peak over the Hann window's gain at that offset, `W(delta) = sinc(delta) / (1 - delta^2)`. A square wave of
 //! on-minus-off swing `a` has a fundamental of amplitude `2a / pi`, so `a = (pi / 2) A`.
@@ -210,9 +212,24 @@ impl ToneDecoder {
                     })
             })
         };
+        // A fundamental refused for its surroundings (another beacon's spectrum around it, as a Manchester
+        // lamp's is around 2 kHz) still makes its harmonics: a peak with a local maximum at a third or a fifth
+        // of its frequency stronger than itself is one of them, not a tone of its own.
+        let below = |p: &Peak| {
+            [3.0, 5.0].iter().any(|h| {
+                let k = (p.frequency_hz / h / bin_hz).round() as usize;
+                let lowest = (TONE_RANGE_HZ.0 * 0.97 / bin_hz).floor() as usize;
+                let at = p.amplitude * hann_gain(0.0) * self.block as f64 / 4.0;
+                k >= lowest.max(1) && k + 1 < self.magnitudes.len() && {
+                    let c = (k - 1..=k + 1).map(m).fold(0.0, f64::max);
+                    let local = (k - 1..=k + 1).any(|j| m(j) == c && m(j) >= m(j - 1) && m(j) >= m(j + 1));
+                    local && c > 1.5 * at
+                }
+            })
+        };
         let mut keep = [true; MAX_TRACKS * 2];
         for (k, p) in keep.iter_mut().zip(peaks) {
-            *k = !is_harmonic(p);
+            *k = !is_harmonic(p) && !below(p);
         }
         let mut i = 0;
         self.peaks.retain(|_| {
@@ -284,5 +301,23 @@ mod tests {
     fn hann_gain_is_the_known_scalloping() {
         // Half a bin off: the Hann window loses 1.42 dB.
         assert!((20.0 * hann_gain(0.5).log10() + 1.424).abs() < 0.01);
+    }
+
+    #[test]
+    fn a_tone_under_a_stronger_manchester_lamp_is_never_read_as_its_harmonic() {
+        use crate::sim::{AudioScenario, Beacon};
+        // f:2500 6 dB under 0x1a2b: the Manchester lamp's spectrum round 2 kHz hides the fundamental, and its
+        // third harmonic, 7500 Hz, stands alone. Seen before the check: f:7500 in 62 blocks of 3 s.
+        for seed in 1..=4 {
+            let manchester = Beacon { clock_ppm: 300.0, ..Beacon::new(BeaconId::Manchester(0x1a2b)) };
+            let tone = Beacon { clock_ppm: -200.0, start_chip: 0.3, ..Beacon::new(BeaconId::Tone(2500)) };
+            let scenario =
+                AudioScenario { seconds: 3.0, seed, others: vec![(tone, -26.0)], ..AudioScenario::new(manchester) };
+            let mut decoder = ToneDecoder::new(48_000.0, false);
+            let mut found = Vec::new();
+            decoder.push(&scenario.render(), &mut found);
+            let wrong: Vec<_> = found.iter().filter(|d| d.id != BeaconId::Tone(2500)).map(|d| d.id).collect();
+            assert!(wrong.is_empty(), "seed {seed}: tones never sent: {wrong:?}");
+        }
     }
 }
