@@ -167,7 +167,8 @@ pub fn missed_manchester_frames(chips: &[ChipMark], frames: &[FrameMark]) -> Vec
         chips.get(i).is_some_and(|c| (c.start_sample - f.start_sample).abs() < 0.5).then_some(i)
     };
     let manchester = |f: &&FrameMark| matches!(f.id, Some(BeaconId::Manchester(_))) || !f.crc_ok;
-    let reported: Vec<usize> = frames.iter().filter(manchester).filter_map(index).collect();
+    let mut reported: Vec<usize> = frames.iter().filter(manchester).filter_map(index).collect();
+    reported.sort_unstable();
     let goods: Vec<(usize, u16)> = frames
         .iter()
         .filter_map(|f| match f.id {
@@ -175,8 +176,16 @@ pub fn missed_manchester_frames(chips: &[ChipMark], frames: &[FrameMark]) -> Vec
             _ => None,
         })
         .collect();
-    let covered = |i: usize| reported.iter().any(|&r| r.abs_diff(i) < MANCHESTER_FRAME_CHIPS);
-    let mut slots: Vec<(usize, u16)> = Vec::new();
+    // A reported frame within a frame's length of `i`: the nearest reported on either side.
+    let covered = |i: usize| {
+        let at = reported.partition_point(|&r| r < i);
+        [at.checked_sub(1), Some(at)]
+            .into_iter()
+            .flatten()
+            .any(|j| reported.get(j).is_some_and(|&r| r.abs_diff(i) < MANCHESTER_FRAME_CHIPS))
+    };
+    // Every slot with how many frames it is from its good frame, and that frame's beacon.
+    let mut slots: Vec<(usize, isize, u16)> = Vec::new();
     for &(g, id) in &goods {
         for step in [1isize, -1] {
             for k in 1..=MISSED_SLOTS as isize {
@@ -184,18 +193,15 @@ pub fn missed_manchester_frames(chips: &[ChipMark], frames: &[FrameMark]) -> Vec
                 if i + MANCHESTER_FRAME_CHIPS > chips.len() || covered(i) {
                     break;
                 }
-                match slots.iter_mut().find(|(j, _)| *j == i) {
-                    // The nearer good frame's beacon is the one expected there.
-                    Some(slot) if k == 1 => slot.1 = id,
-                    Some(_) => {}
-                    None => slots.push((i, id)),
-                }
+                slots.push((i, k, id));
             }
         }
     }
+    // A slot reached from two good frames expects the nearer one's beacon.
     slots.sort_unstable();
+    slots.dedup_by_key(|slot| slot.0);
     let mut missed = Vec::new();
-    for (i, expected) in slots {
+    for (i, _, expected) in slots {
         let frame = &chips[i..i + MANCHESTER_FRAME_CHIPS];
         if sync_polarity(frame).is_none() {
             continue;

@@ -81,7 +81,8 @@ pub fn waveform_ui(
     scratch: &mut Vec<[f64; 2]>,
 ) -> WaveformResponse {
     let palette = Palette::of(ui);
-    let rows_px = rows::rows_height(&rows::rows_of(window, frames)) + rows::TIME_AXIS_PX;
+    let row_kinds = rows::rows_of(window, frames);
+    let rows_px = rows::rows_height(&row_kinds) + rows::TIME_AXIS_PX;
     let signal_px = (shown.height - rows_px).max(MIN_SIGNAL_PX);
     let width_px = f64::from(ui.available_width() - Y_AXIS_PX).max(1.0);
     let (from_s, to_s) = (shown.from_s, shown.to_s.max(shown.from_s + 1e-9));
@@ -101,7 +102,7 @@ pub fn waveform_ui(
             let signal = signal_plot((id, "signal"), signal_px)
                 .show(ui, |p| signal_ui(p, scratch, frames, &drawn, (shown, boxed), palette));
             let plot = still_plot((id, "rows")).x_axis_label("capture time (s)").y_axis_label(" ");
-            let rows = rows_ui(ui, plot, window, frames, &drawn, shown.selected);
+            let rows = rows_ui(ui, plot, (window, frames, &row_kinds), &drawn, shown.selected);
             (signal, rows)
         })
         .inner;

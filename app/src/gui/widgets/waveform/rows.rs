@@ -5,7 +5,7 @@
 
 use egui::{Align2, FontId, RichText};
 use egui_plot::{Line, Plot, PlotPoint, PlotPoints, PlotResponse, Polygon, Text, VLine};
-use lumisurvey_core::audio::FrameMark;
+use lumisurvey_core::audio::{ChipMark, FrameMark};
 use lumisurvey_core::frame::BeaconId;
 
 use super::Drawn;
@@ -106,23 +106,22 @@ pub struct RowsResponse {
 pub fn rows_ui(
     ui: &mut egui::Ui,
     plot: Plot<'_>,
-    window: &Window,
-    frames: &[FrameMark],
+    (window, frames, rows): (&Window, &[FrameMark], &[RowKind]),
     drawn: &Drawn,
     selected: Option<usize>,
 ) -> RowsResponse {
     let palette = Palette::of(ui);
-    let rows = rows_of(window, frames);
-    let bands = bands(&rows);
-    let total = f64::from(rows_height(&rows)).max(1.0);
+    let bands = bands(rows);
+    let chips = visible_chips(window, drawn);
+    let total = f64::from(rows_height(rows)).max(1.0);
     let d = *drawn;
-    let plot = plot.height(rows_height(&rows) + TIME_AXIS_PX).y_axis_formatter(|_, _| String::new()).show(ui, |p| {
+    let plot = plot.height(rows_height(rows) + TIME_AXIS_PX).y_axis_formatter(|_, _| String::new()).show(ui, |p| {
         p.set_plot_bounds_x(d.from_s..=d.to_s);
         p.set_plot_bounds_y(0.0..=total);
         for (row, &band) in rows.iter().zip(&bands) {
             match row {
-                RowKind::Chips => chips_ui(p, window, &d, band, palette),
-                RowKind::Clock => clock_ui(p, window, &d, band, palette),
+                RowKind::Chips => chips_ui(p, chips, &d, band, palette),
+                RowKind::Clock => clock_ui(p, chips, &d, band, palette),
                 RowKind::Beacon(_) | RowKind::Bad => frames_ui(p, frames, *row, &d, band, selected, palette),
             }
         }
@@ -131,8 +130,8 @@ pub fn rows_ui(
             p.vline(VLine::new("cursor B", b).color(palette.cursor_b).width(1.5));
         }
     });
-    labels_ui(ui, &plot, &rows, &bands, palette);
-    let clicked_frame = clicked_frame(&plot, &rows, &bands, frames, d.fs);
+    labels_ui(ui, &plot, rows, &bands, palette);
+    let clicked_frame = clicked_frame(&plot, rows, &bands, frames, d.fs);
     RowsResponse { plot, clicked_frame }
 }
 
@@ -170,9 +169,16 @@ fn clicked_frame(
     frames.iter().position(|f| row.holds(f) && (f.start_sample / fs..=f.end_sample / fs).contains(&at.x))
 }
 
-fn chips_ui(p: &mut egui_plot::PlotUi<'_>, window: &Window, d: &Drawn, (lo, hi): (f64, f64), palette: Palette) {
+/// The chips in view: the window's are in time order, so two binary searches find them.
+fn visible_chips<'a>(window: &'a Window, d: &Drawn) -> &'a [ChipMark] {
+    let (from, to) = (d.from_s * d.fs, d.to_s * d.fs);
+    let a = window.chips.partition_point(|c| c.end_sample() < from);
+    let b = window.chips.partition_point(|c| c.start_sample <= to);
+    &window.chips[a..b.max(a)]
+}
+
+fn chips_ui(p: &mut egui_plot::PlotUi<'_>, chips: &[ChipMark], d: &Drawn, (lo, hi): (f64, f64), palette: Palette) {
     let fs = d.fs;
-    let chips: Vec<_> = window.chips.iter().filter(|c| d.visible(c.start_sample / fs, c.end_sample() / fs)).collect();
     let Some(first) = chips.first() else { return };
     if first.period_samples / fs * d.px_per_s < MIN_PX_PER_CHIP {
         let text = RichText::new("zoom in to see the chips").size(TEXT_SIZE).color(palette.dim);
@@ -181,7 +187,7 @@ fn chips_ui(p: &mut egui_plot::PlotUi<'_>, window: &Window, d: &Drawn, (lo, hi):
     }
     let (y_hi, y_lo) = (hi - 5.0, lo + 5.0);
     let mut steps = Vec::with_capacity(2 * chips.len());
-    for c in &chips {
+    for c in chips {
         let y = if c.high { y_hi } else { y_lo };
         steps.push([c.start_sample / fs, y]);
         steps.push([c.end_sample() / fs, y]);
@@ -189,15 +195,14 @@ fn chips_ui(p: &mut egui_plot::PlotUi<'_>, window: &Window, d: &Drawn, (lo, hi):
     p.line(Line::new("chip decisions", PlotPoints::new(steps)).color(palette.decision).width(1.5).allow_band(false));
 }
 
-fn clock_ui(p: &mut egui_plot::PlotUi<'_>, window: &Window, d: &Drawn, (lo, hi): (f64, f64), palette: Palette) {
+fn clock_ui(p: &mut egui_plot::PlotUi<'_>, chips: &[ChipMark], d: &Drawn, (lo, hi): (f64, f64), palette: Palette) {
     let fs = d.fs;
-    let chips: Vec<_> = window.chips.iter().filter(|c| d.visible(c.start_sample / fs, c.end_sample() / fs)).collect();
     let Some(first) = chips.first() else { return };
     if first.period_samples / fs * d.px_per_s < MIN_PX_PER_CHIP {
         return;
     }
     let mut ruler = Vec::with_capacity(3 * chips.len());
-    for c in &chips {
+    for c in chips {
         let x = c.start_sample / fs;
         ruler.extend([[x, hi - 2.0], [x, lo + 2.0], [x, hi - 2.0]]);
     }
