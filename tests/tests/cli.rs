@@ -74,7 +74,11 @@ fn simulate_audio_sums_several_beacons() {
     assert_eq!(beacons[0]["id"], "0x1a2b");
     let dbfs = beacons[0]["amplitude_dbfs"].as_f64().unwrap();
     assert!((dbfs + 20.0).abs() < 1.0, "{dbfs} dBFS under a tone 6 dB below");
+    let many: Vec<String> = (1..=65).map(|k| format!("0x{k:04x}")).collect();
+    let (many, levels) = (many.join(","), vec!["-40"; 65].join(","));
+    let level_arg = format!("--level-dbfs={levels}");
     for (bad, says) in [
+        (vec!["--id", many.as_str(), level_arg.as_str()], "names 65 beacons: at most 64"),
         (vec!["--id", "0x1a2b,0x3c4d"], "--level-dbfs gives 1 for 2 beacons"),
         (vec!["--id", "0x1a2b,0x1a2b", "--level-dbfs", "-20,-30"], "names 0x1a2b twice"),
         (vec!["--id", "0x1a2b,0x3c4d", "--level-dbfs", "-20,-30", "--clock-ppm", "1,2,3"], "3 clocks for 2 beacons"),

@@ -237,8 +237,12 @@ fn audio(args: &AudioArgs) -> anyhow::Result<()> {
 fn audio_beacons(args: &AudioArgs) -> anyhow::Result<Vec<(Beacon, f64)>> {
     let ids = if args.id.is_empty() { vec![default_id(args.mode.unwrap_or_default())] } else { args.id.clone() };
     let n = ids.len();
+    if n > MAX_BEACONS {
+        bail!("--id names {n} beacons: at most {MAX_BEACONS} are heard at one photodiode here");
+    }
     if args.level_dbfs.len() != n {
-        bail!("--level-dbfs gives {} for {n} beacons: give a level for each, in --id's order", args.level_dbfs.len());
+        let beacons = if n == 1 { "beacon" } else { "beacons" };
+        bail!("--level-dbfs gives {} for {n} {beacons}: give a level for each, in --id's order", args.level_dbfs.len());
     }
     if args.clock_ppm.len() != n && args.clock_ppm.len() != 1 {
         bail!("--clock-ppm gives {} clocks for {n} beacons: give one for each, or one for all", args.clock_ppm.len());
@@ -275,6 +279,10 @@ fn audio_beacons(args: &AudioArgs) -> anyhow::Result<Vec<(Beacon, f64)>> {
     }
     Ok(beacons)
 }
+
+/// The most beacons `simulate audio` sums: a ceiling's lamps in one photodiode's view, with room to spare
+/// (each costs its share of the render, and the file's note names each).
+const MAX_BEACONS: usize = 64;
 
 fn ids_repeat(beacons: &[(Beacon, f64)], id: BeaconId) -> bool {
     beacons.iter().any(|(b, _)| b.id == id)
