@@ -223,10 +223,10 @@ impl Settings {
     }
 }
 
-/// The live view's shortest and longest window, seconds.
 /// A window this wide (points) shows the source panel unless told not to.
 pub const WIDE_WINDOW_PX: f32 = 1200.0;
 
+/// The live view's shortest and longest window, seconds.
 pub const WINDOW_RANGE_S: (f64, f64) = (0.01, 10.0);
 
 #[cfg(test)]
