@@ -55,7 +55,8 @@ test: lint
 	$(CARGO) build --workspace --all-targets
 	$(CARGO) test --workspace
 
-# The frame error rate sweep: writes docs/fer_sweep.{csv,png,txt} and docs/fer_at_20db.csv.
+# The frame error rate sweeps: docs/fer_sweep.{csv,png,txt}, docs/fer_at_20db.csv and, for a weaker beacon
+# under a stronger one, docs/sic_sweep.{csv,png,txt}.
 sweep: deps
 	$(CARGO) test --release -p lumisurvey-tests --test sweep -- --ignored --nocapture --test-threads 1
 

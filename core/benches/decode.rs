@@ -1,5 +1,6 @@
-//! Both decoders on 60 s of 48 kHz audio. Throughput is in samples a second: divide by 48,000 for the
-//! multiple of real time.
+//! Both decoders on 60 s of 48 kHz audio, and the production decoder cancelling: one beacon with
+//! cancellation off (against the default, on), and three beacons at 0 / -6 / -12 dB it must cancel to hear.
+//! Throughput is in samples a second: divide by 48,000 for the multiple of real time.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use lumisurvey_core::audio::{DecoderConfig, PaperDecoder, RobustDecoder};
@@ -36,7 +37,45 @@ fn decoders(c: &mut Criterion) {
             });
         }
     }
+    let x = minute_of("0x1234");
+    group.throughput(Throughput::Elements(x.len() as u64));
+    let plain = DecoderConfig { cancellations: 0, ..DecoderConfig::new(48_000.0) }.check().expect("a valid config");
+    bench_robust(&mut group, "robust manchester, cancellation off", &plain, &x);
+    let lamp = |id: &str, clock_ppm: f64, start_chip: f64| Beacon {
+        clock_ppm,
+        start_chip,
+        ..Beacon::new(id.parse().expect("a valid ID"))
+    };
+    let three = AudioScenario {
+        seconds: 60.0,
+        level_dbfs: -32.0,
+        snr_db: Some(20.0),
+        others: vec![(lamp("0x0a01", 9_000.0, 3.1), -20.0), (lamp("0x0b02", -7_000.0, 20.6), -26.0)],
+        ..AudioScenario::new(lamp("0x0c03", 2_500.0, 41.2))
+    }
+    .render();
+    let config = DecoderConfig::new(48_000.0).check().expect("a valid config");
+    bench_robust(&mut group, "robust manchester, three beacons 0 / -6 / -12 dB", &config, &three);
     group.finish();
+}
+
+fn bench_robust(
+    group: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    config: &lumisurvey_core::audio::ValidConfig,
+    x: &[f32],
+) {
+    let mut out = Vec::with_capacity(20_000);
+    group.bench_function(name, |b| {
+        b.iter(|| {
+            out.clear();
+            let mut d = RobustDecoder::new(config);
+            for chunk in x.chunks(4096) {
+                d.push(chunk, &mut out);
+            }
+            out.len()
+        });
+    });
 }
 
 criterion_group!(benches, decoders);

@@ -42,9 +42,23 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn push_allocates_nothing_in_steady_state() {
-    for (mode, id) in [(Mode::Manchester, "0x1234"), (Mode::NrzPattern, "p:0f3a9c55"), (Mode::Tone, "f:2500")] {
+    // The last under a stronger Manchester beacon: the decoder cancels that one to hear it.
+    let stronger = Beacon { clock_ppm: -9_000.0, start_chip: 17.0, ..Beacon::new("0x0a0b".parse().unwrap()) };
+    let cases = [
+        (Mode::Manchester, "0x1234", None),
+        (Mode::NrzPattern, "p:0f3a9c55", None),
+        (Mode::Tone, "f:2500", None),
+        (Mode::Manchester, "0x1234", Some((stronger, -22.0))),
+    ];
+    for (mode, id, other) in cases {
         let beacon = Beacon { clock_ppm: 7_000.0, ..Beacon::new(id.parse().unwrap()) };
-        let s = AudioScenario { seconds: 3.0, flicker_db: Some(10.0), level_dbfs: -30.0, ..AudioScenario::new(beacon) };
+        let s = AudioScenario {
+            seconds: 3.0,
+            flicker_db: Some(10.0),
+            level_dbfs: -30.0,
+            others: other.into_iter().collect(),
+            ..AudioScenario::new(beacon)
+        };
         let x = s.render();
         let config = DecoderConfig { mode, ..DecoderConfig::new(48_000.0) }.check().unwrap();
         let mut decoder = RobustDecoder::new(&config);
@@ -60,5 +74,8 @@ fn push_allocates_nothing_in_steady_state() {
         COUNTING.store(false, Ordering::Relaxed);
         assert!(out.len() > before + 20, "{mode}: the decoder kept decoding ({} detections)", out.len() - before);
         assert_eq!(ALLOCATIONS.load(Ordering::Relaxed), 0, "{mode}: allocations in steady state");
+        for b in std::iter::once(&s.beacon).chain(s.others.iter().map(|(b, _)| b)) {
+            assert!(out[before..].iter().any(|d| d.id == b.id), "{mode}: {} not heard", b.id);
+        }
     }
 }

@@ -22,28 +22,59 @@ pub(crate) const MAX_SAMPLE: f32 = 1e6;
 /// `integral_a^b x = P(b) - P(a)` with `P(t) = sum_{n < floor t} x_n + (t - floor t) x_{floor t}`.
 ///
 /// The newest chunk is read where it lies (see [`Window`]): only its last samples, which the next chunk's
-/// chips may still reach back to, are copied into the ring. `P` is kept at a cursor that moves to each
-/// position asked for, summing the samples it passes (the chip clock asks in increasing order, so each sample
-/// is added once). The additions and their order depend only on the positions asked for, never on how the
-/// samples arrived or where they are read from, so any chunking gives the same numbers.
+/// chips may still reach back to, are copied into the ring. `P` is kept at a [`Cursor`] that moves to each
+/// position asked for, summing the samples it passes (a chip clock asks in increasing order, so each sample
+/// is added once a cursor); several readers of one stream each keep their own cursor. The additions and
+/// their order depend only on the positions asked for, never on how the samples arrived or where they are
+/// read from, so any chunking gives the same numbers.
 #[derive(Debug, Clone)]
 pub(crate) struct SampleRing {
     buf: Vec<f32>,
     mask: usize,
     /// Samples ever written; the next sample's absolute index.
     written: u64,
-    /// The cursor: the sum of all samples before sample `cursor`.
-    cursor: u64,
-    cursor_sum: f64,
     /// Where a chunk with bad samples is cleaned before it is read.
     scratch: Vec<f32>,
 }
 
+/// A reader's place in a [`SampleRing`]: the sum of all samples before sample `at`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct Cursor {
+    at: u64,
+    sum: f64,
+}
+
 /// A [`SampleRing`] with the chunk being read: samples from `start` on are in `chunk`, older ones in the ring.
+#[derive(Debug)]
 pub(crate) struct Window<'a> {
-    ring: &'a mut SampleRing,
+    ring: &'a SampleRing,
     chunk: &'a [f32],
     start: u64,
+}
+
+/// A stream as a chip clock reads it: its running integral, readable up to `end()`.
+pub(crate) trait Signal {
+    /// The last position, samples, whose running integral can be read.
+    fn end(&self) -> f64;
+    /// The running integral at `t`, `t <= end()`; positions are asked in (nearly) increasing order.
+    fn running_sum(&mut self, t: f64) -> f64;
+}
+
+/// The samples as they came, read through one cursor.
+#[derive(Debug)]
+pub(crate) struct Plain<'w, 'a> {
+    pub window: &'w Window<'a>,
+    pub cursor: &'w mut Cursor,
+}
+
+impl Signal for Plain<'_, '_> {
+    fn end(&self) -> f64 {
+        self.window.written() as f64
+    }
+
+    fn running_sum(&mut self, t: f64) -> f64 {
+        self.window.running_sum(self.cursor, t)
+    }
 }
 
 /// The sum of `x(0) .. x(len - 1)`: four lanes over whole blocks of four, the rest into the first lane.
@@ -69,14 +100,7 @@ fn lane_sum(len: usize, x: impl Fn(usize) -> f32) -> [f32; 4] {
 impl SampleRing {
     pub fn new(min_capacity: usize) -> Self {
         let capacity = min_capacity.next_power_of_two();
-        Self {
-            buf: vec![0.0; capacity],
-            mask: capacity - 1,
-            written: 0,
-            cursor: 0,
-            cursor_sum: 0.0,
-            scratch: Vec::with_capacity(capacity),
-        }
+        Self { buf: vec![0.0; capacity], mask: capacity - 1, written: 0, scratch: Vec::with_capacity(capacity) }
     }
 
     /// The longest chunk [`SampleRing::append`] takes at once: the ring's size.
@@ -87,7 +111,7 @@ impl SampleRing {
     /// Appends `samples` (at most `capacity()`) and reads them through `read`; the last `keep` samples stay
     /// readable by the next call. A sample that is not a number counts as 0, and magnitudes are limited to
     /// [`MAX_SAMPLE`], so no sum can overflow.
-    pub fn append(&mut self, samples: &[f32], keep: usize, read: impl FnOnce(&mut Window<'_>)) {
+    pub fn append(&mut self, samples: &[f32], keep: usize, read: impl FnOnce(&Window<'_>)) {
         // One vectorized look for the rare bad sample; a chunk with one is cleaned into the scratch buffer. On
         // the bits: NaN and infinity sort above every finite magnitude, so one integer compare finds all three.
         let limit = MAX_SAMPLE.to_bits();
@@ -102,7 +126,7 @@ impl SampleRing {
         };
         let start = self.written;
         self.written += chunk.len() as u64;
-        read(&mut Window { ring: self, chunk, start });
+        read(&Window { ring: self, chunk, start });
         let tail = &chunk[chunk.len().saturating_sub(keep.min(self.buf.len()))..];
         let first = self.written - tail.len() as u64;
         for (i, &x) in tail.iter().enumerate() {
@@ -133,25 +157,22 @@ impl Window<'_> {
         f64::from((acc[0] + acc[1]) + (acc[2] + acc[3]))
     }
 
-    /// `P(t)` for `t <= written()`, with every sample between the cursor and `t` in this chunk or kept from
-    /// the last (the chip clock reads at most its reach behind the newest sample).
-    pub fn running_sum(&mut self, t: f64) -> f64 {
+    /// `P(t)` for `t <= written()`, moving `cursor` there; every sample between the cursor and `t` must be
+    /// in this chunk or kept from the last (a chip clock reads at most its reach behind the newest sample).
+    pub fn running_sum(&self, cursor: &mut Cursor, t: f64) -> f64 {
         // Positions are never negative, so truncation is the floor (and, unlike `floor`, one instruction on
         // every x86-64).
         let n = (t as u64).min(self.ring.written);
-        let cursor = self.ring.cursor;
-        if n > cursor {
-            let s = self.sum(cursor, n);
-            self.ring.cursor_sum += s;
-        } else if n < cursor {
-            let s = self.sum(n, cursor);
-            self.ring.cursor_sum -= s;
+        if n > cursor.at {
+            cursor.sum += self.sum(cursor.at, n);
+        } else if n < cursor.at {
+            cursor.sum -= self.sum(n, cursor.at);
         }
-        self.ring.cursor = n;
+        cursor.at = n;
         if n >= self.ring.written {
-            return self.ring.cursor_sum;
+            return cursor.sum;
         }
-        self.ring.cursor_sum + (t - n as f64) * f64::from(self.sample(n))
+        cursor.sum + (t - n as f64) * f64::from(self.sample(n))
     }
 }
 
@@ -213,6 +234,21 @@ impl ChipClock {
         }
     }
 
+    /// A clock whose first chip starts at `position`, where the signal's running integral is `sum`.
+    pub fn starting_at(samples_per_chip: f64, position: f64, sum: f64) -> Self {
+        Self { next_start: position, start_sum: sum, ..Self::new(samples_per_chip) }
+    }
+
+    /// Nominal samples a chip.
+    pub fn nominal(&self) -> f64 {
+        self.nominal
+    }
+
+    /// Where the next chip starts: every chip before it has been read.
+    pub fn next_start(&self) -> f64 {
+        self.next_start
+    }
+
     pub fn set_gains(&mut self, gains: Gains) {
         self.gains = gains;
     }
@@ -228,16 +264,16 @@ impl ChipClock {
     /// error measured two chips before, `b_{k+1} = b_k + T (1 + kp e_{k-2})`. The straddling interval of
     /// boundary `b_k` runs between the two chips' mid-points (Gardner's mid-symbol sample), so the ring is
     /// read at two increasing positions a chip.
-    pub fn next_chip(&mut self, ring: &mut Window<'_>) -> Option<Chip> {
+    pub fn next_chip(&mut self, signal: &mut impl Signal) -> Option<Chip> {
         let t = self.next_start;
         let length = self.period * (1.0 + self.gains.kp * self.corrections[1]);
         let end = t + length;
-        if end > ring.written() as f64 {
+        if end > signal.end() {
             return None;
         }
         let mid = t + 0.5 * length;
-        let mid_sum = ring.running_sum(mid);
-        let end_sum = ring.running_sum(end);
+        let mid_sum = signal.running_sum(mid);
+        let end_sum = signal.running_sum(end);
         let value = (end_sum - self.start_sum) / length;
         let mut correction = 0.0;
         if let Some((prev, prev_mid, prev_mid_sum)) = self.prev {
@@ -288,6 +324,11 @@ impl ChipRing {
         self.count
     }
 
+    /// Forgets every chip (the next pushed is chip 0).
+    pub fn clear(&mut self) {
+        self.count = 0;
+    }
+
     /// Chip `k`, which must be among the last `capacity` pushed.
     pub fn get(&self, k: u64) -> &Chip {
         &self.buf[k as usize & self.mask]
@@ -302,6 +343,7 @@ impl ChipRing {
 /// whose samples have arrived, so that the chips do not depend on how the samples were chunked.
 pub(crate) fn feed(
     ring: &mut SampleRing,
+    cursor: &mut Cursor,
     clock: &mut ChipClock,
     samples: &[f32],
     mut on_chip: impl FnMut(Chip, &mut ChipClock),
@@ -309,7 +351,8 @@ pub(crate) fn feed(
     let keep = 2 * clock.reach().ceil() as usize + 8;
     for part in samples.chunks(ring.capacity()) {
         ring.append(part, keep, |window| {
-            while let Some(chip) = clock.next_chip(window) {
+            let mut signal = Plain { window, cursor: &mut *cursor };
+            while let Some(chip) = clock.next_chip(&mut signal) {
                 on_chip(chip, clock);
             }
         });
@@ -323,21 +366,23 @@ mod tests {
     #[test]
     fn integrals_take_fractions_of_edge_samples() {
         let mut ring = SampleRing::new(16);
+        let mut c = Cursor::default();
+        let c = &mut c;
         ring.append(&[1.0, 2.0, 3.0, 4.0], 16, |w| {
-            assert!((w.running_sum(4.0) - 10.0).abs() < 1e-12);
-            assert!((w.running_sum(2.25) - w.running_sum(0.5) - (0.5 + 2.0 + 0.75)).abs() < 1e-12);
-            assert!((w.running_sum(1.75) - w.running_sum(1.25) - 1.0).abs() < 1e-12);
+            assert!((w.running_sum(c, 4.0) - 10.0).abs() < 1e-12);
+            assert!((w.running_sum(c, 2.25) - w.running_sum(c, 0.5) - (0.5 + 2.0 + 0.75)).abs() < 1e-12);
+            assert!((w.running_sum(c, 1.75) - w.running_sum(c, 1.25) - 1.0).abs() < 1e-12);
         });
         // Reaching back across the chunk boundary into the kept samples.
         ring.append(&[0.0; 10], 16, |w| {
-            assert!((w.running_sum(14.0) - w.running_sum(2.5) - 5.5).abs() < 1e-12);
-            assert!(w.running_sum(f64::from(u16::MAX)).is_finite());
+            assert!((w.running_sum(c, 14.0) - w.running_sum(c, 2.5) - 5.5).abs() < 1e-12);
+            assert!(w.running_sum(c, f64::from(u16::MAX)).is_finite());
         });
         // Not a number counts as 0, magnitudes stop at MAX_SAMPLE.
         ring.append(&[f32::NAN, f32::INFINITY, -1e30], 16, |w| {
-            let before = w.running_sum(14.0);
-            assert!((w.running_sum(16.0) - before - 1e6).abs() < 1e-3);
-            assert!((w.running_sum(17.0) - before).abs() < 1e-3);
+            let before = w.running_sum(c, 14.0);
+            assert!((w.running_sum(c, 16.0) - before - 1e6).abs() < 1e-3);
+            assert!((w.running_sum(c, 17.0) - before).abs() < 1e-3);
         });
     }
 
@@ -347,12 +392,13 @@ mod tests {
         let positions: Vec<f64> = (1..700).map(|k| f64::from(k) * 7.137).collect();
         let read = |chunk: usize| {
             let mut ring = SampleRing::new(64);
+            let mut cursor = Cursor::default();
             let mut out = Vec::new();
             let mut next = 0;
             for part in x.chunks(chunk) {
                 ring.append(part, 32, |w| {
                     while next < positions.len() && positions[next] <= w.written() as f64 {
-                        out.push(w.running_sum(positions[next]));
+                        out.push(w.running_sum(&mut cursor, positions[next]));
                         next += 1;
                     }
                 });
@@ -380,7 +426,7 @@ mod tests {
         let mut ring = SampleRing::new(1024);
         let mut clock = ChipClock::new(11.025);
         let mut periods = Vec::new();
-        feed(&mut ring, &mut clock, &x, |chip, _| {
+        feed(&mut ring, &mut Cursor::default(), &mut clock, &x, |chip, _| {
             periods.push(chip.period);
         });
         let settled = &periods[periods.len() - 500..];

@@ -65,14 +65,10 @@ impl FlickerCanceller {
         }
     }
 
-    /// Takes one chip of `value` lasting `period_samples`; returns the value with the fitted flicker removed.
-    pub fn process(&mut self, value: f64, period_samples: f64) -> f64 {
-        self.process_aided(value, period_samples, |cleaned| (cleaned, 0.0))
-    }
-
-    /// As [`Self::process`], decision-aided: `decide` gets the cleaned value and returns what it makes of it
-    /// and the beacon's part of the chip (its data, less the mean), which the fit then leaves out, so data
-    /// that repeats (and has spectral lines) is not fitted as flicker.
+    /// Takes one chip of `value` lasting `period_samples` and removes the fitted flicker from it, decision-aided:
+    /// `decide` gets the cleaned value and returns what it makes of it and the beacon's part of the chip (its
+    /// data, less the mean), which the fit then leaves out, so data that repeats (and has spectral lines) is
+    /// not fitted as flicker.
     pub fn process_aided<R>(&mut self, value: f64, period_samples: f64, decide: impl FnOnce(f64) -> (R, f64)) -> R {
         let mid_samples = self.elapsed_samples + 0.5 * period_samples;
         self.elapsed_samples += period_samples;
@@ -174,7 +170,7 @@ mod tests {
             let w = 2.0 * std::f64::consts::PI * 100.0 * t;
             let flicker = 7.0 * (w + 0.3).cos() + 0.2 * (5.0 * w).sin() + 1.0;
             let data = if rng.uniform() < 0.5 { 0.5 } else { -0.5 };
-            let out = c.process(data + flicker, 12.0);
+            let out = c.process_aided(data + flicker, 12.0, |cleaned| (cleaned, 0.0));
             if k > 20_000 {
                 // What is left is the data and the flicker's mean.
                 worst = worst.max((out - data - 1.0).abs());

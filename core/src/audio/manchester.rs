@@ -22,7 +22,8 @@
 //! same ID practically never). Locked, it reads every 54 chips; a frame that fails while the beacon is still there is reported as bad, and three
 //! misses in a row return it to searching.
 
-use super::chips::{ACQUIRE, Chip, ChipClock, ChipRing, SampleRing, TRACK, feed};
+use super::cancel::{Replica, Residual, residual_samples};
+use super::chips::{ACQUIRE, Chip, ChipClock, ChipRing, Cursor, Plain, SampleRing, Signal, TRACK, Window};
 use super::flicker::FlickerCanceller;
 use super::report::{Detection, RateMeter};
 use super::trace::{ChipMark, ChipSlicer};
@@ -174,46 +175,159 @@ enum State {
     Locked { next: u64, id: u16, amplitude: f64, misses: u32 },
 }
 
+impl State {
+    fn locked_id(&self) -> Option<u16> {
+        match *self {
+            Self::Locked { id, .. } => Some(id),
+            _ => None,
+        }
+    }
+}
+
+/// Beacons one decoder cancels by default: the stages below the first.
+pub const DEFAULT_CANCELLATIONS: usize = 4;
+/// The most it takes.
+pub const MAX_CANCELLATIONS: usize = 8;
+const MAX_STAGES: usize = MAX_CANCELLATIONS + 1;
+/// Samples handed to the stages at a time: the replicas keep a piece's worth of chips for the stages below.
+const PIECE: usize = 1024;
+
+/// One decoding stage: a chip clock over the samples less the replicas of the stages above, a frame reader,
+/// and the replica of what it locks onto, for the stages below.
+#[derive(Debug, Clone)]
+struct Stage {
+    /// Whether the stage runs: the first always, the others while every stage above cancels a beacon.
+    running: bool,
+    cursor: Cursor,
+    clock: ChipClock,
+    chips: ChipRing,
+    flicker: FlickerCanceller,
+    state: State,
+    replica: Replica,
+    /// This stage's place in each replica above.
+    replica_cursors: [u64; MAX_STAGES],
+    /// Frames that start before this sample are not searched (another stage may have reported them).
+    search_from: f64,
+}
+
+impl AsRef<Replica> for Stage {
+    fn as_ref(&self) -> &Replica {
+        &self.replica
+    }
+}
+
+/// What a chip changed in a stage's cancelling.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Change {
+    Locked,
+    Unlocked,
+}
+
+impl Stage {
+    fn new(sample_rate_hz: f64, samples_per_chip: f64, replica_entries: usize) -> Self {
+        Self {
+            running: false,
+            cursor: Cursor::default(),
+            clock: ChipClock::new(samples_per_chip),
+            chips: ChipRing::new(2 * MANCHESTER_FRAME_CHIPS + 16),
+            flicker: FlickerCanceller::new(sample_rate_hz),
+            state: State::Search,
+            replica: Replica::new(replica_entries),
+            replica_cursors: [0; MAX_STAGES],
+            search_from: 0.0,
+        }
+    }
+
+    /// Starts the stage at `position` (a chip boundary of the stage above), reading the samples from
+    /// `cursor` (the stage above's) less the replicas of `uppers`, with the flicker the stage above fitted.
+    fn begin(
+        &mut self,
+        uppers: &[Stage],
+        window: &Window<'_>,
+        position: f64,
+        cursor: Cursor,
+        flicker: &FlickerCanceller,
+    ) {
+        self.running = true;
+        self.cursor = cursor;
+        self.flicker.clone_from(flicker);
+        self.state = State::Search;
+        self.replica.stop();
+        self.chips.clear();
+        self.search_from = position;
+        let cursors = &mut self.replica_cursors[..uppers.len()];
+        for (c, upper) in cursors.iter_mut().zip(uppers) {
+            *c = upper.replica.newest_cursor();
+        }
+        let mut signal =
+            Residual { plain: Plain { window, cursor: &mut self.cursor }, uppers, cursors, limit: position };
+        let sum = signal.running_sum(position);
+        self.clock = ChipClock::starting_at(self.clock.nominal(), position, sum);
+    }
+}
+
 /// The streaming Manchester decoder.
 #[derive(Debug, Clone)]
 pub struct ManchesterDecoder {
     sample_rate_hz: f64,
     chip_rate_hz: f64,
+    cancellations: usize,
     ring: SampleRing,
-    clock: ChipClock,
-    chips: ChipRing,
-    flicker: FlickerCanceller,
-    state: State,
+    /// Samples of the past the slowest stage may still read.
+    keep: usize,
+    stages: Vec<Stage>,
     rate: RateMeter,
     slicer: ChipSlicer,
+    /// The residual trace: the next sample it gives, and its places in the samples and the replicas.
+    residual_next: u64,
+    residual_cursor: Cursor,
+    residual_cursors: [u64; MAX_STAGES],
 }
 
 impl ManchesterDecoder {
+    /// A decoder that also cancels up to [`DEFAULT_CANCELLATIONS`] beacons to hear the ones under them.
     pub fn new(sample_rate_hz: f64, chip_rate_hz: f64) -> Self {
+        Self::with_cancellations(sample_rate_hz, chip_rate_hz, DEFAULT_CANCELLATIONS)
+    }
+
+    /// A decoder that cancels up to `cancellations` beacons (at most [`MAX_CANCELLATIONS`]; 0 hears only
+    /// the strongest of beacons on one clock).
+    pub fn with_cancellations(sample_rate_hz: f64, chip_rate_hz: f64, cancellations: usize) -> Self {
+        let cancellations = cancellations.min(MAX_CANCELLATIONS);
         let samples_per_chip = sample_rate_hz / chip_rate_hz;
-        let clock = ChipClock::new(samples_per_chip);
-        let ring = SampleRing::new((clock.reach() * 4.0) as usize + 4096);
+        let reach = ChipClock::new(samples_per_chip).reach().ceil() as usize;
+        let stages = cancellations + 1;
+        // Each stage reads at most a chip and its reach behind the one above.
+        let keep = (stages + 2) * reach + 8;
+        let ring = SampleRing::new(keep + PIECE + 4096);
+        let replica_entries = ((PIECE + keep) as f64 / (samples_per_chip * 0.96)) as usize + 64;
+        let mut stages: Vec<Stage> =
+            (0..stages).map(|_| Stage::new(sample_rate_hz, samples_per_chip, replica_entries)).collect();
+        stages[0].running = true;
         Self {
             sample_rate_hz,
             chip_rate_hz,
+            cancellations,
             ring,
-            clock,
-            chips: ChipRing::new(2 * MANCHESTER_FRAME_CHIPS + 16),
-            flicker: FlickerCanceller::new(sample_rate_hz),
-            state: State::Search,
+            keep,
+            stages,
             rate: RateMeter::default(),
             slicer: ChipSlicer::default(),
+            residual_next: 0,
+            residual_cursor: Cursor::default(),
+            residual_cursors: [0; MAX_STAGES],
         }
     }
 
     /// Forgets everything heard, as if new.
     pub fn reset(&mut self) {
-        *self = Self::new(self.sample_rate_hz, self.chip_rate_hz);
+        *self = Self::with_cancellations(self.sample_rate_hz, self.chip_rate_hz, self.cancellations);
     }
 
     pub(crate) fn config(&self) -> super::ValidConfig {
         super::ValidConfig(super::DecoderConfig {
             chip_rate_hz: self.chip_rate_hz,
+            cancellations: self.cancellations,
             ..super::DecoderConfig::new(self.sample_rate_hz)
         })
     }
@@ -223,15 +337,27 @@ impl ManchesterDecoder {
         self.rate.rate_hz()
     }
 
-    /// Decodes more samples; detections are appended to `out` in time order.
-    pub fn push(&mut self, samples: &[f32], out: &mut Vec<Detection>) {
-        self.push_observed(samples, out, |_| {});
+    /// The beacons being cancelled now, strongest stage first.
+    pub fn cancelled(&self) -> impl Iterator<Item = BeaconId> + '_ {
+        self.stages
+            .iter()
+            .filter(|s| s.running && s.replica.is_active())
+            .filter_map(|s| s.state.locked_id())
+            .map(BeaconId::Manchester)
     }
 
-    /// As [`Self::push`], also appending every chip read to `chips`.
+    /// Decodes more samples; detections are appended to `out` in time order.
+    pub fn push(&mut self, samples: &[f32], out: &mut Vec<Detection>) {
+        self.push_observed(samples, out, &mut |_, _| {});
+    }
+
+    /// As [`Self::push`], also appending every chip the first stage read to `chips`.
     pub fn push_traced(&mut self, samples: &[f32], out: &mut Vec<Detection>, chips: &mut Vec<ChipMark>) {
         let mut slicer = self.slicer;
-        self.push_observed(samples, out, |chip| {
+        self.push_observed(samples, out, &mut |stage, chip| {
+            if stage != 0 {
+                return;
+            }
             let high = slicer.slice(chip.value);
             chips.push(ChipMark {
                 start_sample: chip.start,
@@ -243,21 +369,162 @@ impl ManchesterDecoder {
         self.slicer = slicer;
     }
 
-    fn push_observed(&mut self, samples: &[f32], out: &mut Vec<Detection>, mut observe: impl FnMut(&Chip)) {
-        let Self { ring, clock, chips, flicker, state, sample_rate_hz, rate, .. } = self;
-        let fs = *sample_rate_hz;
-        feed(ring, clock, samples, |chip, clock| {
-            let chip = Chip { value: flicker.process(chip.value, chip.period), ..chip };
-            observe(&chip);
-            chips.push(chip);
-            let count = chips.count();
-            if count < LEAD + FRAME + TRAIL {
-                return;
-            }
-            let j = count - FRAME - TRAIL; // the frame whose reading this chip completes
-            step(state, chips, j, fs, clock, out, rate);
-        });
+    /// As [`Self::push`], also appending to `residual` the samples less the beacons the first `stages`
+    /// stages cancel (what the stage below them hears; all of them for what is left once every beacon
+    /// found is taken out), as far as those stages have read: a chip or two behind the input.
+    pub fn push_residual(&mut self, samples: &[f32], out: &mut Vec<Detection>, residual: &mut Vec<f32>, stages: usize) {
+        self.push_inner(samples, out, &mut |_, _| {}, Some((residual, stages)));
     }
+
+    fn push_observed(&mut self, samples: &[f32], out: &mut Vec<Detection>, observe: &mut dyn FnMut(usize, &Chip)) {
+        self.push_inner(samples, out, observe, None);
+    }
+
+    fn push_inner(
+        &mut self,
+        samples: &[f32],
+        out: &mut Vec<Detection>,
+        observe: &mut dyn FnMut(usize, &Chip),
+        mut residual: Option<(&mut Vec<f32>, usize)>,
+    ) {
+        let first_new = out.len();
+        let Self { ring, stages, sample_rate_hz, rate, keep, residual_next, residual_cursor, residual_cursors, .. } =
+            self;
+        let mut context = Context { fs: *sample_rate_hz, out, rate, observe };
+        for piece in samples.chunks(PIECE) {
+            ring.append(piece, *keep, |window| {
+                advance(stages, 0, window, window.written() as f64, &mut context);
+                if let Some((residual, below)) = residual.as_mut() {
+                    let uppers = &stages[..(*below).min(stages.len())];
+                    let read = uppers
+                        .iter()
+                        .filter(|s| s.running)
+                        .map(|s| s.clock.next_start())
+                        .fold(window.written() as f64, f64::min);
+                    let to = (read as u64).max(*residual_next);
+                    let cursors = &mut residual_cursors[..uppers.len()];
+                    residual_samples(window, residual_cursor, uppers, cursors, *residual_next, to, residual);
+                    *residual_next = to;
+                }
+            });
+        }
+        // Each stage reports in time order; stages lag one another by a chip or two.
+        out[first_new..].sort_unstable_by(|a, b| a.t_s.total_cmp(&b.t_s));
+    }
+}
+
+/// What every stage reports into.
+struct Context<'a> {
+    fs: f64,
+    out: &'a mut Vec<Detection>,
+    rate: &'a mut RateMeter,
+    observe: &'a mut dyn FnMut(usize, &Chip),
+}
+
+/// Runs stage `i` and the stages below it as far as `limit` (the newest sample, or where the stage above
+/// has read to). A stage that starts or stops cancelling stops there; the stages below catch up to that
+/// chip before they start or stop, so every stage sees the same replicas at the same samples whatever the
+/// chunking.
+fn advance(stages: &mut [Stage], i: usize, window: &Window<'_>, limit: f64, context: &mut Context<'_>) {
+    loop {
+        let (uppers, rest) = stages.split_at_mut(i);
+        let Some((stage, lower)) = rest.split_first_mut() else { return };
+        let change = run(stage, i, uppers, window, limit, context);
+        let position = stage.clock.next_start().min(stage.replica.end());
+        let lower_running = lower.first().is_some_and(|s| s.running);
+        if lower_running {
+            advance(stages, i + 1, window, position, context);
+        }
+        match change {
+            None => return,
+            Some(Change::Locked) => {
+                let (uppers, rest) = stages.split_at_mut(i + 1);
+                if let Some(next) = rest.first_mut() {
+                    let above = &uppers[i];
+                    next.begin(uppers, window, position, above.cursor, &above.flicker);
+                }
+            }
+            Some(Change::Unlocked) => {
+                for s in &mut stages[i + 1..] {
+                    s.running = false;
+                    s.replica.stop();
+                }
+            }
+        }
+    }
+}
+
+/// Reads stage `i`'s chips up to `limit`, stopping early at a chip that starts or stops its cancelling.
+fn run(
+    stage: &mut Stage,
+    i: usize,
+    uppers: &[Stage],
+    window: &Window<'_>,
+    limit: f64,
+    context: &mut Context<'_>,
+) -> Option<Change> {
+    let mut taken = [0u16; MAX_STAGES];
+    let mut held = 0;
+    for id in uppers.iter().filter_map(|u| u.state.locked_id()) {
+        taken[held] = id;
+        held += 1;
+    }
+    let taken = &taken[..held];
+    let Stage { cursor, clock, chips, flicker, state, replica, replica_cursors, search_from, .. } = stage;
+    let mut signal =
+        Residual { plain: Plain { window, cursor }, uppers, cursors: &mut replica_cursors[..uppers.len()], limit };
+    while let Some(chip) = clock.next_chip(&mut signal) {
+        // Locked, the flicker fit leaves out the beacon's own part of the chip (its frame repeats, and its
+        // spectral lines may sit near a mains harmonic).
+        let own = replica.predict();
+        let value = flicker.process_aided(chip.value, chip.period, |cleaned| (cleaned, own));
+        let chip = Chip { value, ..chip };
+        (context.observe)(i, &chip);
+        let before = *state;
+        chips.push(chip);
+        let count = chips.count();
+        if count >= LEAD + FRAME + TRAIL {
+            let j = count - FRAME - TRAIL; // the frame whose reading this chip completes
+            let reader = Reader { chips, fs: context.fs, taken, search_from: *search_from };
+            step(state, &reader, j, clock, context);
+        }
+        let change = match (before.locked_id(), state.locked_id()) {
+            (None, Some(id)) => {
+                if let State::Locked { next, .. } = *state {
+                    replica.start(id, next, chips, next.saturating_sub(2 * FRAME + LEAD));
+                }
+                Some(Change::Locked)
+            }
+            (Some(_), None) => {
+                replica.stop();
+                *search_from = chip.start + chip.period;
+                Some(Change::Unlocked)
+            }
+            (Some(_), Some(_)) => {
+                if let (State::Locked { next: was, .. }, State::Locked { next, .. }) = (before, *state)
+                    && was != next
+                {
+                    replica.refit();
+                }
+                None
+            }
+            (None, None) => None,
+        };
+        replica.push(&chip, chip.value);
+        if change.is_some() {
+            return change;
+        }
+    }
+    None
+}
+
+/// A stage's view for reading frames: its chips, and what the stages above hold.
+struct Reader<'a> {
+    chips: &'a ChipRing,
+    fs: f64,
+    /// The IDs the stages above are locked on: found here they are what is left of their cancelling.
+    taken: &'a [u16],
+    search_from: f64,
 }
 
 fn detection(chips: &ChipRing, j: u64, id: u16, read: &FrameRead, fs: f64, crc_ok: bool) -> Detection {
@@ -274,21 +541,24 @@ fn detection(chips: &ChipRing, j: u64, id: u16, read: &FrameRead, fs: f64, crc_o
     }
 }
 
-fn step(
-    state: &mut State,
-    chips: &ChipRing,
-    j: u64,
-    fs: f64,
-    clock: &mut ChipClock,
-    out: &mut Vec<Detection>,
-    rate: &mut RateMeter,
-) {
-    let mut good = |d: Detection, out: &mut Vec<Detection>| {
-        rate.add(&d);
-        out.push(d);
+/// Whether a first frame of a new ID may be taken: every bit clearly Manchester. A beacon repeats one frame,
+/// so a reading a chip off repeats the same wrong word, which passes the CRC once in 256 beacons.
+fn acceptable_first(read: &FrameRead) -> bool {
+    read.sync.abs() > 0.6 && read.snr() > ACQUIRE_MIN_SNR && read.weakest > ACQUIRE_MIN_BIT
+}
+
+fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, context: &mut Context<'_>) {
+    let Reader { chips, fs, taken, search_from } = *reader;
+    let good = |d: Detection, context: &mut Context<'_>| {
+        context.rate.add(&d);
+        context.out.push(d);
     };
+    let new_id = |read: &FrameRead| read.id.filter(|id| !taken.contains(id) && acceptable_first(read));
     match *state {
         State::Search => {
+            if chips.get(j - LEAD).start < search_from {
+                return;
+            }
             // Cheap gate first: the six sync chips, less their baseline, must show a run of three and
             // three: every one of the first three above every one of the last three (or, inverted, below).
             let z = sync_chips(chips, j);
@@ -298,13 +568,9 @@ fn step(
                 return;
             }
             let read = read_frame(chips, j);
-            if let Some(id) = read.id {
-                // A beacon repeats one frame: a reading a chip off repeats the same wrong word, which passes the
-                // CRC once in 256 beacons; every bit must be clearly Manchester to be taken.
-                if read.sync.abs() > 0.6 && read.snr() > ACQUIRE_MIN_SNR && read.weakest > ACQUIRE_MIN_BIT {
-                    let first = detection(chips, j, id, &read, fs, true);
-                    *state = State::Candidate { next: j + FRAME, id, first };
-                }
+            if let Some(id) = new_id(&read) {
+                let first = detection(chips, j, id, &read, fs, true);
+                *state = State::Candidate { next: j + FRAME, id, first };
             }
         }
         State::Candidate { next, id, first } => {
@@ -313,13 +579,13 @@ fn step(
             }
             let read = read_frame(chips, j);
             if read.id == Some(id) {
-                good(first, out);
-                good(detection(chips, j, id, &read, fs, true), out);
+                good(first, context);
+                good(detection(chips, j, id, &read, fs, true), context);
                 clock.set_gains(TRACK);
                 *state = State::Locked { next: j + FRAME, id, amplitude: read.amplitude, misses: 0 };
             } else {
                 *state = State::Search;
-                step(state, chips, j, fs, clock, out, rate);
+                step(state, reader, j, clock, context);
             }
         }
         State::Locked { next, id, amplitude, misses } => {
@@ -328,12 +594,12 @@ fn step(
             }
             let read = read_frame(chips, j);
             if read.id == Some(id) {
-                good(detection(chips, j, id, &read, fs, true), out);
+                good(detection(chips, j, id, &read, fs, true), context);
                 let amplitude = amplitude + 0.1 * (read.amplitude - amplitude);
                 *state = State::Locked { next: j + FRAME, id, amplitude, misses: 0 };
                 return;
             }
-            if let Some(new_id) = read.id {
+            if let Some(new_id) = new_id(&read) {
                 // Another beacon, or a misread that passed the CRC: like any first frame, it counts only once
                 // the next frame confirms it.
                 let first = detection(chips, j, new_id, &read, fs, true);
@@ -342,7 +608,7 @@ fn step(
                 return;
             }
             if read.is_present(amplitude) {
-                out.push(detection(chips, j, id, &read, fs, false));
+                context.out.push(detection(chips, j, id, &read, fs, false));
             }
             if misses + 1 >= MAX_MISSES {
                 clock.set_gains(ACQUIRE);

@@ -12,6 +12,7 @@
 //! assert_eq!(report.beacons[0].id, BeaconId::Manchester(0x1234));
 //! ```
 
+mod cancel;
 mod chips;
 mod flicker;
 mod manchester;
@@ -23,7 +24,7 @@ mod tone;
 mod trace;
 pub mod wav;
 
-pub use manchester::{ManchesterDecoder, q_function};
+pub use manchester::{DEFAULT_CANCELLATIONS, MAX_CANCELLATIONS, ManchesterDecoder, q_function};
 pub use nrz::NrzDecoder;
 pub use paper::{PaperDecoder, PaperTrace};
 pub use report::{BeaconSummary, Detection, Report, amplitude_dbfs, summarize};
@@ -53,6 +54,8 @@ pub enum DecodeError {
     ChipRate { chip_rate_hz: f64, sample_rate_hz: f64 },
     #[error("pattern length {0} is not a multiple of 4 from 8 to 64")]
     PatternBits(usize),
+    #[error("{0} cancellations asked for; the decoder cancels at most {MAX_CANCELLATIONS} beacons")]
+    Cancellations(usize),
 }
 
 /// What the decoder is told about the beacons and the sound card.
@@ -66,6 +69,9 @@ pub struct DecoderConfig {
     pub pattern_bits: usize,
     /// The amplifier inverts (more light, lower sample); `manchester` finds out by itself from the sync.
     pub inverted: bool,
+    /// `manchester`: how many beacons to cancel, each to hear the ones under it on one photodiode (0 hears
+    /// only the strongest of beacons at one chip rate).
+    pub cancellations: usize,
 }
 
 impl DecoderConfig {
@@ -76,6 +82,7 @@ impl DecoderConfig {
             chip_rate_hz: DEFAULT_CHIP_RATE_HZ,
             pattern_bits: DEFAULT_PATTERN_BITS,
             inverted: false,
+            cancellations: DEFAULT_CANCELLATIONS,
         }
     }
 
@@ -87,6 +94,9 @@ impl DecoderConfig {
         let chip_ok = (CHIP_RATE_LIMITS_HZ.0..=CHIP_RATE_LIMITS_HZ.1).contains(&self.chip_rate_hz);
         if self.mode != Mode::Tone && !(chip_ok && self.chip_rate_hz <= 0.5 * self.sample_rate_hz) {
             return Err(DecodeError::ChipRate { chip_rate_hz: self.chip_rate_hz, sample_rate_hz: self.sample_rate_hz });
+        }
+        if self.cancellations > MAX_CANCELLATIONS {
+            return Err(DecodeError::Cancellations(self.cancellations));
         }
         if self.mode == Mode::NrzPattern && (!(8..=64).contains(&self.pattern_bits) || self.pattern_bits % 4 != 0) {
             return Err(DecodeError::PatternBits(self.pattern_bits));
@@ -134,7 +144,11 @@ impl RobustDecoder {
     pub fn new(config: &ValidConfig) -> Self {
         let c = config.get();
         match c.mode {
-            Mode::Manchester => Self::Manchester(ManchesterDecoder::new(c.sample_rate_hz, c.chip_rate_hz)),
+            Mode::Manchester => Self::Manchester(ManchesterDecoder::with_cancellations(
+                c.sample_rate_hz,
+                c.chip_rate_hz,
+                c.cancellations,
+            )),
             Mode::NrzPattern => {
                 Self::NrzPattern(NrzDecoder::new(c.sample_rate_hz, c.chip_rate_hz, c.pattern_bits, c.inverted))
             }
@@ -219,14 +233,17 @@ impl RobustDecoder {
     }
 }
 
-/// A report from detections.
+/// A report from detections, which it puts in the order of their frames' starts (the stages of a cancelling
+/// decoder read one behind another, so a weaker beacon's frame may come after a later one of the stronger,
+/// by how the samples were chunked).
 pub fn build_report(
     config: &ValidConfig,
     samples: usize,
     decoder: &'static str,
     measured_chip_rate_hz: Option<f64>,
-    detections: Vec<Detection>,
+    mut detections: Vec<Detection>,
 ) -> Report {
+    detections.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
     let c = config.get();
     Report {
         sample_rate_hz: c.sample_rate_hz,

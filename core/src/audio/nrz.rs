@@ -10,7 +10,7 @@
 //! pattern is reported once `3 P` chips hold three agreeing periods (FRAME.md, after the paper's Section VI),
 //! then once a period while the periods keep agreeing.
 
-use super::chips::{ACQUIRE, Chip, ChipClock, ChipRing, SampleRing, TRACK, feed};
+use super::chips::{ACQUIRE, Chip, ChipClock, ChipRing, Cursor, SampleRing, TRACK, feed};
 use super::flicker::FlickerCanceller;
 use super::manchester::q_function;
 use super::report::{Detection, RateMeter};
@@ -174,6 +174,7 @@ pub struct NrzDecoder {
     pattern_bits: usize,
     inverted: bool,
     ring: SampleRing,
+    cursor: Cursor,
     clock: ChipClock,
     chips: ChipRing,
     baseline: Baseline,
@@ -238,6 +239,7 @@ impl NrzDecoder {
             pattern_bits,
             inverted,
             ring,
+            cursor: Cursor::default(),
             clock,
             chips: ChipRing::new(16),
             baseline: Baseline::default(),
@@ -284,10 +286,23 @@ impl NrzDecoder {
     }
 
     fn push_observed(&mut self, samples: &[f32], out: &mut Vec<Detection>, mut observe: impl FnMut(&Chip, u8)) {
-        let Self { ring, clock, chips, baseline, flicker, tracker, scratch, sample_rate_hz, inverted, rate, .. } = self;
+        let Self {
+            ring,
+            cursor,
+            clock,
+            chips,
+            baseline,
+            flicker,
+            tracker,
+            scratch,
+            sample_rate_hz,
+            inverted,
+            rate,
+            ..
+        } = self;
         let fs = *sample_rate_hz;
         let sign = if *inverted { -1.0 } else { 1.0 };
-        feed(ring, clock, samples, |chip, clock| {
+        feed(ring, cursor, clock, samples, |chip, clock| {
             chips.push(chip);
             // Blind until a pattern locks, then aided by the decisions.
             let aided = tracker.is_locked();

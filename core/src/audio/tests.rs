@@ -223,6 +223,81 @@ fn no_beacon_is_ever_misread_into_another() {
     }
 }
 
+/// Manchester beacon `id` on its own clock, its frames starting at `start_chip`.
+fn lamp(id: u16, clock_ppm: f64, start_chip: f64) -> Beacon {
+    Beacon { clock_ppm, start_chip, ..Beacon::new(BeaconId::Manchester(id)) }
+}
+
+/// A beacon of a mix, checked: heard with at least `min_share` of the frames it sent after `from_s` (the
+/// stronger ones must be locked first), at its swing within 1 dB.
+fn assert_heard_in_mix(name: &str, r: &Report, b: &Beacon, level_dbfs: f64, seconds: f64, min_share: f64) {
+    let own: Vec<Detection> = r.detections.iter().filter(|d| d.id == b.id).copied().collect();
+    let count = crate::ber::decoder_frames(&own, b, seconds, 0.5);
+    let share = 1.0 - count.rate();
+    assert!(share >= min_share, "{name}: {} decoded {:.3} of its frames", b.id, share);
+    let heard = r.beacons.iter().find(|h| h.id == b.id).expect("reported");
+    assert!(
+        (heard.amplitude_dbfs - level_dbfs).abs() < 1.0,
+        "{name}: {} at {:.2} dBFS for {level_dbfs}",
+        b.id,
+        heard.amplitude_dbfs
+    );
+}
+
+#[test]
+fn a_weaker_beacon_is_heard_under_a_stronger_one_once_that_is_cancelled() {
+    // Two lamps on clocks 3 % apart, the weaker at a chip SNR of 15 dB. Measured (4 s, seed 3): 97 % of the
+    // weaker's frames at 3 dB below, 99 % from 6 to 20 dB; without cancelling it is never heard. At 3 dB the
+    // weaker costs the stronger frames too (0.91 of them here): it reads the weaker as interference.
+    for (fs, below) in [(48_000.0, 3.0), (48_000.0, 10.0), (44_100.0, 20.0)] {
+        let name = format!("{fs} Hz, {below} dB below");
+        let strong = lamp(0x1a2b, 15_000.0, 7.3);
+        let weak = lamp(0x3c4d, -15_000.0, 31.7);
+        let s = AudioScenario {
+            sample_rate_hz: fs,
+            seconds: 3.0,
+            level_dbfs: -20.0 - below,
+            snr_db: Some(15.0),
+            others: vec![(strong.clone(), -20.0)],
+            seed: 3,
+            ..AudioScenario::new(weak.clone())
+        };
+        let x = s.render();
+        let r = RobustDecoder::new(&config_for(&s, Mode::Manchester)).decode(&x);
+        let ids: Vec<BeaconId> = r.beacons.iter().map(|b| b.id).collect();
+        assert_eq!(ids, [strong.id, weak.id], "{name}");
+        assert_heard_in_mix(&name, &r, &strong, -20.0, s.seconds, if below < 6.0 { 0.85 } else { 0.97 });
+        assert_heard_in_mix(&name, &r, &weak, s.level_dbfs, s.seconds, 0.95);
+        let alone = DecoderConfig { cancellations: 0, ..config_for(&s, Mode::Manchester).get().clone() };
+        let r = RobustDecoder::new(&alone.check().unwrap()).decode(&x);
+        let ids: Vec<BeaconId> = r.beacons.iter().map(|b| b.id).collect();
+        assert_eq!(ids, [strong.id], "{name}, without cancelling");
+    }
+}
+
+#[test]
+fn three_beacons_at_0_6_and_12_db_are_all_heard() {
+    // The weakest at a chip SNR of 15 dB, each on its own clock; each cancelled in turn.
+    let lamps = [
+        (lamp(0x0a01, 9_000.0, 3.1), -20.0),
+        (lamp(0x0b02, -7_000.0, 20.6), -26.0),
+        (lamp(0x0c03, 2_500.0, 41.2), -32.0),
+    ];
+    let s = AudioScenario {
+        seconds: 3.0,
+        level_dbfs: lamps[2].1,
+        snr_db: Some(15.0),
+        others: lamps[..2].to_vec(),
+        seed: 8,
+        ..AudioScenario::new(lamps[2].0.clone())
+    };
+    let r = robust(&s);
+    assert_eq!(r.beacons.len(), 3, "{:?}", r.beacons);
+    for (b, level) in &lamps {
+        assert_heard_in_mix("0 / -6 / -12 dB", &r, b, *level, s.seconds, 0.95);
+    }
+}
+
 #[test]
 fn any_chunking_gives_the_same_detections() {
     let s = AudioScenario {
@@ -233,17 +308,35 @@ fn any_chunking_gives_the_same_detections() {
         beacon: Beacon { clock_ppm: 12_000.0, ..beacon("0x1234") },
         ..AudioScenario::new(beacon("0x1234"))
     };
-    let x = s.render();
-    for mode in Mode::ALL {
-        let config = config_for(&s, mode);
-        let whole = RobustDecoder::new(&config).decode(&x).detections;
+    // And two beacons 8 dB apart, the weaker heard once the stronger is cancelled.
+    let mix = AudioScenario {
+        level_dbfs: -28.0,
+        others: vec![(lamp(0x0a0b, -9_000.0, 17.0), -20.0)],
+        seed: 4,
+        ..AudioScenario::new(lamp(0x1234, 12_000.0, 0.0))
+    };
+    let cases = Mode::ALL.into_iter().map(|mode| (mode, &s, 1)).chain([(Mode::Manchester, &mix, 2)]);
+    for (mode, scenario, beacons) in cases {
+        let x = scenario.render();
+        let config = config_for(scenario, mode);
+        // In the order of their frames' starts: a stage below reads behind the one above, so a push may
+        // return a weaker beacon's frame after a later one of the stronger.
+        let by_start = |mut d: Vec<Detection>| {
+            d.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
+            d
+        };
+        let whole = by_start(RobustDecoder::new(&config).decode(&x).detections);
+        let mut ids: Vec<BeaconId> = whole.iter().map(|d| d.id).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        assert!(mode != Mode::Manchester || ids.len() == beacons, "{mode}: {ids:?}");
         for chunk in [1, 7, 64, 480, 4096, 100_000] {
             let mut d = RobustDecoder::new(&config);
             let mut out = Vec::new();
             for part in x.chunks(chunk) {
                 d.push(part, &mut out);
             }
-            assert_eq!(out, whole, "{mode}, chunks of {chunk}");
+            assert_eq!(by_start(out), whole, "{mode}, chunks of {chunk}");
         }
     }
 }

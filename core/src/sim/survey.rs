@@ -43,6 +43,9 @@ pub struct Recording {
     pub clock_spread_ppm: f64,
     /// A beacon enters a fingerprint with at least this many good frames.
     pub min_frames: u32,
+    /// Beacons the decoder cancels to hear the ones under them (0: only the strongest of lamps on one
+    /// clock rate is heard).
+    pub cancellations: usize,
 }
 
 impl Default for Recording {
@@ -54,6 +57,7 @@ impl Default for Recording {
             amplifier_noise_v: 3e-4,
             clock_spread_ppm: 5_000.0,
             min_frames: crate::survey::tally::DEFAULT_MIN_FRAMES,
+            cancellations: crate::audio::DEFAULT_CANCELLATIONS,
         }
     }
 }
@@ -216,7 +220,11 @@ impl SurveyScene {
     /// The decoder a recording of this scene is decoded with: the production decoder, Manchester, at the
     /// lamps' nominal chip rate.
     pub fn decoder_config(&self) -> Result<ValidConfig, DecodeError> {
-        DecoderConfig::new(self.recording.sample_rate_hz).check()
+        DecoderConfig {
+            cancellations: self.recording.cancellations,
+            ..DecoderConfig::new(self.recording.sample_rate_hz)
+        }
+        .check()
     }
 
     /// What a dwell at `at_m` hears: the capture rendered and decoded, its frames tallied, the beacons with
@@ -495,36 +503,42 @@ mod tests {
         20.0 * (received_swing_v(led, &Photodiode::default(), &pose, 1.0) / scene.full_scale_v).log10()
     }
 
-    #[test]
-    fn one_photodiode_under_same_rate_lamps_hears_about_one_at_a_time() {
-        // The default office (10 x 8 m, six Manchester lamps at 4000 chips/s) on a 1 m grid: 80 points.
-        let scene = SurveyScene { grid_m: 1.0, ..SurveyScene::default() };
+    /// Points of the default office (10 x 8 m, six Manchester lamps at 4000 chips/s, 1 m grid: 80) that
+    /// hear no lamp, one, two and more, decoded with `cancellations`; checks that each lamp heard is there,
+    /// at its level.
+    fn lamps_heard(cancellations: usize) -> [usize; 4] {
+        let scene = SurveyScene {
+            grid_m: 1.0,
+            recording: Recording { cancellations, ..Recording::default() },
+            ..SurveyScene::default()
+        };
         let survey = scene.rendered_survey().unwrap();
         let grid = scene.grid();
         assert_eq!(grid.len(), 80);
         let lamps = scene.lamps();
-        let (mut one, mut more) = (0, 0);
+        let mut counts = [grid.len() - survey.fingerprints.len(), 0, 0, 0];
         for f in &survey.fingerprints {
-            match f.heard.len() {
-                1 => one += 1,
-                _ => more += 1,
-            }
-            let levels: Vec<(BeaconId, f64)> =
-                lamps.iter().map(|(id, led)| (*id, true_dbfs(&scene, led, (f.x_m, f.y_m)))).collect();
-            let strongest = levels.iter().map(|l| l.1).fold(f64::MIN, f64::max);
+            counts[f.heard.len().min(3)] += 1;
             for h in &f.heard {
-                // Never a lamp that is not there; each one heard is the strongest or close to it, at its level.
-                let truth = levels.iter().find(|l| l.0 == h.id).map(|l| l.1).expect("a lamp of the room");
-                assert!(truth > strongest - 6.0, "{} at ({}, {}): {truth:.1} vs {strongest:.1}", h.id, f.x_m, f.y_m);
-                // Within 2.5 dB: the others' interference lowers the measured swing by up to 1.7 dB here.
-                assert!((h.mean_dbfs - truth).abs() < 2.5, "{}: heard {:.2}, swings {truth:.2}", h.id, h.mean_dbfs);
+                let truth = lamps.iter().find(|l| l.0 == h.id).map(|(_, led)| true_dbfs(&scene, led, (f.x_m, f.y_m)));
+                let truth = truth.expect("a lamp of the room");
+                // Within 3 dB: the front end's smear and the others' interference lower the measured swing, by
+                // 0.8 dB on average and at most 2.6 dB here (the same with and without cancelling).
+                assert!((h.mean_dbfs - truth).abs() < 3.0, "{}: heard {:.2}, swings {truth:.2}", h.id, h.mean_dbfs);
             }
         }
-        let none = grid.len() - survey.fingerprints.len();
-        // Measured: 71 one lamp, 9 none, 0 more (seed 1).
-        assert!(one >= 60, "{one} points heard one lamp, {none} none, {more} more");
-        assert!((3..=20).contains(&none), "{none} points heard nothing");
-        assert!(more <= 4, "{more} points heard more than one lamp");
+        counts
+    }
+
+    #[test]
+    fn one_photodiode_under_same_rate_lamps_hears_one_without_cancelling_and_more_with() {
+        // Measured (seed 1): without cancelling 10 points hear nothing and 70 one lamp; cancelling (4 stages)
+        // 10 nothing, 13 one, 37 two, 20 three or more.
+        let plain = lamps_heard(0);
+        let cancelling = lamps_heard(crate::audio::DEFAULT_CANCELLATIONS);
+        assert!(plain[1] >= 60 && plain[2] + plain[3] <= 4, "without cancelling: {plain:?}");
+        assert!(cancelling[0] <= plain[0], "cancelling lost points: {cancelling:?} vs {plain:?}");
+        assert!(cancelling[2] + cancelling[3] >= 40, "cancelling: {cancelling:?}");
     }
 
     #[test]
