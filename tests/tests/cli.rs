@@ -88,6 +88,33 @@ fn simulate_audio_sums_several_beacons() {
     }
 }
 
+/// Two Manchester lamps 10 dB apart on clocks 3 % apart: `decode-audio` hears both, the weaker once the
+/// stronger is cancelled, each at its level; `--cancel 0` hears only the stronger; `--cancel 9` is refused.
+#[test]
+fn decode_audio_hears_a_weaker_beacon_under_a_stronger_one() {
+    let dir = scratch_dir("cancel");
+    let wav = dir.join("two.wav");
+    let wav = wav.to_str().unwrap();
+    let args = ["simulate", "audio", "-o", wav, "--id", "0x1a2b,0x3c4d", "--level-dbfs", "-20,-30"];
+    let out = run(&[&args[..], &["--clock-ppm", "15000,-15000", "--seconds", "3", "--snr-db", "25"]].concat());
+    assert!(out.status.success(), "simulate: {}", text(&out.stderr));
+    let v = decode_json(wav, &[]);
+    let beacons = v["beacons"].as_array().unwrap();
+    let ids: Vec<&str> = beacons.iter().map(|b| b["id"].as_str().unwrap()).collect();
+    assert_eq!(ids, ["0x1a2b", "0x3c4d"], "{beacons:?}");
+    for (b, level) in beacons.iter().zip([-20.0, -30.0]) {
+        let dbfs = b["amplitude_dbfs"].as_f64().unwrap();
+        assert!((dbfs - level).abs() < 1.0, "{}: {dbfs} dBFS for {level}", b["id"]);
+        // 3 s of 74 frames a second, less the stronger's lock for the weaker.
+        assert!(b["frames_ok"].as_u64().unwrap() > 180, "{b}");
+    }
+    let v = decode_json(wav, &["--cancel", "0"]);
+    let ids: Vec<&str> = v["beacons"].as_array().unwrap().iter().map(|b| b["id"].as_str().unwrap()).collect();
+    assert_eq!(ids, ["0x1a2b"]);
+    let out = run(&["decode-audio", wav, "--cancel", "9"]);
+    assert!(!out.status.success() && text(&out.stderr).contains("--cancel"), "{}", text(&out.stderr));
+}
+
 #[test]
 fn human_summary_names_the_beacon() {
     let dir = scratch_dir("summary");

@@ -117,8 +117,10 @@ fn import_export_validate_and_merge() {
 fn bad_files_are_one_line_and_status_1() {
     let dir = scratch_dir("survey-bad");
     let s = dir.join("s.ron");
-    ok(&["simulate", "survey", "-o", p(&s), "--room", "3x3", "--grid-m", "1"]);
+    // One lamp, heard at every point (six in a 3 x 3 m room collide, near-equal, and few points hear one).
+    ok(&["simulate", "survey", "-o", p(&s), "--room", "3x3", "--grid-m", "1", "--beacons", "1"]);
     let text = std::fs::read_to_string(&s).unwrap();
+    assert!(text.contains("z_m: 0.8"), "a fingerprint to corrupt: {text}");
     let corrupt = dir.join("corrupt.ron");
     std::fs::write(&corrupt, text.replacen("z_m: 0.8", "z_m: high", 1)).unwrap();
     let err = fails(&["survey", "info", p(&corrupt)]);

@@ -325,16 +325,20 @@ fn three_beacons() -> String {
         let own: Vec<_> = r.detections.iter().filter(|d| d.id == b.id).copied().collect();
         let count = decoder_frames(&own, b, s.seconds, 0.0);
         let heard = r.beacons.iter().find(|h| h.id == b.id).map_or(f64::NAN, |h| h.amplitude_dbfs);
-        write!(line, " {} {:.3} of frames, level {:+.2} dB;", b.id, 1.0 - count.rate(), heard - level).unwrap();
+        write!(line, " {} {:.3} of frames, level {:+.2} dB;", b.id, 1.0 - count.rate(), heard - level)
+            .expect("a String takes text");
         assert!(count.rate() <= 0.05 && (heard - level).abs() <= 1.0, "{line}");
     }
     line.push('\n');
     line
 }
 
+/// `(dB below, frame error rate, cancellation depth)` at each level of one condition and chip SNR.
+type MixCurve = Vec<(f64, f64, f64)>;
+
 /// The weaker beacon's frame error rate (top) and the cancellation depth (bottom) against its level below
 /// the stronger, a panel per condition, a line per chip SNR.
-fn plot_mix(curves: &[Vec<Vec<(f64, f64, f64)>>], path: &std::path::Path) {
+fn plot_mix(curves: &[Vec<MixCurve>], path: &std::path::Path) {
     lumisurvey_tests::register_plot_font();
     let root = BitMapBackend::new(path, (1200, 800)).into_drawing_area();
     root.fill(&WHITE).expect("draw");
@@ -381,15 +385,12 @@ fn plot_mix(curves: &[Vec<Vec<(f64, f64, f64)>>], path: &std::path::Path) {
                 .label(label)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
         }
-        for chart in [&mut fer] {
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 14))
-                .draw()
-                .expect("legend");
-        }
+        fer.configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .expect("legend");
     }
     root.present().expect("the PNG written");
 }

@@ -3,7 +3,7 @@
 
 use anyhow::Context;
 use clap::Args;
-use lumisurvey_core::audio::{CHIP_RATE_LIMITS_HZ, DecoderConfig, Report};
+use lumisurvey_core::audio::{CHIP_RATE_LIMITS_HZ, DEFAULT_CANCELLATIONS, DecoderConfig, MAX_CANCELLATIONS, Report};
 
 use super::args::number;
 use lumisurvey_core::frame::{DEFAULT_CHIP_RATE_HZ, DEFAULT_PATTERN_BITS, Mode};
@@ -26,6 +26,9 @@ pub struct DecodeOptions {
     /// The amplifier inverts (more light, lower sample); manchester finds out by itself.
     #[arg(long)]
     pub invert: bool,
+    /// Beacons cancelled in turn to hear the weaker ones under them (manchester), 0 for none.
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_CANCELLATIONS as u8, value_parser = clap::value_parser!(u8).range(0..=MAX_CANCELLATIONS as i64))]
+    pub cancel: u8,
 }
 
 /// A report's form on standard output.
@@ -57,6 +60,7 @@ impl DecodeOptions {
             chip_rate_hz: self.chip_rate,
             pattern_bits: self.pattern_bits,
             inverted: self.invert,
+            cancellations: usize::from(self.cancel),
             ..DecoderConfig::new(sample_rate_hz)
         }
     }

@@ -9,8 +9,8 @@ use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
 
 use super::args::number;
-use lumisurvey_core::audio::CHIP_RATE_LIMITS_HZ;
 use lumisurvey_core::audio::wav::{SampleFormat, WavRecorder};
+use lumisurvey_core::audio::{CHIP_RATE_LIMITS_HZ, DEFAULT_CANCELLATIONS, MAX_CANCELLATIONS};
 use lumisurvey_core::frame::{BeaconId, CHIP_RATE_RANGE_HZ, DEFAULT_CHIP_RATE_HZ, Mode};
 use lumisurvey_core::sim::{AudioScenario, Beacon};
 use lumisurvey_core::text::{Compact, Escaped};
@@ -78,6 +78,9 @@ pub struct SurveyArgs {
     /// comparison, and for maps too large to record.
     #[arg(long)]
     ideal: bool,
+    /// Beacons the decoder cancels in turn to hear the weaker ones under them (manchester), 0 for none.
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_CANCELLATIONS as u8, value_parser = clap::value_parser!(u8).range(0..=MAX_CANCELLATIONS as i64), conflicts_with = "ideal")]
+    cancel: u8,
     /// With --ideal: the standard deviation of the noise on each amplitude, dB (default 2).
     #[arg(long, value_name = "D", requires = "ideal", value_parser = number(0.0, 30.0))]
     noise_db: Option<f64>,
@@ -376,6 +379,7 @@ fn survey(args: &SurveyArgs) -> anyhow::Result<()> {
     scene.noise_db = args.noise_db.unwrap_or(scene.noise_db);
     scene.detection_dbfs = args.detection_dbfs.unwrap_or(scene.detection_dbfs);
     scene.recording.dwell_s = args.dwell_s;
+    scene.recording.cancellations = usize::from(args.cancel);
     let survey = if args.ideal {
         scene.ideal_survey()
     } else {

@@ -184,7 +184,7 @@ impl Model {
         }
         let b = self.beta;
         let swing = b[1] + b[2] + b[3];
-        if !(swing.abs() > 1e-12) {
+        if !swing.is_finite() || swing.abs() <= 1e-12 {
             self.value = [0.0; FRAME];
             return;
         }
@@ -245,11 +245,12 @@ fn least_squares_solver(x: &[[f64; REGRESSORS]; FRAME]) -> [[f64; FRAME]; REGRES
             if f == 0.0 {
                 continue;
             }
-            for c in col..REGRESSORS {
-                a[row][c] -= f * a[col][c];
+            let (pivot_a, pivot_b) = (a[col], b[col]);
+            for (v, p) in a[row][col..].iter_mut().zip(&pivot_a[col..]) {
+                *v -= f * p;
             }
-            for c in 0..FRAME {
-                b[row][c] -= f * b[col][c];
+            for (v, p) in b[row].iter_mut().zip(&pivot_b) {
+                *v -= f * p;
             }
         }
     }

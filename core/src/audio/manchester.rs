@@ -34,6 +34,10 @@ const FRAME: u64 = MANCHESTER_FRAME_CHIPS as u64;
 const LEAD: u64 = 4;
 /// Chips after the frame that its reading uses (the first two sync chips of the next frame).
 const TRAIL: u64 = 2;
+/// While searching, and on the frame that confirms a new ID, the sync chips' swing must reach this share of
+/// the frame's: two beacons 5 dB apart on clocks 116 ppm apart read as a third at 0.63 (one of 10,000 random
+/// mixes, `core/tests/no_wrong_id.rs`; none at 0.7).
+const ACQUIRE_MIN_SYNC: f64 = 0.7;
 /// A frame needs this bit SNR (`mean |d| / sigma_d`) to be taken while searching.
 const ACQUIRE_MIN_SNR: f64 = 2.0;
 /// While searching, every bit's `|d_m|` must reach this share of the frame's mean.
@@ -541,10 +545,13 @@ fn detection(chips: &ChipRing, j: u64, id: u16, read: &FrameRead, fs: f64, crc_o
     }
 }
 
-/// Whether a first frame of a new ID may be taken: every bit clearly Manchester. A beacon repeats one frame,
-/// so a reading a chip off repeats the same wrong word, which passes the CRC once in 256 beacons.
+/// Whether a first frame of a new ID, or the next that confirms it, may be taken: every bit clearly
+/// Manchester. A beacon repeats one frame, so a reading a chip off repeats the same wrong word, which passes
+/// the CRC once in 256 beacons; and two beacons summed can read as a third (measured: a beacon 5 dB under
+/// another made one whose confirming frame's weakest bit was 0.21; one on a clock 116 ppm from the other's,
+/// a phantom that held for the whole capture, its first frame's confidence 0.61).
 fn acceptable_first(read: &FrameRead) -> bool {
-    read.sync.abs() > 0.6 && read.snr() > ACQUIRE_MIN_SNR && read.weakest > ACQUIRE_MIN_BIT
+    read.sync.abs() > ACQUIRE_MIN_SYNC && read.snr() > ACQUIRE_MIN_SNR && read.weakest > ACQUIRE_MIN_BIT
 }
 
 fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, context: &mut Context<'_>) {
@@ -578,7 +585,7 @@ fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, c
                 return;
             }
             let read = read_frame(chips, j);
-            if read.id == Some(id) {
+            if read.id == Some(id) && acceptable_first(&read) {
                 good(first, context);
                 good(detection(chips, j, id, &read, fs, true), context);
                 clock.set_gains(TRACK);

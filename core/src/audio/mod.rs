@@ -133,6 +133,9 @@ impl ValidConfig {
 
 /// The production decoder of any mode: streaming, `push(&[f32])` with any chunking gives the same
 /// detections as one call on the whole signal.
+// A Manchester decoder holds its stages inline (a few kilobytes): made once per stream, it is not moved often
+// enough to box.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum RobustDecoder {
     Manchester(ManchesterDecoder),

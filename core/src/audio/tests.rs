@@ -268,7 +268,7 @@ fn a_weaker_beacon_is_heard_under_a_stronger_one_once_that_is_cancelled() {
         assert_eq!(ids, [strong.id, weak.id], "{name}");
         assert_heard_in_mix(&name, &r, &strong, -20.0, s.seconds, if below < 6.0 { 0.85 } else { 0.97 });
         assert_heard_in_mix(&name, &r, &weak, s.level_dbfs, s.seconds, 0.95);
-        let alone = DecoderConfig { cancellations: 0, ..config_for(&s, Mode::Manchester).get().clone() };
+        let alone = DecoderConfig { cancellations: 0, ..*config_for(&s, Mode::Manchester).get() };
         let r = RobustDecoder::new(&alone.check().unwrap()).decode(&x);
         let ids: Vec<BeaconId> = r.beacons.iter().map(|b| b.id).collect();
         assert_eq!(ids, [strong.id], "{name}, without cancelling");

@@ -10,6 +10,8 @@ use crate::frame::BeaconId;
 
 /// A lamp one metre away swings this much at the ADC, dBFS.
 pub const SWING_AT_1M_DBFS: f64 = -14.0;
+/// How much faster each lamp's clock runs than the nearer one's, parts per million.
+const LAMP_CLOCK_STEP_PPM: f64 = 3_700.0;
 
 /// The few numbers a "simulated beacon" source is made of.
 #[derive(Debug, Clone, PartialEq)]
@@ -22,7 +24,8 @@ pub struct LiveScene {
     pub distance_m: f64,
     /// White noise a sample, dBFS (RMS).
     pub noise_dbfs: f64,
-    /// Every beacon's clock error, parts per million.
+    /// The nearest beacon's clock error, parts per million; each further one runs 0.37 % faster than the one
+    /// before (every lamp on its own clock: two on one clock, a few dB apart, can read as a third).
     pub clock_ppm: f64,
     /// Other lamps' mains flicker, RMS of its varying part in dBFS; `None` for none.
     pub flicker_dbfs: Option<f64>,
@@ -57,7 +60,7 @@ impl LiveScene {
         for (k, &id) in self.ids.iter().enumerate() {
             let mut beacon = Beacon::new(id);
             beacon.chip_rate_hz = self.chip_rate_hz;
-            beacon.clock_ppm = self.clock_ppm;
+            beacon.clock_ppm = self.clock_ppm + LAMP_CLOCK_STEP_PPM * k as f64;
             // Lamps are not in step: each starts somewhere else in its frame.
             beacon.start_chip = 17.0 * k as f64;
             capture.sources.push(Source { beacon, amplitude: Envelope::constant(self.swing(k)) });
