@@ -70,8 +70,16 @@ fn frame_error_rate_sweep() {
         for (si, &snr) in snrs.iter().enumerate() {
             let counts = measure(&scenario(c, snr, 1000 * ci as u64 + si as u64));
             for (d, count) in counts.iter().enumerate() {
-                writeln!(csv, "{},{snr},{},{},{},{:.6}", c.name, DECODERS[d], count.sent, count.errors, count.rate())
-                    .unwrap();
+                writeln!(
+                    csv,
+                    "\"{}\",{snr},{},{},{},{:.6}",
+                    c.name,
+                    DECODERS[d],
+                    count.sent,
+                    count.errors,
+                    count.rate()
+                )
+                .unwrap();
                 per_decoder[d].push((snr, count.rate()));
             }
         }
@@ -152,7 +160,7 @@ fn no_frame_errors_at_20_db_in_any_condition() {
         let r = RobustDecoder::new(&config).decode(&x);
         let first = r.detections.first().map_or(f64::INFINITY, |d| d.t_s);
         let count = decoder_frames(&r.detections, &s.beacon, s.seconds, first);
-        writeln!(csv, "{name},{},{},{first:.4}", count.sent, count.errors).unwrap();
+        writeln!(csv, "\"{name}\",{},{},{first:.4}", count.sent, count.errors).unwrap();
         if count.errors > 0 || first > 0.1 {
             failures.push(format!("{name}: {} errors of {}, first frame at {first} s", count.errors, count.sent));
         }
@@ -256,7 +264,7 @@ fn second_beacon_sweep() {
                 let depth = cancellation_depth_db(&s);
                 writeln!(
                     csv,
-                    "{name},{snr},{below},{},{},{:.6},{first:.3},{level_error:.2},{:.6},{depth:.1}",
+                    "\"{name}\",{snr},{below},{},{},{:.6},{first:.3},{level_error:.2},{:.6},{depth:.1}",
                     weak.sent,
                     weak.errors,
                     weak.rate(),
@@ -275,12 +283,13 @@ fn second_beacon_sweep() {
                 }
             }
             let worst = curve.iter().filter(|c| (3.0..=20.0).contains(&c.0)).map(|c| c.1).fold(0.0, f64::max);
-            let depths: Vec<f64> = curve.iter().map(|c| c.2).collect();
+            // The depth where there was something to cancel: where the two were told apart.
+            let depths: Vec<f64> = curve.iter().filter(|c| c.1 < 0.5).map(|c| c.2).collect();
             let (shallowest, deepest) =
                 (depths.iter().copied().fold(f64::MIN, f64::max), depths.iter().copied().fold(f64::MAX, f64::min));
             writeln!(
                 summary,
-                "{name}, weaker at chip SNR {snr} dB: worst FER from 3 to 20 dB below {worst:.3}; cancellation depth {deepest:.1} to {shallowest:.1} dB"
+                "{name}, weaker at chip SNR {snr} dB: worst FER from 3 to 20 dB below {worst:.3}; cancellation depth {deepest:.1} to {shallowest:.1} dB where it decodes"
             )
             .unwrap();
             per_snr.push(curve);

@@ -531,7 +531,8 @@ struct Reader<'a> {
     search_from: f64,
 }
 
-fn detection(chips: &ChipRing, j: u64, id: u16, read: &FrameRead, fs: f64, crc_ok: bool) -> Detection {
+fn detection(reader: &Reader<'_>, j: u64, id: u16, read: &FrameRead, crc_ok: bool) -> Detection {
+    let Reader { chips, fs, taken, .. } = *reader;
     let start: &Chip = chips.get(j);
     let end = chips.get(j + FRAME - 1);
     let period = (end.start + end.period - start.start) / FRAME as f64;
@@ -542,6 +543,8 @@ fn detection(chips: &ChipRing, j: u64, id: u16, read: &FrameRead, fs: f64, crc_o
         amplitude: read.amplitude,
         confidence: if crc_ok { read.confidence } else { 0.0 },
         chip_rate_hz: fs / period,
+        // Every stage above is locked, cancelling its beacon, while this one reads.
+        under: u8::try_from(taken.len()).unwrap_or(u8::MAX),
     }
 }
 
@@ -555,7 +558,7 @@ fn acceptable_first(read: &FrameRead) -> bool {
 }
 
 fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, context: &mut Context<'_>) {
-    let Reader { chips, fs, taken, search_from } = *reader;
+    let Reader { chips, taken, search_from, .. } = *reader;
     let good = |d: Detection, context: &mut Context<'_>| {
         context.rate.add(&d);
         context.out.push(d);
@@ -576,7 +579,7 @@ fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, c
             }
             let read = read_frame(chips, j);
             if let Some(id) = new_id(&read) {
-                let first = detection(chips, j, id, &read, fs, true);
+                let first = detection(reader, j, id, &read, true);
                 *state = State::Candidate { next: j + FRAME, id, first };
             }
         }
@@ -587,7 +590,7 @@ fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, c
             let read = read_frame(chips, j);
             if read.id == Some(id) && acceptable_first(&read) {
                 good(first, context);
-                good(detection(chips, j, id, &read, fs, true), context);
+                good(detection(reader, j, id, &read, true), context);
                 clock.set_gains(TRACK);
                 *state = State::Locked { next: j + FRAME, id, amplitude: read.amplitude, misses: 0 };
             } else {
@@ -601,7 +604,7 @@ fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, c
             }
             let read = read_frame(chips, j);
             if read.id == Some(id) {
-                good(detection(chips, j, id, &read, fs, true), context);
+                good(detection(reader, j, id, &read, true), context);
                 let amplitude = amplitude + 0.1 * (read.amplitude - amplitude);
                 *state = State::Locked { next: j + FRAME, id, amplitude, misses: 0 };
                 return;
@@ -609,13 +612,13 @@ fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, c
             if let Some(new_id) = new_id(&read) {
                 // Another beacon, or a misread that passed the CRC: like any first frame, it counts only once
                 // the next frame confirms it.
-                let first = detection(chips, j, new_id, &read, fs, true);
+                let first = detection(reader, j, new_id, &read, true);
                 clock.set_gains(ACQUIRE);
                 *state = State::Candidate { next: j + FRAME, id: new_id, first };
                 return;
             }
             if read.is_present(amplitude) {
-                context.out.push(detection(chips, j, id, &read, fs, false));
+                context.out.push(detection(reader, j, id, &read, false));
             }
             if misses + 1 >= MAX_MISSES {
                 clock.set_gains(ACQUIRE);

@@ -102,6 +102,7 @@ impl PatternTracker {
             amplitude: amplitude / p as f64,
             confidence: if crc_ok { confidence } else { 0.0 },
             chip_rate_hz: rate / p as f64,
+            under: 0,
         }
     }
 

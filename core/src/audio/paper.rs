@@ -142,6 +142,7 @@ impl PaperDecoder {
                         amplitude: level(k, MANCHESTER_FRAME_CHIPS, inv),
                         confidence: if ok { 1.0 } else { 0.0 },
                         chip_rate_hz: rate,
+                        under: 0,
                     })
                     .collect()
             }

@@ -20,6 +20,9 @@ pub struct Detection {
     pub confidence: f64,
     /// The chip rate the decoder measured over this frame, chips a second.
     pub chip_rate_hz: f64,
+    /// How many stronger beacons were cancelled before this frame was read (manchester): 0 for a beacon
+    /// heard directly, 1 for one found under another, and so on.
+    pub under: u8,
 }
 
 /// One beacon over the whole capture.
@@ -34,6 +37,9 @@ pub struct BeaconSummary {
     pub amplitude_dbfs: f64,
     pub first_s: f64,
     pub last_s: f64,
+    /// The fewest stronger beacons cancelled before one of its good frames was read: 0 if it was heard
+    /// directly at some point, 1 or more if only found under another.
+    pub under: u8,
 }
 
 /// The result of decoding one capture.
@@ -102,6 +108,7 @@ pub fn summarize(detections: &[Detection], frame_duration_s: f64) -> Vec<BeaconS
                 amplitude_dbfs: amplitude_dbfs(amplitude),
                 first_s,
                 last_s,
+                under: good.iter().map(|d| d.under).min().unwrap_or(0),
             }
         })
         .collect()
@@ -119,6 +126,7 @@ mod tests {
             amplitude,
             confidence: 1.0,
             chip_rate_hz: 4000.0,
+            under: 0,
         }
     }
 

@@ -272,6 +272,7 @@ impl ToneDecoder {
                     amplitude: peak.amplitude * std::f64::consts::FRAC_PI_2,
                     confidence: (1.0 - 10f64.powf(-(peak.over_floor_db - 12.0) / 10.0)).clamp(0.0, 1.0),
                     chip_rate_hz: 2.0 * track.frequency_hz,
+                    under: 0,
                 });
             }
         }

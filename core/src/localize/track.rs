@@ -145,6 +145,7 @@ mod tests {
             amplitude: 10f64.powf(dbfs / 20.0),
             confidence: 1.0,
             chip_rate_hz: 4000.0,
+            under: 0,
         }
     }
 

@@ -128,6 +128,8 @@ pub struct BeaconRow {
     /// Capture time of the last frame, seconds.
     pub last_heard_s: f64,
     pub chip_rate_hz: f64,
+    /// Stronger beacons cancelled before its last good frame was read: 0 when heard directly.
+    pub under: u8,
 }
 
 impl BeaconRow {
@@ -150,12 +152,14 @@ impl BeaconTable {
             amplitude: d.amplitude,
             last_heard_s: d.t_s,
             chip_rate_hz: d.chip_rate_hz,
+            under: d.under,
         });
         row.last_heard_s = row.last_heard_s.max(d.t_s);
         if d.crc_ok {
             row.frames_ok += 1;
             row.amplitude += 0.1 * (d.amplitude - row.amplitude);
             row.chip_rate_hz += 0.1 * (d.chip_rate_hz - row.chip_rate_hz);
+            row.under = d.under;
         } else {
             row.frames_bad += 1;
         }

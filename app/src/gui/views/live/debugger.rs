@@ -7,7 +7,7 @@ use egui_plot::{Line, Plot, PlotPoints, VLine};
 use lumisurvey_core::audio::FrameMark;
 use lumisurvey_core::frame::Mode;
 
-use super::frozen::{Analysis, Frozen};
+use super::frozen::{Analysis, Frozen, Residual};
 use super::{LiveAction, LiveCommand, format_duration};
 use crate::gui::actions::Action;
 use crate::gui::context::Outbox;
@@ -186,7 +186,10 @@ impl Debugger {
             selected: self.selected,
             height,
         };
-        let response = waveform_ui(ui, "debugger", &frozen.window, frozen.frames(), shown, scratch);
+        let residual = frozen.analysis.as_ref().and_then(|a| a.residual.as_ref());
+        let label = residual.map(Residual::label).unwrap_or_default();
+        let traces = (&*frozen.window, residual.map(|r| (&r.window, label.as_str())));
+        let response = waveform_ui(ui, "debugger", traces, frozen.frames(), shown, scratch);
         for gesture in response.gestures {
             self.apply(gesture, frozen);
         }

@@ -5,10 +5,10 @@
 use std::sync::Arc;
 
 use lumisurvey_core::audio::{
-    DecoderConfig, FrameMark, PaperDecoder, PaperTrace, Spectrum, frame_marks, guess_chip_rate_hz,
+    DecoderConfig, FrameMark, ManchesterDecoder, PaperDecoder, PaperTrace, Spectrum, frame_marks, guess_chip_rate_hz,
     missed_manchester_frames, spectrum,
 };
-use lumisurvey_core::frame::Mode;
+use lumisurvey_core::frame::{BeaconId, Mode};
 
 use crate::gui::jobs::Cancel;
 use crate::gui::session::data::Window;
@@ -37,6 +37,55 @@ pub struct Analysis {
     /// The paper decoder's Eq. 2 score over start points (not for `tone`).
     pub paper: Option<PaperTrace>,
     pub spectrum: Spectrum,
+    /// Manchester with a beacon found: what is left once the beacons found are cancelled.
+    pub residual: Option<Residual>,
+}
+
+/// The window's samples less the Manchester beacons the decoder cancelled, re-decoded from the window's
+/// start: until the decoder locks on the first, the samples themselves.
+#[derive(Debug, Clone)]
+pub struct Residual {
+    /// The residual as a window of its own (no chips or frames), sample for sample with the frozen one.
+    pub window: Window,
+    /// The beacons cancelled by the window's end, strongest first.
+    pub cancelled: Vec<BeaconId>,
+}
+
+impl Residual {
+    /// The window's residual after cancelling as many beacons as its good Manchester frames name (at most
+    /// `decoder`'s cancellations); `None` for none.
+    fn of(window: &Window, decoder: &DecoderConfig) -> Option<Self> {
+        let mut ids: Vec<BeaconId> = window
+            .detections
+            .iter()
+            .filter(|d| d.crc_ok && matches!(d.id, BeaconId::Manchester(_)))
+            .map(|d| d.id)
+            .collect();
+        ids.sort_unstable();
+        ids.dedup();
+        let stages = ids.len().min(decoder.cancellations);
+        if stages == 0 || window.samples.is_empty() {
+            return None;
+        }
+        let fs = window.sample_rate_hz;
+        let mut d = ManchesterDecoder::with_cancellations(fs, decoder.chip_rate_hz, decoder.cancellations);
+        let (mut detections, mut samples) = (Vec::new(), Vec::with_capacity(window.samples.len()));
+        d.push_residual(&window.samples, &mut detections, &mut samples, stages);
+        // The residual trails the input by the chip or two the stages have not read yet.
+        samples.resize(window.samples.len(), 0.0);
+        let cancelled = d.cancelled().take(stages).collect();
+        let window = Window { sample_rate_hz: fs, first_sample: window.first_sample, samples, ..Window::default() };
+        Some(Self { window, cancelled })
+    }
+
+    /// The residual plot's label: `residual: less 0x1a2b, 0x3c4d`.
+    pub fn label(&self) -> String {
+        if self.cancelled.is_empty() {
+            return "residual: nothing cancelled".to_owned();
+        }
+        let ids: Vec<String> = self.cancelled.iter().map(BeaconId::to_string).collect();
+        format!("residual: less {}", ids.join(", "))
+    }
 }
 
 impl Frozen {
@@ -90,11 +139,56 @@ impl Analysis {
             return None;
         }
         let spectrum = spectrum(&window.samples, fs);
-        Some(Self { frames, paper, spectrum })
+        if cancel.is_cancelled() {
+            return None;
+        }
+        let residual = (decoder.mode == Mode::Manchester).then(|| Residual::of(window, decoder)).flatten();
+        Some(Self { frames, paper, spectrum, residual })
     }
 }
 
 /// The chip rate that stands out in `window`'s edges, if one does.
 pub fn guess_chip_rate(window: &Window) -> Option<f64> {
     guess_chip_rate_hz(&window.samples, window.sample_rate_hz)
+}
+
+#[cfg(test)]
+mod tests {
+    use lumisurvey_core::audio::RobustDecoder;
+    use lumisurvey_core::sim::{AudioScenario, Beacon};
+
+    use super::*;
+
+    #[test]
+    fn the_residual_is_the_window_less_the_beacons_cancelled() {
+        // 0x3c4d 10 dB under 0x1a2b, clocks 3 % apart: once both are cancelled, what is left is the noise and
+        // what the cancelling missed, where it has settled.
+        let lamp = |id: &str, clock_ppm: f64, start_chip: f64| Beacon {
+            clock_ppm,
+            start_chip,
+            ..Beacon::new(id.parse().unwrap())
+        };
+        let s = AudioScenario {
+            seconds: 1.0,
+            level_dbfs: -30.0,
+            snr_db: Some(25.0),
+            others: vec![(lamp("0x1a2b", 15_000.0, 7.3), -20.0)],
+            seed: 3,
+            ..AudioScenario::new(lamp("0x3c4d", -15_000.0, 31.7))
+        };
+        let samples = s.render();
+        let decoder = DecoderConfig::new(48_000.0);
+        let (mut detections, mut chips) = (Vec::new(), Vec::new());
+        RobustDecoder::new(&decoder.check().unwrap()).push_traced(&samples, &mut detections, &mut chips);
+        let window = Window { sample_rate_hz: 48_000.0, first_sample: 0, samples, chips, detections };
+        let analysis = Analysis::of(&window, &decoder, &Cancel::default()).unwrap();
+        let residual = analysis.residual.expect("two beacons heard, one cancelled");
+        // Both heard, so both cancelled by the end; the label names them.
+        assert_eq!(residual.label(), "residual: less 0x1a2b, 0x3c4d");
+        assert_eq!(residual.window.samples.len(), window.samples.len());
+        let rms = |x: &[f32]| (x.iter().map(|v| f64::from(*v).powi(2)).sum::<f64>() / x.len() as f64).sqrt();
+        let (from, to) = (24_000, 47_000);
+        let ratio = rms(&residual.window.samples[from..to]) / rms(&window.samples[from..to]);
+        assert!(ratio < 0.2, "residual RMS {ratio:.3} of the samples'");
+    }
 }

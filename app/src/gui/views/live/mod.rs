@@ -327,7 +327,7 @@ impl LiveView {
             settings.pattern_bits,
             0.0,
         );
-        let response = waveform_ui(ui, "live", live, &frames, shown, &mut self.scratch);
+        let response = waveform_ui(ui, "live", (live, None), &frames, shown, &mut self.scratch);
         if let Some(what) = simulated(settings.source) {
             // Said in the plot itself, where a screenshot or a glance at the trace cannot miss it.
             let top_right = response.signal_rect.right_top() + egui::vec2(-12.0, 6.0);

@@ -112,8 +112,15 @@ fn harness(name: &str) -> Harness<'static, Alone> {
     let mut view = SurveyView::open(&settings, dir.clone(), &mut Outbox::default());
     view.replace_document(Document::new(small_survey(), None, dir), &mut settings);
     let mut table = BeaconTable::default();
-    let heard =
-        Detection { id: STRANGER, t_s: 0.5, amplitude: 0.05, crc_ok: true, confidence: 1.0, chip_rate_hz: 4000.0 };
+    let heard = Detection {
+        id: STRANGER,
+        t_s: 0.5,
+        amplitude: 0.05,
+        crc_ok: true,
+        confidence: 1.0,
+        chip_rate_hz: 4000.0,
+        under: 0,
+    };
     table.add(&heard);
     let session = Session::canned(Window::default(), table);
     Harness::new_ui_state(frame, Alone { view, session, settings, asked: Vec::new(), said: Vec::new() })
@@ -231,6 +238,7 @@ fn frames(heard: &[(u16, f64)]) -> Vec<Detection> {
                 crc_ok: true,
                 confidence: 1.0,
                 chip_rate_hz: 4000.0,
+                under: 0,
             });
         }
     }
@@ -293,6 +301,7 @@ fn a_walks_points_are_drawn_on_the_plan_before_it_is_accepted() {
             crc_ok: true,
             confidence: 1.0,
             chip_rate_hz: 4000.0,
+            under: 0,
         })
         .collect();
     walk.add(&found);

@@ -19,6 +19,9 @@ use rows::{RowsResponse, rows_ui};
 const Y_AXIS_PX: f32 = 64.0;
 /// The signal plot is never shorter than this, points.
 const MIN_SIGNAL_PX: f32 = 80.0;
+/// A residual under the signal takes this share of their height, and never less than this, points.
+const RESIDUAL_SHARE: f32 = 0.4;
+const MIN_RESIDUAL_PX: f32 = 60.0;
 
 /// What to draw: a time range, the amplitude shown (`-half..half`), the cursors and a frame to mark.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -71,11 +74,12 @@ fn still_plot(salt: (&str, &str)) -> Plot<'static> {
         .show_grid([true, false])
 }
 
-/// Draws `window` with its `frames` as `shown` says.
+/// Draws `window` with its `frames` as `shown` says, and under it a `residual` (samples for samples, with
+/// its label) if given.
 pub fn waveform_ui(
     ui: &mut egui::Ui,
     id: &str,
-    window: &Window,
+    (window, residual): (&Window, Option<(&Window, &str)>),
     frames: &[FrameMark],
     shown: Shown,
     scratch: &mut Vec<[f64; 2]>,
@@ -83,7 +87,9 @@ pub fn waveform_ui(
     let palette = Palette::of(ui);
     let row_kinds = rows::rows_of(window, frames);
     let rows_px = rows::rows_height(&row_kinds) + rows::TIME_AXIS_PX;
-    let signal_px = (shown.height - rows_px).max(MIN_SIGNAL_PX);
+    let traces_px = (shown.height - rows_px).max(MIN_SIGNAL_PX);
+    let residual_px = residual.map_or(0.0, |_| (RESIDUAL_SHARE * traces_px).max(MIN_RESIDUAL_PX));
+    let signal_px = (traces_px - residual_px).max(MIN_SIGNAL_PX);
     let width_px = f64::from(ui.available_width() - Y_AXIS_PX).max(1.0);
     let (from_s, to_s) = (shown.from_s, shown.to_s.max(shown.from_s + 1e-9));
     let drawn = Drawn {
@@ -96,19 +102,27 @@ pub fn waveform_ui(
     envelope(window, from_s, to_s, width_px as usize, scratch);
     let box_key = ui.make_persistent_id((id, "box"));
     let boxed: Option<(f64, f64)> = ui.data(|d| d.get_temp(box_key));
-    let (signal, rows) = ui
+    let (signal, residual_plot, rows) = ui
         .scope(|ui| {
             ui.spacing_mut().item_spacing.y = 0.0;
             let signal = signal_plot((id, "signal"), signal_px)
                 .show(ui, |p| signal_ui(p, scratch, frames, &drawn, (shown, boxed), palette));
+            let residual = residual.map(|(residual, label)| {
+                envelope(residual, from_s, to_s, width_px as usize, scratch);
+                signal_plot((id, "residual"), residual_px)
+                    .y_axis_label(label)
+                    .show(ui, |p| residual_ui(p, scratch, &drawn, shown.half, palette))
+            });
             let plot = still_plot((id, "rows")).x_axis_label("capture time (s)").y_axis_label(" ");
             let rows = rows_ui(ui, plot, (window, frames, &row_kinds), &drawn, shown.selected);
-            (signal, rows)
+            (signal, residual, rows)
         })
         .inner;
+    let residual_plot = residual_plot.map(|r| (r.response, r.transform));
     let RowsResponse { plot: rows_plot, clicked_frame } = rows;
     let mut gestures = Vec::new();
-    for (response, transform) in [(&signal.response, &signal.transform), (&rows_plot.response, &rows_plot.transform)] {
+    let plots = [(&signal.response, &signal.transform), (&rows_plot.response, &rows_plot.transform)];
+    for (response, transform) in plots.into_iter().chain(residual_plot.as_ref().map(|(r, t)| (r, t))) {
         let x_of = |x: f32| transform.value_from_position(egui::pos2(x, 0.0)).x;
         let s_per_px = 1.0 / drawn.px_per_s;
         gestures.extend(navigation::gestures(ui, response, x_of, s_per_px, to_s - from_s));
@@ -144,6 +158,17 @@ fn signal_plot(salt: (&str, &str), height: f32) -> Plot<'static> {
             let (HoverPosition::NearDataPoint { position: p, .. } | HoverPosition::Elsewhere { position: p }) = hover;
             Some(format!("{:.6} s\n{:.4} of full scale", p.x, p.y))
         })
+}
+
+/// The residual's envelope on the signal's scale, with the cursors.
+fn residual_ui(p: &mut egui_plot::PlotUi<'_>, scratch: &[[f64; 2]], d: &Drawn, half: f64, palette: Palette) {
+    p.set_plot_bounds_x(d.from_s..=d.to_s);
+    p.set_plot_bounds_y(-half..=half);
+    p.line(Line::new("residual", PlotPoints::new(scratch.to_vec())).color(palette.decision).width(1.0));
+    if let Some((a, b)) = d.cursors {
+        p.vline(VLine::new("cursor A", a).color(palette.cursor_a).width(1.5));
+        p.vline(VLine::new("cursor B", b).color(palette.cursor_b).width(1.5));
+    }
 }
 
 /// The samples' envelope, the selected frame's span, the cursors and a right-drag's range.
