@@ -40,7 +40,7 @@ pub(crate) struct FlickerCanceller {
     alpha: [f64; TERMS],
     beta: [f64; TERMS],
     mean: f64,
-    /// Running mean of the squared residual.
+    /// Running mean of the squared residual of the unaided fit.
     error_power: f64,
     /// Samples since the start: the time base of the references.
     elapsed_samples: f64,
@@ -82,7 +82,7 @@ impl FlickerCanceller {
         // A larger step at first, so the fit converges within the first frames, then the steady one. Idle,
         // every update stands for IDLE_STRIDE chips.
         let stride = if idle { IDLE_STRIDE as f64 } else { 1.0 };
-        let mu = ((0.02 * 200.0 / (200.0 + self.updates as f64 * stride)).max(MU) * stride).min(0.05);
+        let mu = Self::step_size(self.updates, stride);
         let noise = SIGNIFICANCE * mu * self.error_power / 4.0;
         let (mut fitted, mut significant, mut any) = (0.0, 0.0, false);
         for (i, &(c, s)) in references.iter().enumerate() {
@@ -94,16 +94,45 @@ impl FlickerCanceller {
             }
         }
         let (decision, data) = decide(value - significant);
-        let e = value - self.mean - fitted - data;
+        // The fit leaves the data out; the significance test weighs a term against the noise of a fit that
+        // does not (the data's own power), so a capture without flicker stays idle, aided or not.
+        let unaided = value - self.mean - fitted;
+        let e = unaided - data;
         for (i, &(c, s)) in references.iter().enumerate() {
             self.alpha[i] += mu * e * c;
             self.beta[i] += mu * e * s;
         }
         self.mean += mu * e;
-        self.error_power += mu.min(0.05) * (e * e - self.error_power);
+        self.error_power += mu.min(0.05) * (unaided * unaided - self.error_power);
         self.updates += 1;
         self.active = any;
         decision
+    }
+}
+
+impl FlickerCanceller {
+    /// The flicker this canceller takes out (its terms that stand out) at `t_samples` samples from the
+    /// start of the stream it fits, which must be where its own chips began; zero while none stands out.
+    pub fn fitted_at(&self, t_samples: f64) -> f64 {
+        if !self.active {
+            return 0.0;
+        }
+        let mu = Self::step_size(self.updates, 1.0);
+        let noise = SIGNIFICANCE * mu * self.error_power / 4.0;
+        let references = references(t_samples.max(0.0) / self.sample_rate_hz);
+        let mut significant = 0.0;
+        for (i, &(c, s)) in references.iter().enumerate() {
+            if self.alpha[i] * self.alpha[i] + self.beta[i] * self.beta[i] > noise {
+                significant += self.alpha[i] * c + self.beta[i] * s;
+            }
+        }
+        significant
+    }
+
+    /// The LMS step after `updates` updates, each standing for `stride` chips: larger at first, so the fit
+    /// converges within the first frames, then the steady one.
+    fn step_size(updates: u64, stride: f64) -> f64 {
+        ((0.02 * 200.0 / (200.0 + updates as f64 * stride)).max(MU) * stride).min(0.05)
     }
 }
 

@@ -44,6 +44,13 @@ const ACQUIRE_MIN_SNR: f64 = 2.0;
 const ACQUIRE_MIN_BIT: f64 = 0.3;
 /// Misses in a row that end a lock.
 const MAX_MISSES: u32 = 3;
+/// A stage below the first, which searches the residual for as long as no beacon is left there, tries one
+/// chip in this many as a frame's start (coprime with the frame's 54 chips): a fifth of the cost, and a
+/// beacon that appears found within 5 frames of where it would be otherwise (67 ms at 4000 chips/s) ...
+const SEARCH_STRIDE_BELOW: u64 = 5;
+/// ... once it has searched this long in vain, seconds; before, every chip, so a beacon lost when the stage
+/// above stumbled (and this one restarted) is found again at once.
+const FULL_SEARCH_S: f64 = 1.0;
 
 /// What reading 54 chips as a frame gave.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -433,7 +440,7 @@ fn advance(stages: &mut [Stage], i: usize, window: &Window<'_>, limit: f64, cont
     loop {
         let (uppers, rest) = stages.split_at_mut(i);
         let Some((stage, lower)) = rest.split_first_mut() else { return };
-        let change = run(stage, i, uppers, window, limit, context);
+        let change = run(stage, (i, lower.is_empty()), uppers, window, limit, context);
         let position = stage.clock.next_start().min(stage.replica.end());
         let lower_running = lower.first().is_some_and(|s| s.running);
         if lower_running {
@@ -459,9 +466,10 @@ fn advance(stages: &mut [Stage], i: usize, window: &Window<'_>, limit: f64, cont
 }
 
 /// Reads stage `i`'s chips up to `limit`, stopping early at a chip that starts or stops its cancelling.
+/// The last stage (`last`) has no stage below to read its replica, and keeps none.
 fn run(
     stage: &mut Stage,
-    i: usize,
+    (i, last): (usize, bool),
     uppers: &[Stage],
     window: &Window<'_>,
     limit: f64,
@@ -478,10 +486,17 @@ fn run(
     let mut signal =
         Residual { plain: Plain { window, cursor }, uppers, cursors: &mut replica_cursors[..uppers.len()], limit };
     while let Some(chip) = clock.next_chip(&mut signal) {
-        // Locked, the flicker fit leaves out the beacon's own part of the chip (its frame repeats, and its
-        // spectral lines may sit near a mains harmonic).
-        let own = replica.predict();
-        let value = flicker.process_aided(chip.value, chip.period, |cleaned| (cleaned, own));
+        // The first stage fits the flicker: locked, leaving out its beacon's own part of the chip (its frame
+        // repeats, and its spectral lines may sit near a mains harmonic). The flicker is the same in the
+        // residual, so a stage below takes out the first stage's fit at its own chip's time; a fit of its
+        // own would find the lines of what the cancelling leaves at the frame rate's multiples.
+        let value = match uppers.first() {
+            None => {
+                let own = replica.predict();
+                flicker.process_aided(chip.value, chip.period, |cleaned| (cleaned, own))
+            }
+            Some(first) => chip.value - first.flicker.fitted_at(chip.start + 0.5 * chip.period),
+        };
         let chip = Chip { value, ..chip };
         (context.observe)(i, &chip);
         let before = *state;
@@ -494,7 +509,9 @@ fn run(
         }
         let change = match (before.locked_id(), state.locked_id()) {
             (None, Some(id)) => {
-                if let State::Locked { next, .. } = *state {
+                if let State::Locked { next, .. } = *state
+                    && !last
+                {
                     replica.start(id, next, chips, next.saturating_sub(2 * FRAME + LEAD));
                 }
                 Some(Change::Locked)
@@ -514,7 +531,9 @@ fn run(
             }
             (None, None) => None,
         };
-        replica.push(&chip, chip.value);
+        if !last {
+            replica.push(&chip, chip.value);
+        }
         if change.is_some() {
             return change;
         }
@@ -558,7 +577,7 @@ fn acceptable_first(read: &FrameRead) -> bool {
 }
 
 fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, context: &mut Context<'_>) {
-    let Reader { chips, taken, search_from, .. } = *reader;
+    let Reader { chips, fs, taken, search_from } = *reader;
     let good = |d: Detection, context: &mut Context<'_>| {
         context.rate.add(&d);
         context.out.push(d);
@@ -567,6 +586,13 @@ fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, c
     match *state {
         State::Search => {
             if chips.get(j - LEAD).start < search_from {
+                return;
+            }
+            // Below the first stage, a frame is looked for at one chip in SEARCH_STRIDE_BELOW: a beacon's
+            // frames start 54 chips apart, and 54 and the stride share no factor, so one of its next few
+            // frames starts on a chip looked at.
+            let searched_s = (chips.get(j - LEAD).start - search_from) / fs;
+            if !taken.is_empty() && searched_s > FULL_SEARCH_S && j % SEARCH_STRIDE_BELOW != 0 {
                 return;
             }
             // Cheap gate first: the six sync chips, less their baseline, must show a run of three and
