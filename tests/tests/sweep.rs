@@ -136,15 +136,20 @@ fn plot(curves: &[Vec<Vec<(f64, f64)>>], path: &std::path::Path) {
                 .label(DECODERS[d])
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()
-            .expect("legend");
+        legend(&mut chart);
     }
     root.present().expect("the PNG written");
+}
+
+/// A chart's legend, as every sweep's plot draws it.
+fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(chart: &mut ChartContext<'a, DB, CT>) {
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .expect("legend");
 }
 
 #[test]
@@ -394,12 +399,7 @@ fn plot_mix(curves: &[Vec<MixCurve>], path: &std::path::Path) {
                 .label(label)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
         }
-        fer.configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()
-            .expect("legend");
+        legend(&mut fer);
     }
     root.present().expect("the PNG written");
 }
