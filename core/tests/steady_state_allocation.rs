@@ -5,7 +5,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use lumisurvey_core::audio::{DecoderConfig, RobustDecoder};
-use lumisurvey_core::frame::Mode;
+use lumisurvey_core::frame::{BeaconId, Mode};
 use lumisurvey_core::sim::{AudioScenario, Beacon};
 
 struct Counting;
@@ -48,9 +48,11 @@ fn push_allocates_nothing_in_steady_state() {
         (Mode::Manchester, "0x1234", None),
         (Mode::NrzPattern, "p:0f3a9c55", None),
         (Mode::Tone, "f:2500", None),
-        (Mode::Manchester, "0x1234", Some((stronger, -22.0))),
+        (Mode::Manchester, "0x1234", Some((stronger.clone(), -22.0))),
+        // And tones heard on the residual beside it.
+        (Mode::Manchester, "0x1234", Some((Beacon::new("f:3000".parse().unwrap()), -26.0))),
     ];
-    for (mode, id, other) in cases {
+    for (k, (mode, id, other)) in cases.into_iter().enumerate() {
         let beacon = Beacon { clock_ppm: 7_000.0, ..Beacon::new(id.parse().unwrap()) };
         let s = AudioScenario {
             seconds: 3.0,
@@ -60,7 +62,7 @@ fn push_allocates_nothing_in_steady_state() {
             ..AudioScenario::new(beacon)
         };
         let x = s.render();
-        let config = DecoderConfig { mode, ..DecoderConfig::new(48_000.0) }.check().unwrap();
+        let config = DecoderConfig { mode, tones: k == 4, ..DecoderConfig::new(48_000.0) }.check().unwrap();
         let mut decoder = RobustDecoder::new(&config);
         let mut out = Vec::with_capacity(10_000);
         let (warm, rest) = x.split_at(48_000);
@@ -76,7 +78,11 @@ fn push_allocates_nothing_in_steady_state() {
         assert_eq!(ALLOCATIONS.load(Ordering::Relaxed), 0, "{mode}: allocations in steady state");
         // (A tone's ID is the frequency heard, its clock's.)
         for b in std::iter::once(&s.beacon).chain(s.others.iter().map(|(b, _)| b)).filter(|_| mode != Mode::Tone) {
-            assert!(out[before..].iter().any(|d| d.id == b.id), "{mode}: {} not heard", b.id);
+            let heard = |d: &&lumisurvey_core::audio::Detection| match b.id {
+                BeaconId::Tone(_) => matches!(d.id, BeaconId::Tone(_)),
+                id => d.id == id,
+            };
+            assert!(out[before..].iter().any(|d| heard(&d)), "{mode}: {} not heard", b.id);
         }
     }
 }

@@ -172,7 +172,7 @@ const DECODE_HEADER: usize = 24;
 ///   bit 6 traced (`push_traced` and the debugger's frame marks), bit 5 the sample rate from bytes 8..16
 ///   (else from the table by byte 1), bit 4 the chip rate from bytes 16..24 (else the integer of bytes 2..4);
 /// - byte 4: pattern bits, `8 + 4 (b % 15)`, or with bit 7 set `b & 0x7f` as given;
-/// - bytes 5..8: chunk sizes `1 + b^2`, in turn; bytes 5 and 6 xor'ed, `% 10`, the beacons cancelled.
+/// - bytes 5..8: chunk sizes `1 + b^2`, in turn; bytes 5 and 6 xor'ed, `% 10`, the beacons cancelled; byte 7's bit 0, tones heard beside manchester.
 ///
 /// The samples, `f32` each, go to the robust decoder in those chunks and, separately, all at once: the
 /// same detections. A small capture also goes through the paper's decoder, the spectrum and the chip-rate
@@ -193,6 +193,7 @@ pub fn decode(data: &[u8]) {
         inverted: flags & 0x80 != 0,
         // 9 is one more than the decoder takes.
         cancellations: usize::from(head[5] ^ head[6]) % 10,
+        tones: head[7] & 1 != 0,
     };
     let traced = flags & 0x40 != 0;
     let chunks = [head[5], head[6], head[7]].map(|b| 1 + usize::from(b) * usize::from(b));

@@ -58,7 +58,8 @@ fn simulate_then_decode_every_mode() {
 }
 
 /// `simulate audio --id A,B --level-dbfs LA,LB --clock-ppm CA,CB`: both lamps summed in one file, each on
-/// its own clock; the decoder of the first's mode reads the first at its level; a wrong list is one line.
+/// its own clock; the decoder of the first's mode reads the first at its level (and, with `--tones`, the
+/// tone under it); a wrong list is one line.
 #[test]
 fn simulate_audio_sums_several_beacons() {
     let dir = scratch_dir("several");
@@ -74,6 +75,11 @@ fn simulate_audio_sums_several_beacons() {
     assert_eq!(beacons[0]["id"], "0x1a2b");
     let dbfs = beacons[0]["amplitude_dbfs"].as_f64().unwrap();
     assert!((dbfs + 20.0).abs() < 1.0, "{dbfs} dBFS under a tone 6 dB below");
+    // With --tones, the tone too, heard once the lamp is cancelled.
+    let v = decode_json(wav, &["--tones"]);
+    let ids: Vec<&str> = v["beacons"].as_array().unwrap().iter().map(|b| b["id"].as_str().unwrap()).collect();
+    assert_eq!(ids.len(), 2, "{ids:?}");
+    assert!(ids[0] == "0x1a2b" && ids[1].starts_with("f:25"), "{ids:?}");
     let many: Vec<String> = (1..=65).map(|k| format!("0x{k:04x}")).collect();
     let (many, levels) = (many.join(","), vec!["-40"; 65].join(","));
     let level_arg = format!("--level-dbfs={levels}");

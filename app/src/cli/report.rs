@@ -29,6 +29,9 @@ pub struct DecodeOptions {
     /// Beacons cancelled in turn to hear the weaker ones under them (manchester), 0 for none.
     #[arg(long, value_name = "N", default_value_t = DEFAULT_CANCELLATIONS as u8, value_parser = clap::value_parser!(u8).range(0..=MAX_CANCELLATIONS as i64))]
     pub cancel: u8,
+    /// Manchester: also hear tone beacons, once the Manchester beacons are cancelled (a capture of both kinds).
+    #[arg(long)]
+    pub tones: bool,
 }
 
 /// A report's form on standard output.
@@ -61,6 +64,7 @@ impl DecodeOptions {
             pattern_bits: self.pattern_bits,
             inverted: self.invert,
             cancellations: usize::from(self.cancel),
+            tones: self.tones,
             ..DecoderConfig::new(sample_rate_hz)
         }
     }

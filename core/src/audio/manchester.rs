@@ -26,6 +26,7 @@ use super::cancel::{Replica, Residual, residual_samples};
 use super::chips::{ACQUIRE, Chip, ChipClock, ChipRing, Cursor, Plain, SampleRing, Signal, TRACK, Window};
 use super::flicker::FlickerCanceller;
 use super::report::{Detection, RateMeter};
+use super::tone::ToneDecoder;
 use super::trace::{ChipMark, ChipSlicer};
 use crate::frame::{BeaconId, MANCHESTER_FRAME_BITS, MANCHESTER_FRAME_CHIPS, check_frame_word};
 
@@ -293,6 +294,15 @@ pub struct ManchesterDecoder {
     residual_next: u64,
     residual_cursor: Cursor,
     residual_cursors: [u64; MAX_STAGES],
+    /// Tone beacons heard too, on what is left once the Manchester beacons are cancelled.
+    tones: Option<Box<Tones>>,
+}
+
+/// A tone decoder reading the residual, and the residual of the last push.
+#[derive(Debug, Clone)]
+struct Tones {
+    decoder: ToneDecoder,
+    residual: Vec<f32>,
 }
 
 impl ManchesterDecoder {
@@ -327,18 +337,29 @@ impl ManchesterDecoder {
             residual_next: 0,
             residual_cursor: Cursor::default(),
             residual_cursors: [0; MAX_STAGES],
+            tones: None,
         }
+    }
+
+    /// Also hears tone beacons (`tones`): a tone decoder reads what is left once the Manchester beacons are
+    /// cancelled, where a Manchester lamp's own harmonics no longer hide a tone under it.
+    pub fn hearing_tones(mut self, tones: bool) -> Self {
+        self.tones = tones
+            .then(|| Box::new(Tones { decoder: ToneDecoder::new(self.sample_rate_hz, false), residual: Vec::new() }));
+        self
     }
 
     /// Forgets everything heard, as if new.
     pub fn reset(&mut self) {
-        *self = Self::with_cancellations(self.sample_rate_hz, self.chip_rate_hz, self.cancellations);
+        *self = Self::with_cancellations(self.sample_rate_hz, self.chip_rate_hz, self.cancellations)
+            .hearing_tones(self.tones.is_some());
     }
 
     pub(crate) fn config(&self) -> super::ValidConfig {
         super::ValidConfig(super::DecoderConfig {
             chip_rate_hz: self.chip_rate_hz,
             cancellations: self.cancellations,
+            tones: self.tones.is_some(),
             ..super::DecoderConfig::new(self.sample_rate_hz)
         })
     }
@@ -388,7 +409,16 @@ impl ManchesterDecoder {
     }
 
     fn push_observed(&mut self, samples: &[f32], out: &mut Vec<Detection>, observe: &mut dyn FnMut(usize, &Chip)) {
-        self.push_inner(samples, out, observe, None);
+        match self.tones.take() {
+            None => self.push_inner(samples, out, observe, None),
+            Some(mut tones) => {
+                let stages = self.stages.len();
+                self.push_inner(samples, out, observe, Some((&mut tones.residual, stages)));
+                tones.decoder.push(&tones.residual, out);
+                tones.residual.clear();
+                self.tones = Some(tones);
+            }
+        }
     }
 
     fn push_inner(

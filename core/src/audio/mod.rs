@@ -72,6 +72,9 @@ pub struct DecoderConfig {
     /// `manchester`: how many beacons to cancel, each to hear the ones under it on one photodiode (0 hears
     /// only the strongest of beacons at one chip rate).
     pub cancellations: usize,
+    /// `manchester`: also hear tone beacons, on what is left once the Manchester beacons are cancelled (a
+    /// capture that mixes both kinds). Their summaries' spans end a Manchester frame after their last block.
+    pub tones: bool,
 }
 
 impl DecoderConfig {
@@ -83,6 +86,7 @@ impl DecoderConfig {
             pattern_bits: DEFAULT_PATTERN_BITS,
             inverted: false,
             cancellations: DEFAULT_CANCELLATIONS,
+            tones: false,
         }
     }
 
@@ -147,11 +151,10 @@ impl RobustDecoder {
     pub fn new(config: &ValidConfig) -> Self {
         let c = config.get();
         match c.mode {
-            Mode::Manchester => Self::Manchester(ManchesterDecoder::with_cancellations(
-                c.sample_rate_hz,
-                c.chip_rate_hz,
-                c.cancellations,
-            )),
+            Mode::Manchester => Self::Manchester(
+                ManchesterDecoder::with_cancellations(c.sample_rate_hz, c.chip_rate_hz, c.cancellations)
+                    .hearing_tones(c.tones),
+            ),
             Mode::NrzPattern => {
                 Self::NrzPattern(NrzDecoder::new(c.sample_rate_hz, c.chip_rate_hz, c.pattern_bits, c.inverted))
             }

@@ -299,6 +299,30 @@ fn three_beacons_at_0_6_and_12_db_are_all_heard() {
 }
 
 #[test]
+fn a_tone_under_a_manchester_lamp_is_heard_once_the_lamp_is_cancelled() {
+    // A tone 6 dB under a Manchester lamp: the lamp's harmonics hide it from a tone decoder on the samples
+    // (measured: 3 blocks of 2 s); on what is left once the lamp is cancelled it is heard in nearly every
+    // block (68 of 3 s), and nothing else is.
+    let s = AudioScenario {
+        seconds: 3.0,
+        others: vec![(Beacon { clock_ppm: -200.0, ..beacon("f:2500") }, -26.0)],
+        ..AudioScenario::new(Beacon { clock_ppm: 300.0, ..beacon("0x1a2b") })
+    };
+    let x = s.render();
+    let both = DecoderConfig { tones: true, ..*config_for(&s, Mode::Manchester).get() }.check().unwrap();
+    let r = RobustDecoder::new(&both).decode(&x);
+    assert_eq!(r.beacons.len(), 2, "{:?}", r.beacons);
+    assert_eq!(r.beacons[0].id, s.beacon.id);
+    let BeaconId::Tone(hz) = r.beacons[1].id else { panic!("{:?}", r.beacons[1]) };
+    assert!((f64::from(hz) - 2500.0).abs() <= 10.0, "{hz} Hz");
+    let blocks = (s.seconds * s.sample_rate_hz / tone::hop_samples(s.sample_rate_hz) as f64) as usize;
+    assert!(r.beacons[1].frames_ok + 5 >= blocks, "{} blocks of {blocks}", r.beacons[1].frames_ok);
+    assert!((r.beacons[1].amplitude_dbfs + 26.0).abs() < 1.0, "{}", r.beacons[1].amplitude_dbfs);
+    let manchester_only = robust(&s);
+    assert_eq!(manchester_only.beacons.len(), 1, "{:?}", manchester_only.beacons);
+}
+
+#[test]
 fn any_chunking_gives_the_same_detections() {
     let s = AudioScenario {
         sample_rate_hz: 44_100.0,
@@ -315,10 +339,18 @@ fn any_chunking_gives_the_same_detections() {
         seed: 4,
         ..AudioScenario::new(lamp(0x1234, 12_000.0, 0.0))
     };
-    let cases = Mode::ALL.into_iter().map(|mode| (mode, &s, 1)).chain([(Mode::Manchester, &mix, 2)]);
-    for (mode, scenario, beacons) in cases {
+    // And a tone under a Manchester lamp, heard on what the lamp's cancelling leaves.
+    let tone_mix = AudioScenario {
+        others: vec![(Beacon { clock_ppm: -200.0, ..beacon("f:2500") }, -26.0)],
+        ..AudioScenario::new(lamp(0x1a2b, 300.0, 0.0))
+    };
+    let cases = Mode::ALL
+        .into_iter()
+        .map(|mode| (mode, &s, 1, false))
+        .chain([(Mode::Manchester, &mix, 2, false), (Mode::Manchester, &tone_mix, 2, true)]);
+    for (mode, scenario, beacons, tones) in cases {
         let x = scenario.render();
-        let config = config_for(scenario, mode);
+        let config = DecoderConfig { tones, ..*config_for(scenario, mode).get() }.check().unwrap();
         // In the order of their frames' starts: a stage below reads behind the one above, so a push may
         // return a weaker beacon's frame after a later one of the stronger.
         let by_start = |mut d: Vec<Detection>| {
