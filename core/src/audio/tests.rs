@@ -301,8 +301,8 @@ fn three_beacons_at_0_6_and_12_db_are_all_heard() {
 #[test]
 fn a_tone_under_a_manchester_lamp_is_heard_once_the_lamp_is_cancelled() {
     // A tone 6 dB under a Manchester lamp: the lamp's harmonics hide it from a tone decoder on the samples
-    // (measured: 3 blocks of 2 s); on what is left once the lamp is cancelled it is heard in nearly every
-    // block (68 of 3 s), and nothing else is.
+    // (measured: 3 of the 70 blocks in 3 s); on what is left once the lamp is cancelled it is heard in 68,
+    // and nothing else is.
     let s = AudioScenario {
         seconds: 3.0,
         others: vec![(Beacon { clock_ppm: -200.0, ..beacon("f:2500") }, -26.0)],
