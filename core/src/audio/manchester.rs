@@ -213,7 +213,6 @@ struct Stage {
     cursor: Cursor,
     clock: ChipClock,
     chips: ChipRing,
-    flicker: FlickerCanceller,
     state: State,
     replica: Replica,
     /// This stage's place in each replica above.
@@ -236,13 +235,12 @@ enum Change {
 }
 
 impl Stage {
-    fn new(sample_rate_hz: f64, samples_per_chip: f64, replica_entries: usize) -> Self {
+    fn new(samples_per_chip: f64, replica_entries: usize) -> Self {
         Self {
             running: false,
             cursor: Cursor::default(),
             clock: ChipClock::new(samples_per_chip),
             chips: ChipRing::new(2 * MANCHESTER_FRAME_CHIPS + 16),
-            flicker: FlickerCanceller::new(sample_rate_hz),
             state: State::Search,
             replica: Replica::new(replica_entries),
             replica_cursors: [0; MAX_STAGES],
@@ -251,18 +249,10 @@ impl Stage {
     }
 
     /// Starts the stage at `position` (a chip boundary of the stage above), reading the samples from
-    /// `cursor` (the stage above's) less the replicas of `uppers`, with the flicker the stage above fitted.
-    fn begin(
-        &mut self,
-        uppers: &[Stage],
-        window: &Window<'_>,
-        position: f64,
-        cursor: Cursor,
-        flicker: &FlickerCanceller,
-    ) {
+    /// `cursor` (the stage above's) less the replicas of `uppers`.
+    fn begin(&mut self, uppers: &[Stage], window: &Window<'_>, position: f64, cursor: Cursor) {
         self.running = true;
         self.cursor = cursor;
-        self.flicker.clone_from(flicker);
         self.state = State::Search;
         self.replica.stop();
         self.chips.clear();
@@ -296,6 +286,8 @@ pub struct ManchesterDecoder {
     residual_cursors: [u64; MAX_STAGES],
     /// Tone beacons heard too, on what is left once the Manchester beacons are cancelled.
     tones: Option<Box<Tones>>,
+    /// Mains flicker, fitted on the first stage's chips (it is the same in every residual).
+    flicker: FlickerCanceller,
 }
 
 /// A tone decoder reading the residual, and the residual of the last push.
@@ -322,8 +314,7 @@ impl ManchesterDecoder {
         let keep = (stages + 2) * reach + 8;
         let ring = SampleRing::new(keep + PIECE + 4096);
         let replica_entries = ((PIECE + keep) as f64 / (samples_per_chip * 0.96)) as usize + 64;
-        let mut stages: Vec<Stage> =
-            (0..stages).map(|_| Stage::new(sample_rate_hz, samples_per_chip, replica_entries)).collect();
+        let mut stages: Vec<Stage> = (0..stages).map(|_| Stage::new(samples_per_chip, replica_entries)).collect();
         stages[0].running = true;
         Self {
             sample_rate_hz,
@@ -338,6 +329,7 @@ impl ManchesterDecoder {
             residual_cursor: Cursor::default(),
             residual_cursors: [0; MAX_STAGES],
             tones: None,
+            flicker: FlickerCanceller::new(sample_rate_hz),
         }
     }
 
@@ -429,9 +421,19 @@ impl ManchesterDecoder {
         mut residual: Option<(&mut Vec<f32>, usize)>,
     ) {
         let first_new = out.len();
-        let Self { ring, stages, sample_rate_hz, rate, keep, residual_next, residual_cursor, residual_cursors, .. } =
-            self;
-        let mut context = Context { fs: *sample_rate_hz, out, rate, observe };
+        let Self {
+            ring,
+            stages,
+            sample_rate_hz,
+            rate,
+            flicker,
+            keep,
+            residual_next,
+            residual_cursor,
+            residual_cursors,
+            ..
+        } = self;
+        let mut context = Context { fs: *sample_rate_hz, out, rate, flicker, observe };
         for piece in samples.chunks(PIECE) {
             ring.append(piece, *keep, |window| {
                 advance(stages, 0, window, window.written() as f64, &mut context);
@@ -459,6 +461,8 @@ struct Context<'a> {
     fs: f64,
     out: &'a mut Vec<Detection>,
     rate: &'a mut RateMeter,
+    /// The first stage's flicker fit, which the stages below take out of their chips too.
+    flicker: &'a mut FlickerCanceller,
     observe: &'a mut dyn FnMut(usize, &Chip),
 }
 
@@ -482,7 +486,7 @@ fn advance(stages: &mut [Stage], i: usize, window: &Window<'_>, limit: f64, cont
                 let (uppers, rest) = stages.split_at_mut(i + 1);
                 if let Some(next) = rest.first_mut() {
                     let above = &uppers[i];
-                    next.begin(uppers, window, position, above.cursor, &above.flicker);
+                    next.begin(uppers, window, position, above.cursor);
                 }
             }
             Some(Change::Unlocked) => {
@@ -512,7 +516,7 @@ fn run(
         held += 1;
     }
     let taken = &taken[..held];
-    let Stage { cursor, clock, chips, flicker, state, replica, replica_cursors, search_from, .. } = stage;
+    let Stage { cursor, clock, chips, state, replica, replica_cursors, search_from, .. } = stage;
     let mut signal =
         Residual { plain: Plain { window, cursor }, uppers, cursors: &mut replica_cursors[..uppers.len()], limit };
     while let Some(chip) = clock.next_chip(&mut signal) {
@@ -520,12 +524,11 @@ fn run(
         // repeats, and its spectral lines may sit near a mains harmonic). The flicker is the same in the
         // residual, so a stage below takes out the first stage's fit at its own chip's time; a fit of its
         // own would find the lines of what the cancelling leaves at the frame rate's multiples.
-        let value = match uppers.first() {
-            None => {
-                let own = replica.predict();
-                flicker.process_aided(chip.value, chip.period, |cleaned| (cleaned, own))
-            }
-            Some(first) => chip.value - first.flicker.fitted_at(chip.start + 0.5 * chip.period),
+        let value = if i == 0 {
+            let own = replica.predict();
+            context.flicker.process_aided(chip.value, chip.period, |cleaned| (cleaned, own))
+        } else {
+            chip.value - context.flicker.fitted_at(chip.start + 0.5 * chip.period)
         };
         let chip = Chip { value, ..chip };
         (context.observe)(i, &chip);
