@@ -7,7 +7,7 @@
 pub mod navigation;
 pub mod rows;
 
-use egui_plot::{HoverPosition, Line, Plot, PlotPoints, Polygon, VLine};
+use egui_plot::{HoverPosition, Line, Plot, PlotPoint, PlotPoints, Polygon, Text, VLine};
 use lumisurvey_core::audio::FrameMark;
 
 use crate::gui::session::data::Window;
@@ -109,9 +109,11 @@ pub fn waveform_ui(
                 .show(ui, |p| signal_ui(p, scratch, frames, &drawn, (shown, boxed), palette));
             let residual = residual.map(|(residual, label)| {
                 envelope(residual, from_s, to_s, width_px as usize, scratch);
+                // The axis says what the trace is; its label (what was taken out) is written in the plot, where
+                // a long one does not run into the signal's axis label.
                 signal_plot((id, "residual"), residual_px)
-                    .y_axis_label(label)
-                    .show(ui, |p| residual_ui(p, scratch, &drawn, shown.half, palette))
+                    .y_axis_label("residual")
+                    .show(ui, |p| residual_ui(p, scratch, (&drawn, shown.half, label), palette))
             });
             let plot = still_plot((id, "rows")).x_axis_label("capture time (s)").y_axis_label(" ");
             let rows = rows_ui(ui, plot, (window, frames, &row_kinds), &drawn, shown.selected);
@@ -160,10 +162,17 @@ fn signal_plot(salt: (&str, &str), height: f32) -> Plot<'static> {
         })
 }
 
-/// The residual's envelope on the signal's scale, with the cursors.
-fn residual_ui(p: &mut egui_plot::PlotUi<'_>, scratch: &[[f64; 2]], d: &Drawn, half: f64, palette: Palette) {
+/// The residual's envelope on the signal's scale, with its label at the top left and the cursors.
+fn residual_ui(
+    p: &mut egui_plot::PlotUi<'_>,
+    scratch: &[[f64; 2]],
+    (d, half, label): (&Drawn, f64, &str),
+    palette: Palette,
+) {
     p.set_plot_bounds_x(d.from_s..=d.to_s);
     p.set_plot_bounds_y(-half..=half);
+    let text = egui::RichText::new(label).color(palette.dim);
+    p.text(Text::new("residual label", PlotPoint::new(d.from_s, half), text).anchor(egui::Align2::LEFT_TOP));
     p.line(Line::new("residual", PlotPoints::new(scratch.to_vec())).color(palette.decision).width(1.0));
     if let Some((a, b)) = d.cursors {
         p.vline(VLine::new("cursor A", a).color(palette.cursor_a).width(1.5));
