@@ -294,7 +294,7 @@ pub enum CaptureEvent {
     /// The device failed (unplugged, changed): the capture has stopped and may be started again.
     Failed(String),
     /// The sample limit was reached: the whole report.
-    Finished(Report),
+    Finished(Box<Report>),
     /// Writing the recording failed; it has stopped, and what was written before is kept.
     RecordingFailed(String),
 }
@@ -862,7 +862,11 @@ fn decode_loop(
             }
         }
         if limit.is_some_and(|l| samples >= l) {
-            send_last(outlet, stop, CaptureEvent::Finished(decoder.report(samples as usize, std::mem::take(&mut all))));
+            send_last(
+                outlet,
+                stop,
+                CaptureEvent::Finished(Box::new(decoder.report(samples as usize, std::mem::take(&mut all)))),
+            );
             return;
         }
     }

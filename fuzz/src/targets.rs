@@ -12,8 +12,8 @@ use std::io::Cursor;
 
 use lumisurvey_core::audio::wav::{SampleFormat, WavReader, encode_wav, parse_wav};
 use lumisurvey_core::audio::{
-    ChipMark, DecoderConfig, Detection, PaperDecoder, RobustDecoder, ValidConfig, frame_marks, guess_chip_rate_hz,
-    missed_manchester_frames, spectrum,
+    ChipMark, DecoderConfig, Detection, MoreChipRates, PaperDecoder, RobustDecoder, ValidConfig, find_chip_rates,
+    frame_marks, guess_chip_rate_hz, missed_manchester_frames, spectrum,
 };
 use lumisurvey_core::frame::{BeaconId, Mode, Pattern, beacon_chips, check_frame_word, frame_word};
 use lumisurvey_core::survey::journal::{self as journal_file, Base};
@@ -172,7 +172,8 @@ const DECODE_HEADER: usize = 24;
 ///   bit 6 traced (`push_traced` and the debugger's frame marks), bit 5 the sample rate from bytes 8..16
 ///   (else from the table by byte 1), bit 4 the chip rate from bytes 16..24 (else the integer of bytes 2..4);
 /// - byte 4: pattern bits, `8 + 4 (b % 15)`, or with bit 7 set `b & 0x7f` as given;
-/// - bytes 5..8: chunk sizes `1 + b^2`, in turn; bytes 5 and 6 xor'ed, `% 10`, the beacons cancelled; byte 7's bit 0, tones heard beside manchester.
+/// - bytes 5..8: chunk sizes `1 + b^2`, in turn; bytes 5 and 6 xor'ed, `% 10`, the beacons cancelled; byte 7's
+///   bit 0, tones heard beside manchester; its bit 1, a second chip rate, `b / 2` of the first over 128.
 ///
 /// The samples, `f32` each, go to the robust decoder in those chunks and, separately, all at once: the
 /// same detections. A small capture also goes through the paper's decoder, the spectrum and the chip-rate
@@ -194,6 +195,14 @@ pub fn decode(data: &[u8]) {
         // 9 is one more than the decoder takes.
         cancellations: usize::from(head[5] ^ head[6]) % 10,
         tones: head[7] & 1 != 0,
+        more_chip_rates: MoreChipRates::default(),
+    };
+    let config = match head[7] & 2 != 0 {
+        true => {
+            let second = config.chip_rate_hz * f64::from(head[7] / 2) / 128.0;
+            DecoderConfig { more_chip_rates: MoreChipRates::new(&[second]).unwrap_or_default(), ..config }
+        }
+        false => config,
     };
     let traced = flags & 0x40 != 0;
     let chunks = [head[5], head[6], head[7]].map(|b| 1 + usize::from(b) * usize::from(b));
@@ -232,6 +241,7 @@ pub fn decode(data: &[u8]) {
         }
         let _ = spectrum(&samples, config.sample_rate_hz);
         let _ = guess_chip_rate_hz(&samples, config.sample_rate_hz);
+        let _ = find_chip_rates(&samples, config.sample_rate_hz, valid.get().cancellations, 2);
     }
 }
 

@@ -121,6 +121,70 @@ fn decode_audio_hears_a_weaker_beacon_under_a_stronger_one() {
     assert!(!out.status.success() && text(&out.stderr).contains("--cancel"), "{}", text(&out.stderr));
 }
 
+/// Lamps at 4000 and 2000 chips/s, the slower 10 dB under: `--chip-rate 4000,2000` hears both, the slower
+/// under the faster at its own rate; `--chip-rate auto` finds both rates and says so; one rate hears one;
+/// a bad list is one line.
+#[test]
+fn decode_audio_hears_beacons_at_several_chip_rates() {
+    let dir = scratch_dir("rates");
+    let wav = dir.join("two.wav");
+    let wav = wav.to_str().unwrap();
+    let args = ["simulate", "audio", "-o", wav, "--id", "0x1a2b,0x3c4d", "--level-dbfs", "-20,-30"];
+    let more = ["--chip-rate", "4000,2000", "--clock-ppm", "6000,-11000", "--seconds", "3", "--snr-db", "15"];
+    let out = run(&[&args[..], &more].concat());
+    assert!(out.status.success(), "simulate: {}", text(&out.stderr));
+    let truth = [("0x1a2b", -20.0, 4024.0, 0u64), ("0x3c4d", -30.0, 1978.0, 1)];
+    for rates in ["4000,2000", "auto"] {
+        let out = run(&["decode-audio", wav, "--json", "--chip-rate", rates]);
+        assert!(out.status.success(), "{rates}: {}", text(&out.stderr));
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        let beacons = v["beacons"].as_array().unwrap();
+        assert_eq!(beacons.len(), 2, "{rates}: {beacons:?}");
+        for (b, (id, level, rate, under)) in beacons.iter().zip(truth) {
+            assert_eq!(b["id"], id, "{rates}");
+            assert!((b["amplitude_dbfs"].as_f64().unwrap() - level).abs() < 1.0, "{rates}: {b}");
+            assert!((b["chip_rate_hz"].as_f64().unwrap() / rate - 1.0).abs() < 1e-3, "{rates}: {b}");
+            assert_eq!(b["under"].as_u64(), Some(under), "{rates}: {b}");
+            // 3 s of 74.5 (or 36.6) frames a second, less the time to lock.
+            assert!(b["frames_ok"].as_f64().unwrap() > 0.9 * 3.0 * rate / 54.0, "{rates}: {b}");
+        }
+        assert_eq!(v["chip_rates_hz"].as_array().unwrap().len(), 2, "{rates}");
+        if rates == "auto" {
+            assert!(
+                text(&out.stderr).contains("chip rates found in its first 3.0 s: 4024,1978"),
+                "{}",
+                text(&out.stderr)
+            );
+        }
+    }
+    let v = decode_json(wav, &[]);
+    let ids: Vec<&str> = v["beacons"].as_array().unwrap().iter().map(|b| b["id"].as_str().unwrap()).collect();
+    assert_eq!(ids, ["0x1a2b"], "one rate");
+    let human = run(&["decode-audio", wav, "--chip-rate", "4000,2000"]);
+    assert!(text(&human.stdout).contains("chip rates 4024."), "{}", text(&human.stdout));
+    let silence = dir.join("silence.wav");
+    std::fs::write(&silence, [wav_header(1, 1, 16, 48_000, 96_000), vec![0; 96_000]].concat()).unwrap();
+    let silence = silence.to_str().unwrap();
+    for (bad, says) in [
+        (vec![wav, "--chip-rate", "4000,abc"], "not a finite number"),
+        (vec![wav, "--chip-rate", "4000,10"], "10 is outside 100 to 100000"),
+        (vec![wav, "--chip-rate", "1000,2000,3000,4000,5000"], "5 rates given; at most 4"),
+        (vec![wav, "--chip-rate", "4000,2000", "--mode", "nrz-pattern"], "only in manchester mode"),
+        (vec![silence, "--chip-rate", "auto"], "found no rate"),
+    ] {
+        let out = run(&[&["decode-audio"][..], &bad].concat());
+        let stderr = text(&out.stderr);
+        assert!(
+            !out.status.success() && stderr.contains(says) && stderr.lines().filter(|l| !l.is_empty()).count() <= 2,
+            "{bad:?}: {stderr}"
+        );
+    }
+    let out = run(&["listen", "--chip-rate", "auto", "--seconds", "1"]);
+    assert!(!out.status.success() && text(&out.stderr).contains("give the rates"), "{}", text(&out.stderr));
+    let out = run(&[&args[..], &["--chip-rate", "4000,2000,1000"]].concat());
+    assert!(!out.status.success() && text(&out.stderr).contains("3 rates for 2 beacons"), "{}", text(&out.stderr));
+}
+
 #[test]
 fn human_summary_names_the_beacon() {
     let dir = scratch_dir("summary");

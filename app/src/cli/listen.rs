@@ -6,11 +6,11 @@ use std::time::{Duration, Instant};
 use anyhow::{anyhow, bail};
 use clap::Args as ClapArgs;
 
-use lumisurvey_core::frame::BeaconId;
+use lumisurvey_core::frame::{BeaconId, Mode};
 use lumisurvey_core::sim::{AudioScenario, Beacon};
 
 use super::args::number;
-use super::report::{DecodeOptions, ReportOptions, print_report};
+use super::report::{ChipRates, DecodeOptions, ReportOptions, print_report};
 use crate::capture::{Capture, CaptureConfig, CaptureEvent, Source};
 
 #[derive(Debug, ClapArgs)]
@@ -38,9 +38,12 @@ pub struct Args {
 const FIRST_SAMPLE_TIMEOUT: Duration = Duration::from_secs(10);
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
+    if args.options.chip_rate == ChipRates::Auto && args.options.mode != Mode::Tone {
+        bail!("--chip-rate auto searches a recording; to listen live, give the rates (--chip-rate 4000,2000)");
+    }
     let source = match args.simulate {
         Some(id) => {
-            let beacon = Beacon { chip_rate_hz: args.options.chip_rate, ..Beacon::new(id) };
+            let beacon = Beacon { chip_rate_hz: args.options.chip_rate.first(), ..Beacon::new(id) };
             let rate = f64::from(args.sample_rate.unwrap_or(48_000));
             Source::Simulated(AudioScenario { sample_rate_hz: rate, ..AudioScenario::new(beacon) }.capture())
         }

@@ -122,9 +122,10 @@ pub struct AudioArgs {
     output: PathBuf,
     #[arg(long, value_name = "HZ", default_value_t = 48_000, value_parser = clap::value_parser!(u32).range(1000..=384_000))]
     sample_rate: u32,
-    /// Nominal chip rate of manchester and nrz-pattern beacons, chips a second.
-    #[arg(long, value_name = "HZ", default_value_t = DEFAULT_CHIP_RATE_HZ, value_parser = number(CHIP_RATE_LIMITS_HZ.0, CHIP_RATE_LIMITS_HZ.1))]
-    chip_rate: f64,
+    /// Nominal chip rate of manchester and nrz-pattern beacons, chips a second: one for all, or one for each
+    /// beacon of --id, comma-separated.
+    #[arg(long, value_name = "HZ,...", value_delimiter = ',', default_values_t = [DEFAULT_CHIP_RATE_HZ], value_parser = number(CHIP_RATE_LIMITS_HZ.0, CHIP_RATE_LIMITS_HZ.1))]
+    chip_rate: Vec<f64>,
     /// manchester, nrz-pattern or tone; by default the mode of --id, else manchester.
     #[arg(long, value_name = "M")]
     mode: Option<Mode>,
@@ -250,6 +251,9 @@ fn audio_beacons(args: &AudioArgs) -> anyhow::Result<Vec<(Beacon, f64)>> {
     if args.clock_ppm.len() != n && args.clock_ppm.len() != 1 {
         bail!("--clock-ppm gives {} clocks for {n} beacons: give one for each, or one for all", args.clock_ppm.len());
     }
+    if args.chip_rate.len() != n && args.chip_rate.len() != 1 {
+        bail!("--chip-rate gives {} rates for {n} beacons: give one for each, or one for all", args.chip_rate.len());
+    }
     let fs = f64::from(args.sample_rate);
     let mut beacons = Vec::with_capacity(n);
     for (k, id) in ids.into_iter().enumerate() {
@@ -259,9 +263,10 @@ fn audio_beacons(args: &AudioArgs) -> anyhow::Result<Vec<(Beacon, f64)>> {
         if ids_repeat(&beacons, id) {
             bail!("--id names {id} twice: a beacon is one lamp");
         }
+        let chip_rate = args.chip_rate[k.min(args.chip_rate.len() - 1)];
         let rate = match id {
             BeaconId::Tone(hz) => 2.0 * f64::from(hz),
-            _ => args.chip_rate,
+            _ => chip_rate,
         };
         if rate > fs / 2.0 {
             bail!(
@@ -269,14 +274,14 @@ fn audio_beacons(args: &AudioArgs) -> anyhow::Result<Vec<(Beacon, f64)>> {
                 Compact(rate)
             );
         }
-        if id.mode() != Mode::Tone && !(CHIP_RATE_RANGE_HZ.0..=CHIP_RATE_RANGE_HZ.1).contains(&args.chip_rate) {
-            note!("--chip-rate {} is outside the 1000 to 8000 chips/s beacons use", Compact(args.chip_rate));
+        if id.mode() != Mode::Tone && !(CHIP_RATE_RANGE_HZ.0..=CHIP_RATE_RANGE_HZ.1).contains(&chip_rate) {
+            note!("--chip-rate {} is outside the 1000 to 8000 chips/s beacons use", Compact(chip_rate));
         }
         let clock_ppm = args.clock_ppm[k.min(args.clock_ppm.len() - 1)];
         if clock_ppm.abs() + args.drift_ppm > 200_000.0 {
             bail!("--clock-ppm and --drift-ppm together reach more than 200000 ppm (20 %) from the chip rate");
         }
-        let beacon = Beacon { chip_rate_hz: args.chip_rate, clock_ppm, drift_ppm: args.drift_ppm, ..Beacon::new(id) };
+        let beacon = Beacon { chip_rate_hz: chip_rate, clock_ppm, drift_ppm: args.drift_ppm, ..Beacon::new(id) };
         let start_chip = if k == 0 { 0.0 } else { unit(args.seed, k) * beacon.period_chips().len() as f64 };
         beacons.push((Beacon { start_chip, ..beacon }, args.level_dbfs[k.min(args.level_dbfs.len() - 1)]));
     }

@@ -3,7 +3,7 @@
 //! level over its good frames, with at least `--min-frames` of them). Every file is opened before any is
 //! decoded and every one decoded before the survey is written, so a bad line writes nothing.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -70,16 +70,26 @@ pub fn run(args: &BuildArgs) -> anyhow::Result<()> {
             })
             .with_context(|| format!("{} line {}: {}", args.points.display(), row.line, row.file.display()))?;
             let mut tally = Tally::default();
+            let mut rates = BTreeMap::new();
             for d in &decoded.detections {
                 tally.add(d);
+                if d.crc_ok && d.id.mode() != Mode::Tone {
+                    rates.entry(d.id).or_insert_with(|| decoded.options.chip_rate.nearest(d.chip_rate_hz));
+                }
             }
-            anyhow::Ok((tally, decoded.duration_s()))
+            anyhow::Ok((tally, decoded.duration_s(), rates))
         })
     });
     let mut survey = empty_survey(args, &rows, sample_rate_hz.map(f64::from));
     let mut heard_ids = BTreeSet::new();
+    // Each beacon's nominal chip rate: the one given nearest what it was heard at (with several rates, or
+    // `auto`, each file's own).
+    let mut beacon_rates = BTreeMap::new();
     for (row, result) in rows.iter().zip(tallies) {
-        let (tally, dwell_s) = result?;
+        let (tally, dwell_s, rates) = result?;
+        for (id, rate) in rates {
+            beacon_rates.entry(id).or_insert(rate);
+        }
         let heard = tally.heard_min(args.min_frames);
         if heard.is_empty() {
             note!("line {}: {} heard no beacon (no fingerprint)", row.line, row.file.display());
@@ -101,8 +111,9 @@ pub fn run(args: &BuildArgs) -> anyhow::Result<()> {
             args.decode.chip_rate
         );
     }
-    let rate = (args.decode.mode != Mode::Tone).then_some(args.decode.chip_rate);
-    survey.beacons = heard_ids.into_iter().map(|id| SurveyBeacon { rate_hz: rate, ..SurveyBeacon::new(id) }).collect();
+    let rate = |id| (args.decode.mode != Mode::Tone).then(|| beacon_rates.get(&id).copied()).flatten();
+    survey.beacons =
+        heard_ids.into_iter().map(|id| SurveyBeacon { rate_hz: rate(id), ..SurveyBeacon::new(id) }).collect();
     survey::save(&args.output, &survey)?;
     note!(
         "wrote {}: {} fingerprints from {} recordings, {} beacons",

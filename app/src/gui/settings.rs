@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use lumisurvey_core::audio::CHIP_RATE_LIMITS_HZ;
+use lumisurvey_core::audio::{CHIP_RATE_LIMITS_HZ, MAX_CHIP_RATES};
 use lumisurvey_core::frame::{BeaconId, DEFAULT_CHIP_RATE_HZ, DEFAULT_PATTERN_BITS, Mode};
 use lumisurvey_core::sim::LiveScene;
 use serde::{Deserialize, Serialize};
@@ -115,6 +115,8 @@ pub struct Settings {
     pub sim: SimSettings,
     pub mode: Mode,
     pub chip_rate_hz: f64,
+    /// Manchester beacons at these chip rates too, each decoded from what the rates before leave.
+    pub more_chip_rates_hz: Vec<f64>,
     pub pattern_bits: usize,
     pub inverted: bool,
     /// The live view's width, seconds.
@@ -153,6 +155,7 @@ impl Default for Settings {
             sim: SimSettings::default(),
             mode: Mode::Manchester,
             chip_rate_hz: DEFAULT_CHIP_RATE_HZ,
+            more_chip_rates_hz: Vec::new(),
             pattern_bits: DEFAULT_PATTERN_BITS,
             inverted: false,
             window_s: 0.02,
@@ -182,6 +185,9 @@ impl Settings {
         let d = Self::default();
         self.window_s = bounded(self.window_s, WINDOW_RANGE_S, d.window_s);
         self.chip_rate_hz = bounded(self.chip_rate_hz, CHIP_RATE_LIMITS_HZ, d.chip_rate_hz);
+        self.more_chip_rates_hz
+            .retain(|r| r.is_finite() && (CHIP_RATE_LIMITS_HZ.0..=CHIP_RATE_LIMITS_HZ.1).contains(r));
+        self.more_chip_rates_hz.truncate(MAX_CHIP_RATES - 1);
         self.dwell_s = bounded(self.dwell_s, (0.5, 30.0), d.dwell_s);
         self.walk_step_m = bounded(self.walk_step_m, (0.1, 5.0), d.walk_step_m);
         self.receiver_height_m = bounded(self.receiver_height_m, (0.0, 10.0), d.receiver_height_m);
@@ -237,9 +243,11 @@ mod tests {
     #[test]
     fn hand_edited_settings_are_brought_into_range() {
         let wild = r#"(window_s: 1e300, chip_rate_hz: NaN, dwell_s: -5, sample_rate_hz: Some(4294967295),
-            sim: (distance_m: inf, clock_ppm: 1e30, sample_rate_hz: 7), walk_step_m: 0)"#;
+            sim: (distance_m: inf, clock_ppm: 1e30, sample_rate_hz: 7), walk_step_m: 0,
+            more_chip_rates_hz: [2000, NaN, 1e300, 3000, 5000, 6000])"#;
         let s = ron::from_str::<Settings>(wild).unwrap().sanitized();
         assert_eq!((s.window_s, s.chip_rate_hz, s.dwell_s, s.sample_rate_hz), (10.0, 4000.0, 0.5, None));
+        assert_eq!(s.more_chip_rates_hz, [2000.0, 3000.0, 5000.0], "rates in range, three at most");
         assert_eq!(
             (s.sim.distance_m, s.sim.clock_ppm, s.sim.sample_rate_hz, s.walk_step_m),
             (2.0, 30_000.0, 48_000, 0.1)

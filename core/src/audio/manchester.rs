@@ -288,6 +288,16 @@ pub struct ManchesterDecoder {
     tones: Option<Box<Tones>>,
     /// Mains flicker, fitted on the first stage's chips (it is the same in every residual).
     flicker: FlickerCanceller,
+    /// Beacons at other chip rates, heard in what this decoder leaves.
+    below: Option<Box<Below>>,
+}
+
+/// A decoder at another chip rate reading the residual of the one above (every beacon it cancels taken
+/// out), and the residual of the last push.
+#[derive(Debug, Clone)]
+struct Below {
+    decoder: ManchesterDecoder,
+    residual: Vec<f32>,
 }
 
 /// A tone decoder reading the residual, and the residual of the last push.
@@ -330,28 +340,54 @@ impl ManchesterDecoder {
             residual_cursors: [0; MAX_STAGES],
             tones: None,
             flicker: FlickerCanceller::new(sample_rate_hz),
+            below: None,
         }
+    }
+
+    /// A decoder of beacons at `chip_rate_hz` and at each of `more_rates_hz`, each rate on its own clocks
+    /// and decoded from what the rates before leave once their beacons are cancelled (a weaker rate is heard
+    /// under a stronger; one listed before a stronger hears that one as noise).
+    pub fn with_rates(sample_rate_hz: f64, chip_rate_hz: f64, more_rates_hz: &[f64], cancellations: usize) -> Self {
+        let mut decoder = Self::with_cancellations(sample_rate_hz, chip_rate_hz, cancellations);
+        if let Some((&next, rest)) = more_rates_hz.split_first() {
+            let below = Self::with_rates(sample_rate_hz, next, rest, cancellations);
+            decoder.below = Some(Box::new(Below { decoder: below, residual: Vec::with_capacity(PIECE + 4096) }));
+        }
+        decoder
     }
 
     /// Also hears tone beacons (`tones`): a tone decoder reads what is left once the Manchester beacons are
     /// cancelled, where a Manchester lamp's own harmonics no longer hide a tone under it.
     pub fn hearing_tones(mut self, tones: bool) -> Self {
+        if let Some(below) = self.below.as_mut() {
+            below.decoder = below.decoder.clone().hearing_tones(tones);
+            return self;
+        }
         self.tones = tones
             .then(|| Box::new(Tones { decoder: ToneDecoder::new(self.sample_rate_hz, false), residual: Vec::new() }));
         self
     }
 
+    /// The decoders of the chain, this one first.
+    fn chain(&self) -> impl Iterator<Item = &Self> {
+        std::iter::successors(Some(self), |d| d.below.as_ref().map(|b| &b.decoder))
+    }
+
     /// Forgets everything heard, as if new.
     pub fn reset(&mut self) {
-        *self = Self::with_cancellations(self.sample_rate_hz, self.chip_rate_hz, self.cancellations)
-            .hearing_tones(self.tones.is_some());
+        let more: Vec<f64> = self.chain().skip(1).map(|d| d.chip_rate_hz).collect();
+        let tones = self.chain().any(|d| d.tones.is_some());
+        *self =
+            Self::with_rates(self.sample_rate_hz, self.chip_rate_hz, &more, self.cancellations).hearing_tones(tones);
     }
 
     pub(crate) fn config(&self) -> super::ValidConfig {
+        let more: Vec<f64> = self.chain().skip(1).map(|d| d.chip_rate_hz).collect();
         super::ValidConfig(super::DecoderConfig {
             chip_rate_hz: self.chip_rate_hz,
             cancellations: self.cancellations,
-            tones: self.tones.is_some(),
+            tones: self.chain().any(|d| d.tones.is_some()),
+            more_chip_rates: super::MoreChipRates::new(&more).unwrap_or_default(),
             ..super::DecoderConfig::new(self.sample_rate_hz)
         })
     }
@@ -361,8 +397,18 @@ impl ManchesterDecoder {
         self.rate.rate_hz()
     }
 
-    /// The beacons being cancelled now, strongest stage first.
+    /// The chip rate measured over the good frames so far at each rate decoded, the first rate first.
+    pub fn chip_rates_hz(&self) -> impl Iterator<Item = Option<f64>> + '_ {
+        self.chain().map(Self::chip_rate_hz)
+    }
+
+    /// The beacons being cancelled now, strongest stage first (the first rate's, then the next rate's).
     pub fn cancelled(&self) -> impl Iterator<Item = BeaconId> + '_ {
+        self.chain().flat_map(Self::cancelled_here)
+    }
+
+    /// The beacons this rate's stages cancel now.
+    fn cancelled_here(&self) -> impl Iterator<Item = BeaconId> + '_ {
         self.stages
             .iter()
             .filter(|s| s.running && s.replica.is_active())
@@ -401,6 +447,23 @@ impl ManchesterDecoder {
     }
 
     fn push_observed(&mut self, samples: &[f32], out: &mut Vec<Detection>, observe: &mut dyn FnMut(usize, &Chip)) {
+        if let Some(mut below) = self.below.take() {
+            let first_of_push = out.len();
+            let stages = self.stages.len();
+            self.push_inner(samples, out, observe, Some((&mut below.residual, stages)));
+            // What the rate below finds, it finds under every beacon this rate cancels.
+            let above = self.cancelled_here().count();
+            let first_new = out.len();
+            below.decoder.push_observed(&below.residual, out, &mut |_, _| {});
+            for d in &mut out[first_new..] {
+                d.under = d.under.saturating_add(u8::try_from(above).unwrap_or(u8::MAX));
+            }
+            below.residual.clear();
+            self.below = Some(below);
+            // The rate below reads a chip or two behind this one.
+            out[first_of_push..].sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
+            return;
+        }
         match self.tones.take() {
             None => self.push_inner(samples, out, observe, None),
             Some(mut tones) => {

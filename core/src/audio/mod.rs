@@ -18,6 +18,7 @@ mod flicker;
 mod manchester;
 mod nrz;
 mod paper;
+mod rates;
 mod report;
 mod spectrum;
 mod tone;
@@ -27,8 +28,9 @@ pub mod wav;
 pub use manchester::{DEFAULT_CANCELLATIONS, MAX_CANCELLATIONS, ManchesterDecoder, q_function};
 pub use nrz::NrzDecoder;
 pub use paper::{PaperDecoder, PaperTrace};
-pub use report::{BeaconSummary, Detection, Report, amplitude_dbfs, summarize};
-pub use spectrum::{Spectrum, guess_chip_rate_hz, spectrum};
+pub use rates::find_chip_rates;
+pub use report::{BeaconSummary, Detection, Report, amplitude_dbfs, summarize, summarize_with};
+pub use spectrum::{ChipRateLine, Spectrum, chip_rate_lines, guess_chip_rate_hz, spectrum};
 pub use tone::ToneDecoder;
 pub use trace::{BitMark, ChipMark, FrameMark, frame_marks, missed_manchester_frames};
 
@@ -56,6 +58,40 @@ pub enum DecodeError {
     PatternBits(usize),
     #[error("{0} cancellations asked for; the decoder cancels at most {MAX_CANCELLATIONS} beacons")]
     Cancellations(usize),
+    #[error("several chip rates are decoded only in manchester mode")]
+    SeveralRates,
+}
+
+/// Chip rates decoded at once, at most.
+pub const MAX_CHIP_RATES: usize = 4;
+
+/// The chip rates after the first that a `manchester` decoder also hears (at most [`MAX_CHIP_RATES`] in all),
+/// in the order they are decoded: each from what the ones before leave once their beacons are cancelled.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MoreChipRates {
+    rates_hz: [f64; MAX_CHIP_RATES - 1],
+    len: usize,
+}
+
+impl MoreChipRates {
+    /// The rates, of which the first `MAX_CHIP_RATES - 1` are kept; `None` if there are more.
+    pub fn new(rates_hz: &[f64]) -> Option<Self> {
+        let mut more = Self::default();
+        if rates_hz.len() > more.rates_hz.len() {
+            return None;
+        }
+        more.rates_hz[..rates_hz.len()].copy_from_slice(rates_hz);
+        more.len = rates_hz.len();
+        Some(more)
+    }
+
+    pub fn as_slice(&self) -> &[f64] {
+        &self.rates_hz[..self.len]
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
 }
 
 /// What the decoder is told about the beacons and the sound card.
@@ -75,6 +111,9 @@ pub struct DecoderConfig {
     /// `manchester`: also hear tone beacons, on what is left once the Manchester beacons are cancelled (a
     /// capture that mixes both kinds). Their summaries' spans end a Manchester frame after their last block.
     pub tones: bool,
+    /// `manchester`: beacons at these chip rates too, each rate on its own clocks, decoded in turn from what
+    /// the rates before leave (so list the strongest rate first; [`find_chip_rates`] gives that order).
+    pub more_chip_rates: MoreChipRates,
 }
 
 impl DecoderConfig {
@@ -87,7 +126,13 @@ impl DecoderConfig {
             inverted: false,
             cancellations: DEFAULT_CANCELLATIONS,
             tones: false,
+            more_chip_rates: MoreChipRates::default(),
         }
+    }
+
+    /// Every chip rate decoded, the first one first.
+    pub fn chip_rates_hz(&self) -> impl Iterator<Item = f64> + '_ {
+        std::iter::once(self.chip_rate_hz).chain(self.more_chip_rates.as_slice().iter().copied())
     }
 
     /// Checks the configuration once, into the form the decoders take.
@@ -95,9 +140,14 @@ impl DecoderConfig {
         if !(SAMPLE_RATE_LIMITS_HZ.0..=SAMPLE_RATE_LIMITS_HZ.1).contains(&self.sample_rate_hz) {
             return Err(DecodeError::SampleRate(self.sample_rate_hz));
         }
-        let chip_ok = (CHIP_RATE_LIMITS_HZ.0..=CHIP_RATE_LIMITS_HZ.1).contains(&self.chip_rate_hz);
-        if self.mode != Mode::Tone && !(chip_ok && self.chip_rate_hz <= 0.5 * self.sample_rate_hz) {
-            return Err(DecodeError::ChipRate { chip_rate_hz: self.chip_rate_hz, sample_rate_hz: self.sample_rate_hz });
+        if !self.more_chip_rates.is_empty() && self.mode != Mode::Manchester {
+            return Err(DecodeError::SeveralRates);
+        }
+        for chip_rate_hz in self.chip_rates_hz() {
+            let chip_ok = (CHIP_RATE_LIMITS_HZ.0..=CHIP_RATE_LIMITS_HZ.1).contains(&chip_rate_hz);
+            if self.mode != Mode::Tone && !(chip_ok && chip_rate_hz <= 0.5 * self.sample_rate_hz) {
+                return Err(DecodeError::ChipRate { chip_rate_hz, sample_rate_hz: self.sample_rate_hz });
+            }
         }
         if self.cancellations > MAX_CANCELLATIONS {
             return Err(DecodeError::Cancellations(self.cancellations));
@@ -118,9 +168,9 @@ impl ValidConfig {
         &self.0
     }
 
-    /// Whether the chip rate lies in FRAME.md's allowed range (decoding outside it is still attempted).
+    /// Whether every chip rate lies in FRAME.md's allowed range (decoding outside it is still attempted).
     pub fn chip_rate_in_range(&self) -> bool {
-        (CHIP_RATE_RANGE_HZ.0..=CHIP_RATE_RANGE_HZ.1).contains(&self.0.chip_rate_hz)
+        self.0.chip_rates_hz().all(|r| (CHIP_RATE_RANGE_HZ.0..=CHIP_RATE_RANGE_HZ.1).contains(&r))
     }
 
     /// The duration of one frame as the detections count it: a Manchester frame, a pattern period, or a
@@ -152,8 +202,13 @@ impl RobustDecoder {
         let c = config.get();
         match c.mode {
             Mode::Manchester => Self::Manchester(
-                ManchesterDecoder::with_cancellations(c.sample_rate_hz, c.chip_rate_hz, c.cancellations)
-                    .hearing_tones(c.tones),
+                ManchesterDecoder::with_rates(
+                    c.sample_rate_hz,
+                    c.chip_rate_hz,
+                    c.more_chip_rates.as_slice(),
+                    c.cancellations,
+                )
+                .hearing_tones(c.tones),
             ),
             Mode::NrzPattern => {
                 Self::NrzPattern(NrzDecoder::new(c.sample_rate_hz, c.chip_rate_hz, c.pattern_bits, c.inverted))
@@ -227,7 +282,12 @@ impl RobustDecoder {
 
     /// The report of a stream of `samples` samples that gave `detections`.
     pub fn report(&self, samples: usize, detections: Vec<Detection>) -> Report {
-        build_report(&self.config(), samples, "robust", self.chip_rate_hz(), detections)
+        let mut report = build_report(&self.config(), samples, "robust", self.chip_rate_hz(), detections);
+        if let Self::Manchester(d) = self {
+            let nominal = self.config().get().chip_rates_hz().collect::<Vec<_>>();
+            report.chip_rates_hz = d.chip_rates_hz().zip(nominal).map(|(m, n)| m.unwrap_or(n)).collect();
+        }
+        report
     }
 
     fn config(&self) -> ValidConfig {
@@ -251,13 +311,21 @@ pub fn build_report(
 ) -> Report {
     detections.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
     let c = config.get();
+    let chip_rate_hz = measured_chip_rate_hz.unwrap_or(c.chip_rate_hz);
+    // With several rates, a beacon's frame lasts by its own.
+    let beacons = if c.more_chip_rates.is_empty() {
+        summarize(&detections, config.frame_duration_s())
+    } else {
+        summarize_with(&detections, |rate| MANCHESTER_FRAME_CHIPS as f64 / rate.max(1e-9))
+    };
     Report {
         sample_rate_hz: c.sample_rate_hz,
         samples,
         decoder,
         mode: c.mode,
-        chip_rate_hz: measured_chip_rate_hz.unwrap_or(c.chip_rate_hz),
-        beacons: summarize(&detections, config.frame_duration_s()),
+        chip_rate_hz,
+        chip_rates_hz: std::iter::once(chip_rate_hz).chain(c.more_chip_rates.as_slice().iter().copied()).collect(),
+        beacons,
         detections,
     }
 }

@@ -40,6 +40,8 @@ pub struct BeaconSummary {
     /// The fewest stronger beacons cancelled before one of its good frames was read: 0 if it was heard
     /// directly at some point, 1 or more if only found under another.
     pub under: u8,
+    /// The chip rate measured over its good frames, chips a second (for `tone`, twice its frequency).
+    pub chip_rate_hz: f64,
 }
 
 /// The result of decoding one capture.
@@ -50,8 +52,10 @@ pub struct Report {
     pub decoder: &'static str,
     pub mode: Mode,
     /// The chip rate measured over the good frames (the nominal one if none was decoded); for `tone`, the
-    /// nominal rate given.
+    /// nominal rate given. With several rates, the first.
     pub chip_rate_hz: f64,
+    /// Each chip rate decoded, as `chip_rate_hz` (one entry unless several were asked for).
+    pub chip_rates_hz: Vec<f64>,
     pub beacons: Vec<BeaconSummary>,
     pub detections: Vec<Detection>,
 }
@@ -86,6 +90,11 @@ pub fn amplitude_dbfs(amplitude: f64) -> f64 {
 /// Gathers detections into one summary per beacon, in order of first appearance. A beacon appears only with
 /// at least one good frame; its span runs from its first to its last frame, good or bad.
 pub fn summarize(detections: &[Detection], frame_duration_s: f64) -> Vec<BeaconSummary> {
+    summarize_with(detections, |_| frame_duration_s)
+}
+
+/// As [`summarize`], a beacon's frames lasting `frame_duration_s(its mean chip rate)`.
+pub fn summarize_with(detections: &[Detection], frame_duration_s: impl Fn(f64) -> f64) -> Vec<BeaconSummary> {
     let mut order: Vec<BeaconId> = Vec::new();
     for d in detections.iter().filter(|d| d.crc_ok) {
         if !order.contains(&d.id) {
@@ -99,7 +108,10 @@ pub fn summarize(detections: &[Detection], frame_duration_s: f64) -> Vec<BeaconS
             let good: Vec<&Detection> = mine().filter(|d| d.crc_ok).collect();
             let amplitude = good.iter().map(|d| d.amplitude).sum::<f64>() / good.len() as f64;
             let first_s = mine().map(|d| d.t_s).fold(f64::INFINITY, f64::min);
-            let last_s = mine().map(|d| d.t_s).fold(f64::NEG_INFINITY, f64::max) + frame_duration_s;
+            let mut rate = RateMeter::default();
+            good.iter().for_each(|d| rate.add(d));
+            let chip_rate_hz = rate.rate_hz().unwrap_or(0.0);
+            let last_s = mine().map(|d| d.t_s).fold(f64::NEG_INFINITY, f64::max) + frame_duration_s(chip_rate_hz);
             BeaconSummary {
                 id,
                 frames_ok: good.len(),
@@ -109,6 +121,7 @@ pub fn summarize(detections: &[Detection], frame_duration_s: f64) -> Vec<BeaconS
                 first_s,
                 last_s,
                 under: good.iter().map(|d| d.under).min().unwrap_or(0),
+                chip_rate_hz,
             }
         })
         .collect()

@@ -298,6 +298,63 @@ fn three_beacons_at_0_6_and_12_db_are_all_heard() {
     }
 }
 
+/// Two Manchester lamps at 4000 and 2000 chips/s, `first` of them stronger by 10 dB at -20 dBFS, the weaker at
+/// a chip SNR of 13 dB (its chips are twice as long).
+fn two_rates(first_4000: bool, fs: f64) -> (AudioScenario, [(Beacon, f64); 2]) {
+    let fast = Beacon { chip_rate_hz: 4000.0, ..lamp(0x1a2b, 6_000.0, 5.5) };
+    let slow = Beacon { chip_rate_hz: 2000.0, ..lamp(0x3c4d, -11_000.0, 17.2) };
+    let (strong, weak) = if first_4000 { (fast, slow) } else { (slow, fast) };
+    let s = AudioScenario {
+        sample_rate_hz: fs,
+        seconds: 3.0,
+        level_dbfs: -30.0,
+        snr_db: Some(if first_4000 { 10.0 } else { 13.0 }),
+        flicker_db: Some(10.0),
+        others: vec![(strong.clone(), -20.0)],
+        seed: 11,
+        ..AudioScenario::new(weak.clone())
+    };
+    (s, [(strong, -20.0), (weak, -30.0)])
+}
+
+#[test]
+fn beacons_at_two_chip_rates_are_both_heard_the_weaker_once_the_stronger_is_cancelled() {
+    // The rates given strongest first. Measured (3 s, seed 11): every frame of both beacons in all four
+    // cases. Without the cancelling across rates neither decoder of one rate hears the weaker: the
+    // stronger's, which is at the wrong rate, nor the weaker's own, which hears the stronger as noise 10 dB
+    // above it.
+    for fs in [44_100.0, 48_000.0] {
+        for first_4000 in [true, false] {
+            let (s, lamps) = two_rates(first_4000, fs);
+            let name = format!("{fs} Hz, the {} chips/s beacon stronger", lamps[0].0.chip_rate_hz);
+            let x = s.render();
+            let rates = [lamps[0].0.chip_rate_hz, lamps[1].0.chip_rate_hz];
+            let config = DecoderConfig {
+                chip_rate_hz: rates[0],
+                more_chip_rates: MoreChipRates::new(&rates[1..]).unwrap(),
+                ..DecoderConfig::new(fs)
+            };
+            let r = RobustDecoder::new(&config.check().unwrap()).decode(&x);
+            assert_eq!(r.beacons.len(), 2, "{name}: {:?}", r.beacons);
+            for (b, level) in &lamps {
+                assert_heard_in_mix(&name, &r, b, *level, s.seconds, 0.95);
+                let heard = r.beacons.iter().find(|h| h.id == b.id).unwrap();
+                let truth = b.true_chip_rate_hz();
+                assert!((heard.chip_rate_hz - truth).abs() < 1e-3 * truth, "{name}: {heard:?}");
+            }
+            let under: Vec<u8> = r.beacons.iter().map(|b| b.under).collect();
+            assert_eq!(under, [0, 1], "{name}");
+            assert_eq!(r.chip_rates_hz.len(), 2);
+            let own_rate = DecoderConfig { chip_rate_hz: rates[1], ..DecoderConfig::new(fs) }.check().unwrap();
+            let r = RobustDecoder::new(&own_rate).decode(&x);
+            assert_eq!(r.beacons, [], "{name}: the weaker's rate alone");
+            let alone = DecoderConfig { chip_rate_hz: rates[0], ..DecoderConfig::new(fs) }.check().unwrap();
+            let r = RobustDecoder::new(&alone).decode(&x);
+            assert_eq!(r.beacons.iter().map(|b| b.id).collect::<Vec<_>>(), [lamps[0].0.id], "{name}, one rate");
+        }
+    }
+}
+
 #[test]
 fn a_tone_under_a_manchester_lamp_is_heard_once_the_lamp_is_cancelled() {
     // A tone 6 dB under a Manchester lamp: the lamp's harmonics hide it from a tone decoder on the samples
@@ -344,13 +401,22 @@ fn any_chunking_gives_the_same_detections() {
         others: vec![(Beacon { clock_ppm: -200.0, ..beacon("f:2500") }, -26.0)],
         ..AudioScenario::new(lamp(0x1a2b, 300.0, 0.0))
     };
-    let cases = Mode::ALL
-        .into_iter()
-        .map(|mode| (mode, &s, 1, false))
-        .chain([(Mode::Manchester, &mix, 2, false), (Mode::Manchester, &tone_mix, 2, true)]);
-    for (mode, scenario, beacons, tones) in cases {
+    // And beacons at two chip rates, the slower heard in what the faster's cancelling leaves.
+    let (rates_mix, _) = two_rates(true, 48_000.0);
+    let rates_mix = AudioScenario { seconds: 1.5, ..rates_mix };
+    let cases = Mode::ALL.into_iter().map(|mode| (mode, &s, 1, false, None)).chain([
+        (Mode::Manchester, &mix, 2, false, None),
+        (Mode::Manchester, &tone_mix, 2, true, None),
+        (Mode::Manchester, &rates_mix, 2, false, Some(2000.0)),
+    ]);
+    for (mode, scenario, beacons, tones, second_rate) in cases {
         let x = scenario.render();
-        let config = DecoderConfig { tones, ..*config_for(scenario, mode).get() }.check().unwrap();
+        let mut config = DecoderConfig { tones, ..*config_for(scenario, mode).get() };
+        if let Some(rate) = second_rate {
+            config.chip_rate_hz = 4000.0;
+            config.more_chip_rates = MoreChipRates::new(&[rate]).unwrap();
+        }
+        let config = config.check().unwrap();
         // In the order of their frames' starts: a stage below reads behind the one above, so a push may
         // return a weaker beacon's frame after a later one of the stronger.
         let by_start = |mut d: Vec<Detection>| {
@@ -410,6 +476,12 @@ fn impossible_configurations_are_refused() {
     assert_eq!(c.check(), Err(DecodeError::PatternBits(30)));
     let c = DecoderConfig { mode: Mode::Tone, ..DecoderConfig::new(48_000.0) }.check().unwrap();
     assert!(PaperDecoder::new(&c).is_err());
+    let more = MoreChipRates::new(&[2000.0]).unwrap();
+    let c = DecoderConfig { mode: Mode::NrzPattern, more_chip_rates: more, ..DecoderConfig::new(48_000.0) };
+    assert_eq!(c.check(), Err(DecodeError::SeveralRates));
+    let c = DecoderConfig { more_chip_rates: MoreChipRates::new(&[30_000.0]).unwrap(), ..DecoderConfig::new(48_000.0) };
+    assert!(matches!(c.check(), Err(DecodeError::ChipRate { chip_rate_hz: 30_000.0, .. })));
+    assert_eq!(MoreChipRates::new(&[1000.0; MAX_CHIP_RATES]), None, "the first rate and three more at most");
 }
 
 /// Sizes come from these numbers (a chip's samples, the tone decoder's FFT): absurd ones are refused with the

@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+use lumisurvey_core::audio::{CHIP_RATE_LIMITS_HZ, MAX_CHIP_RATES};
 use lumisurvey_core::frame::{CHIP_RATE_RANGE_HZ, Mode};
 
 use crate::capture::{DeviceInfo, WavSource};
@@ -286,6 +287,7 @@ fn decoder_ui(ui: &mut egui::Ui, settings: &mut Settings) -> Option<SessionComma
             rate_done = r.drag_stopped() || r.lost_focus();
         });
     });
+    let more_done = ui.add_enabled_ui(settings.mode == Mode::Manchester, |ui| more_rates_ui(ui, settings)).inner;
     ui.add_enabled_ui(settings.mode == Mode::NrzPattern, |ui| {
         ui.horizontal(|ui| {
             let label = ui.label("Pattern bits");
@@ -297,5 +299,72 @@ fn decoder_ui(ui: &mut egui::Ui, settings: &mut Settings) -> Option<SessionComma
     let after = (settings.mode, settings.chip_rate_hz, settings.pattern_bits, settings.inverted);
     // The chip rate restarts the capture once its drag or typing is done; the rest at once.
     let rate_changed = after.1 != before.1;
-    (rate_done || (after != before && !rate_changed)).then_some(SessionCommand::Restart)
+    (rate_done || more_done || (after != before && !rate_changed)).then_some(SessionCommand::Restart)
+}
+
+/// The other chip rates, typed as a list: taken when the field loses focus, refused (and said why) if one
+/// is not a rate. Returns whether they changed.
+fn more_rates_ui(ui: &mut egui::Ui, settings: &mut Settings) -> bool {
+    let id = ui.make_persistent_id("more chip rates");
+    let written = |rates: &[f64]| rates.iter().map(|r| format!("{r}")).collect::<Vec<_>>().join(", ");
+    let (mut text, mut error) = ui
+        .data_mut(|d| d.get_temp::<(String, Option<String>)>(id))
+        .unwrap_or_else(|| (written(&settings.more_chip_rates_hz), None));
+    let mut changed = false;
+    ui.horizontal(|ui| {
+        let label = ui.label("Also at");
+        let edit = egui::TextEdit::singleline(&mut text).hint_text("2000, 3000").desired_width(110.0);
+        let r = ui.add(edit).labelled_by(label.id).on_hover_text(
+            "Chip rates of other Manchester beacons, chips/s, comma-separated, strongest first: each rate is \
+             decoded from what the rates before leave once their beacons are cancelled",
+        );
+        if r.changed() {
+            error = None;
+        }
+        if r.lost_focus() {
+            match parse_rates(&text) {
+                Ok(rates) => {
+                    changed = rates != settings.more_chip_rates_hz;
+                    settings.more_chip_rates_hz = rates;
+                    text = written(&settings.more_chip_rates_hz);
+                }
+                Err(e) => error = Some(e),
+            }
+        }
+    });
+    if let Some(e) = &error {
+        ui.colored_label(ui.visuals().error_fg_color, e);
+    }
+    ui.data_mut(|d| d.insert_temp(id, (text, error)));
+    changed
+}
+
+/// Chip rates separated by commas or spaces, each within the decoder's limits, at most three.
+fn parse_rates(text: &str) -> Result<Vec<f64>, String> {
+    let (lo, hi) = CHIP_RATE_LIMITS_HZ;
+    let rates = text
+        .split(|c: char| c == ',' || c.is_whitespace())
+        .filter(|t| !t.is_empty())
+        .map(|t| match t.parse::<f64>() {
+            Ok(r) if r.is_finite() && (lo..=hi).contains(&r) => Ok(r),
+            _ => Err(format!("{t} is not a chip rate from {lo} to {hi}")),
+        })
+        .collect::<Result<Vec<f64>, String>>()?;
+    if rates.len() >= MAX_CHIP_RATES {
+        return Err(format!("at most {} more rates", MAX_CHIP_RATES - 1));
+    }
+    Ok(rates)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn other_rates_are_read_from_a_list_and_a_wrong_one_is_named() {
+        assert_eq!(super::parse_rates("2000, 3000"), Ok(vec![2000.0, 3000.0]));
+        assert_eq!(super::parse_rates(" 2000 3000,"), Ok(vec![2000.0, 3000.0]));
+        assert_eq!(super::parse_rates(""), Ok(vec![]));
+        assert_eq!(super::parse_rates("2000, fast"), Err("fast is not a chip rate from 100 to 100000".into()));
+        assert_eq!(super::parse_rates("1e9"), Err("1e9 is not a chip rate from 100 to 100000".into()));
+        assert_eq!(super::parse_rates("1000 2000 3000 5000"), Err("at most 3 more rates".into()));
+    }
 }

@@ -13,7 +13,8 @@ use std::time::{Duration, Instant};
 
 use egui::Key;
 use lumisurvey_core::audio::wav::read_wav;
-use lumisurvey_core::audio::{DecoderConfig, Detection};
+use lumisurvey_core::audio::{DecoderConfig, Detection, MoreChipRates};
+use lumisurvey_core::frame::Mode;
 
 use crate::capture::{Capture, CaptureConfig, CaptureEvent, DeviceInfo, Source, WavSource, input_devices};
 use crate::gui::actions::{ActionStates, Menu, Spec, ctrl, plain};
@@ -268,6 +269,10 @@ pub fn decoder_config(s: &Settings) -> DecoderConfig {
     DecoderConfig {
         mode: s.mode,
         chip_rate_hz: s.chip_rate_hz,
+        more_chip_rates: match s.mode {
+            Mode::Manchester => MoreChipRates::new(&s.more_chip_rates_hz).unwrap_or_default(),
+            _ => MoreChipRates::default(),
+        },
         pattern_bits: s.pattern_bits,
         inverted: s.inverted,
         ..DecoderConfig::new(48_000.0)
