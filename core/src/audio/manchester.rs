@@ -64,6 +64,7 @@ struct FrameRead {
     amplitude: f64,
     /// Noise on `d_m`.
     sigma: f64,
+    /// The probability that every bit was read right (0 when the CRC fails: not worked out).
     confidence: f64,
     /// The weakest bit, `min |d_m|` over the mean: near 1 for a frame read in the right place, near 0 for
     /// one read a chip off (half its "bits" then straddle two real ones and hold equal chips).
@@ -115,15 +116,15 @@ fn read_frame(chips: &ChipRing, j: u64) -> FrameRead {
     let sync = sync_sum / (3.0 * amplitude).max(1e-30);
 
     let inverted = sync < 0.0;
-    let mut word = 0u32;
-    let mut confidence = 1.0;
-    for &v in &corrected {
-        let bit = (v < 0.0) != inverted;
-        word = (word << 1) | u32::from(bit);
-        confidence *= 1.0 - q_function(v.abs() / sigma.max(1e-30));
-    }
+    let word = corrected.iter().fold(0u32, |word, &v| (word << 1) | u32::from((v < 0.0) != inverted));
+    let id = check_frame_word(word);
+    // Only a frame that passes its CRC is reported with its confidence; a search reads thousands that do not.
+    let confidence = match id {
+        Some(_) => corrected.iter().map(|v| 1.0 - q_function(v.abs() / sigma.max(1e-30))).product(),
+        None => 0.0,
+    };
     let weakest = corrected.iter().map(|v| v.abs()).fold(f64::INFINITY, f64::min) / amplitude.max(1e-30);
-    FrameRead { id: check_frame_word(word), sync, amplitude, sigma, confidence, weakest }
+    FrameRead { id, sync, amplitude, sigma, confidence, weakest }
 }
 
 /// Lagrange weights of the cubic through bit centres `-3, -1, 7, 9` (chips from the sync's start),
