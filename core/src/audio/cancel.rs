@@ -33,7 +33,7 @@
 //! on such an edge keeps an error of at most an eighth of a sample of the swing, a hundredth of a 12-sample
 //! chip. The sweep (`make sweep`) measures the depth reached.
 
-use super::chips::{Chip, ChipRing, Cursor, Plain, Signal, Window};
+use super::chips::{Chip, ChipRing, Plain, Signal, Window};
 use crate::frame::{MANCHESTER_FRAME_CHIPS, manchester_frame_chips};
 
 const FRAME: usize = MANCHESTER_FRAME_CHIPS;
@@ -264,7 +264,7 @@ fn least_squares_solver(x: &[[f64; REGRESSORS]; FRAME]) -> [[f64; FRAME]; REGRES
 }
 
 /// What one stage's locked beacon adds to the samples, chip by chip: an entry for every chip the stage reads
-/// (zero while it cancels nothing), kept for as long as the stages below may still read them.
+/// while it cancels a beacon, kept for as long as the stages below may still read them.
 #[derive(Debug, Clone)]
 pub(crate) struct Replica {
     entries: Vec<Entry>,
@@ -330,16 +330,18 @@ impl Replica {
     }
 
     /// Pushes the replica of the chip just read (`chip`, its value `y` after flicker) and averages `y`.
+    /// While nothing is cancelled no entry is written, only the end moved: an integral past the last entry
+    /// is its end's, as over entries of zero.
     pub fn push(&mut self, chip: &Chip, y: f64) {
         let measured_end = chip.start + chip.period;
-        let (start, end, value) = match self.model.as_mut() {
-            Some(m) => {
-                let (start, end) = m.place_chip(measured_end);
-                (start, end, m.observe(y))
-            }
-            // Entries tile: a cancelled beacon's last chip may have ended off the stage's clock.
-            None => (self.end, measured_end.max(self.end), 0.0),
+        let Some(m) = self.model.as_mut() else {
+            self.end = measured_end.max(self.end);
+            return;
         };
+        let (start, end) = m.place_chip(measured_end);
+        let value = m.observe(y);
+        // A beacon's first entry starts where the end stood when it was started (`Replica::start`): the
+        // entries tile, less the stretches where nothing was cancelled.
         self.entries[self.count as usize & self.mask] = Entry { start, end, value, sum_before: self.sum };
         self.sum += value * (end - start);
         self.end = end;
@@ -405,14 +407,13 @@ impl<S: AsRef<Replica>> Signal for Residual<'_, '_, S> {
 /// The residual of samples `from..to` (each sample less the replicas' integral over it), for the trace.
 pub(crate) fn residual_samples<S: AsRef<Replica>>(
     window: &Window<'_>,
-    cursor: &mut Cursor,
     uppers: &[S],
     cursors: &mut [u64],
     from: u64,
     to: u64,
     out: &mut Vec<f32>,
 ) {
-    let mut signal = Residual { plain: Plain { window, cursor }, uppers, cursors, limit: f64::INFINITY };
+    let mut signal = Residual { plain: Plain { window }, uppers, cursors, limit: f64::INFINITY };
     let mut before = signal.running_sum(from as f64);
     for n in from + 1..=to {
         let after = signal.running_sum(n as f64);

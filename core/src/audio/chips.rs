@@ -21,50 +21,41 @@ pub(crate) const MAX_SAMPLE: f32 = 1e6;
 /// The samples of a stream, addressed by absolute sample index, with integrals over fractional intervals,
 /// `integral_a^b x = P(b) - P(a)` with `P(t) = sum_{n < floor t} x_n + (t - floor t) x_{floor t}`.
 ///
-/// The newest chunk is read where it lies (see [`Window`]): only its last samples, which the next chunk's
-/// chips may still reach back to, are copied into the ring. `P` is kept at a [`Cursor`] that moves to each
-/// position asked for, summing the samples it passes (a chip clock asks in increasing order, so each sample
-/// is added once a cursor); several readers of one stream each keep their own cursor. The additions and
-/// their order depend only on the positions asked for, never on how the samples arrived or where they are
-/// read from, so any chunking gives the same numbers.
+/// Each sample is stored as it arrives with the running sum before it, `S_n = sum_{m < n} x_m`, summed in
+/// `f64` one sample after another from the start of the stream: `P(t)` is then two look-ups, however many
+/// readers (a decoder's stages, the residual trace) ask, and its value depends only on the samples, never on
+/// how they were chunked. The ring keeps the last `capacity()` samples; a reader may reach back as far as
+/// the ring holds less the chunk being appended.
 #[derive(Debug, Clone)]
 pub(crate) struct SampleRing {
     buf: Vec<f32>,
+    /// `S_n` at slot `n`.
+    sums: Vec<f64>,
     mask: usize,
     /// Samples ever written; the next sample's absolute index.
     written: u64,
-    /// Where a chunk with bad samples is cleaned before it is read.
-    scratch: Vec<f32>,
+    /// `S_written`: the sum of every sample.
+    total: f64,
 }
 
-/// A reader's place in a [`SampleRing`]: the sum of all samples before sample `at`.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub(crate) struct Cursor {
-    at: u64,
-    sum: f64,
-}
-
-/// A [`SampleRing`] with the chunk being read: samples from `start` on are in `chunk`, older ones in the ring.
+/// A [`SampleRing`] being read, once a chunk is in.
 #[derive(Debug)]
 pub(crate) struct Window<'a> {
     ring: &'a SampleRing,
-    chunk: &'a [f32],
-    start: u64,
 }
 
 /// A stream as a chip clock reads it: its running integral, readable up to `end()`.
 pub(crate) trait Signal {
     /// The last position, samples, whose running integral can be read.
     fn end(&self) -> f64;
-    /// The running integral at `t`, `t <= end()`; positions are asked in (nearly) increasing order.
+    /// The running integral at `t`, `t <= end()`.
     fn running_sum(&mut self, t: f64) -> f64;
 }
 
-/// The samples as they came, read through one cursor.
+/// The samples as they came.
 #[derive(Debug)]
 pub(crate) struct Plain<'w, 'a> {
     pub window: &'w Window<'a>,
-    pub cursor: &'w mut Cursor,
 }
 
 impl Signal for Plain<'_, '_> {
@@ -73,34 +64,14 @@ impl Signal for Plain<'_, '_> {
     }
 
     fn running_sum(&mut self, t: f64) -> f64 {
-        self.window.running_sum(self.cursor, t)
+        self.window.running_sum(t)
     }
-}
-
-/// The sum of `x(0) .. x(len - 1)`: four lanes over whole blocks of four, the rest into the first lane.
-#[inline(always)]
-fn lane_sum(len: usize, x: impl Fn(usize) -> f32) -> [f32; 4] {
-    let mut acc = [0.0f32; 4];
-    let whole = len / 4 * 4;
-    let mut i = 0;
-    while i < whole {
-        acc[0] += x(i);
-        acc[1] += x(i + 1);
-        acc[2] += x(i + 2);
-        acc[3] += x(i + 3);
-        i += 4;
-    }
-    while i < len {
-        acc[0] += x(i);
-        i += 1;
-    }
-    acc
 }
 
 impl SampleRing {
     pub fn new(min_capacity: usize) -> Self {
         let capacity = min_capacity.next_power_of_two();
-        Self { buf: vec![0.0; capacity], mask: capacity - 1, written: 0, scratch: Vec::with_capacity(capacity) }
+        Self { buf: vec![0.0; capacity], sums: vec![0.0; capacity], mask: capacity - 1, written: 0, total: 0.0 }
     }
 
     /// The longest chunk [`SampleRing::append`] takes at once: the ring's size.
@@ -108,31 +79,44 @@ impl SampleRing {
         self.buf.len()
     }
 
-    /// Appends `samples` (at most `capacity()`) and reads them through `read`; the last `keep` samples stay
-    /// readable by the next call. A sample that is not a number counts as 0, and magnitudes are limited to
-    /// [`MAX_SAMPLE`], so no sum can overflow.
-    pub fn append(&mut self, samples: &[f32], keep: usize, read: impl FnOnce(&Window<'_>)) {
-        // One vectorized look for the rare bad sample; a chunk with one is cleaned into the scratch buffer. On
-        // the bits: NaN and infinity sort above every finite magnitude, so one integer compare finds all three.
+    /// Appends `samples` (at most `capacity()`, less what the readers reach back) and reads them through
+    /// `read`. A sample that is not a number counts as 0, and magnitudes are limited to [`MAX_SAMPLE`], so
+    /// no sum can overflow.
+    pub fn append(&mut self, samples: &[f32], read: impl FnOnce(&Window<'_>)) {
+        debug_assert!(samples.len() <= self.buf.len());
+        // One vectorized look for the rare bad sample; a chunk with one is cleaned as it is stored. On the
+        // bits: NaN and infinity sort above every finite magnitude, so one integer compare finds all three.
         let limit = MAX_SAMPLE.to_bits();
         let bad = samples.iter().fold(0u32, |bad, x| bad | u32::from((x.to_bits() & 0x7fff_ffff) > limit)) != 0;
-        let mut scratch = std::mem::take(&mut self.scratch);
-        let chunk: &[f32] = if bad {
-            scratch.clear();
-            scratch.extend(samples.iter().map(|&x| if x.is_nan() { 0.0 } else { x.clamp(-MAX_SAMPLE, MAX_SAMPLE) }));
-            &scratch
+        if bad {
+            self.store(samples, |x| if x.is_nan() { 0.0 } else { x.clamp(-MAX_SAMPLE, MAX_SAMPLE) });
         } else {
-            samples
-        };
-        let start = self.written;
-        self.written += chunk.len() as u64;
-        read(&Window { ring: self, chunk, start });
-        let tail = &chunk[chunk.len().saturating_sub(keep.min(self.buf.len()))..];
-        let first = self.written - tail.len() as u64;
-        for (i, &x) in tail.iter().enumerate() {
-            self.buf[(first + i as u64) as usize & self.mask] = x;
+            self.store(samples, |x| x);
         }
-        self.scratch = scratch;
+        read(&Window { ring: self });
+    }
+
+    /// Stores `samples`, each as `clean` makes it, with the running sum before it: in the ring's at most two
+    /// runs of slots, so that the loop needs no bounds check.
+    #[inline(always)]
+    fn store(&mut self, samples: &[f32], clean: impl Fn(f32) -> f32) {
+        let mut total = self.total;
+        let mut at = self.written as usize & self.mask;
+        let mut rest = samples;
+        while !rest.is_empty() {
+            let n = rest.len().min(self.buf.len() - at);
+            let (part, next) = rest.split_at(n);
+            for ((b, s), &x) in self.buf[at..at + n].iter_mut().zip(&mut self.sums[at..at + n]).zip(part) {
+                let x = clean(x);
+                *b = x;
+                *s = total;
+                total += f64::from(x);
+            }
+            rest = next;
+            at = 0;
+        }
+        self.total = total;
+        self.written += samples.len() as u64;
     }
 }
 
@@ -141,38 +125,17 @@ impl Window<'_> {
         self.ring.written
     }
 
-    fn sample(&self, n: u64) -> f32 {
-        if n >= self.start { self.chunk[(n - self.start) as usize] } else { self.ring.buf[n as usize & self.ring.mask] }
-    }
-
-    /// The sum of samples `from..to`.
-    fn sum(&self, from: u64, to: u64) -> f64 {
-        let len = (to - from) as usize;
-        let acc = if from >= self.start {
-            let xs = &self.chunk[(from - self.start) as usize..(to - self.start) as usize];
-            lane_sum(len, |i| xs[i])
-        } else {
-            lane_sum(len, |i| self.sample(from + i as u64))
-        };
-        f64::from((acc[0] + acc[1]) + (acc[2] + acc[3]))
-    }
-
-    /// `P(t)` for `t <= written()`, moving `cursor` there; every sample between the cursor and `t` must be
-    /// in this chunk or kept from the last (a chip clock reads at most its reach behind the newest sample).
-    pub fn running_sum(&self, cursor: &mut Cursor, t: f64) -> f64 {
+    /// `P(t)` for `t <= written()`, within the samples the ring holds.
+    pub fn running_sum(&self, t: f64) -> f64 {
         // Positions are never negative, so truncation is the floor (and, unlike `floor`, one instruction on
         // every x86-64).
-        let n = (t as u64).min(self.ring.written);
-        if n > cursor.at {
-            cursor.sum += self.sum(cursor.at, n);
-        } else if n < cursor.at {
-            cursor.sum -= self.sum(n, cursor.at);
+        let n = t as u64;
+        let ring = self.ring;
+        if n >= ring.written {
+            return ring.total;
         }
-        cursor.at = n;
-        if n >= self.ring.written {
-            return cursor.sum;
-        }
-        cursor.sum + (t - n as f64) * f64::from(self.sample(n))
+        let i = n as usize & ring.mask;
+        ring.sums[i] + (t - n as f64) * f64::from(ring.buf[i])
     }
 }
 
@@ -339,19 +302,19 @@ impl ChipRing {
     }
 }
 
-/// Drives a chip consumer over pushed samples: feeds the ring in pieces it can hold and reads every chip
-/// whose samples have arrived, so that the chips do not depend on how the samples were chunked.
+/// Drives a chip consumer over pushed samples: feeds the ring in pieces it can hold beside the samples the
+/// clock reaches back to, and reads every chip whose samples have arrived, so that the chips do not depend on
+/// how the samples were chunked.
 pub(crate) fn feed(
     ring: &mut SampleRing,
-    cursor: &mut Cursor,
     clock: &mut ChipClock,
     samples: &[f32],
     mut on_chip: impl FnMut(Chip, &mut ChipClock),
 ) {
     let keep = 2 * clock.reach().ceil() as usize + 8;
-    for part in samples.chunks(ring.capacity()) {
-        ring.append(part, keep, |window| {
-            let mut signal = Plain { window, cursor: &mut *cursor };
+    for part in samples.chunks(ring.capacity().saturating_sub(keep).max(1)) {
+        ring.append(part, |window| {
+            let mut signal = Plain { window };
             while let Some(chip) = clock.next_chip(&mut signal) {
                 on_chip(chip, clock);
             }
@@ -366,23 +329,21 @@ mod tests {
     #[test]
     fn integrals_take_fractions_of_edge_samples() {
         let mut ring = SampleRing::new(16);
-        let mut c = Cursor::default();
-        let c = &mut c;
-        ring.append(&[1.0, 2.0, 3.0, 4.0], 16, |w| {
-            assert!((w.running_sum(c, 4.0) - 10.0).abs() < 1e-12);
-            assert!((w.running_sum(c, 2.25) - w.running_sum(c, 0.5) - (0.5 + 2.0 + 0.75)).abs() < 1e-12);
-            assert!((w.running_sum(c, 1.75) - w.running_sum(c, 1.25) - 1.0).abs() < 1e-12);
+        ring.append(&[1.0, 2.0, 3.0, 4.0], |w| {
+            assert!((w.running_sum(4.0) - 10.0).abs() < 1e-12);
+            assert!((w.running_sum(2.25) - w.running_sum(0.5) - (0.5 + 2.0 + 0.75)).abs() < 1e-12);
+            assert!((w.running_sum(1.75) - w.running_sum(1.25) - 1.0).abs() < 1e-12);
         });
-        // Reaching back across the chunk boundary into the kept samples.
-        ring.append(&[0.0; 10], 16, |w| {
-            assert!((w.running_sum(c, 14.0) - w.running_sum(c, 2.5) - 5.5).abs() < 1e-12);
-            assert!(w.running_sum(c, f64::from(u16::MAX)).is_finite());
+        // Reaching back across the chunk boundary into the samples kept.
+        ring.append(&[0.0; 10], |w| {
+            assert!((w.running_sum(14.0) - w.running_sum(2.5) - 5.5).abs() < 1e-12);
+            assert!(w.running_sum(f64::from(u16::MAX)).is_finite());
         });
         // Not a number counts as 0, magnitudes stop at MAX_SAMPLE.
-        ring.append(&[f32::NAN, f32::INFINITY, -1e30], 16, |w| {
-            let before = w.running_sum(c, 14.0);
-            assert!((w.running_sum(c, 16.0) - before - 1e6).abs() < 1e-3);
-            assert!((w.running_sum(c, 17.0) - before).abs() < 1e-3);
+        ring.append(&[f32::NAN, f32::INFINITY, -1e30], |w| {
+            let before = w.running_sum(14.0);
+            assert!((w.running_sum(16.0) - before - 1e6).abs() < 1e-3);
+            assert!((w.running_sum(17.0) - before).abs() < 1e-3);
         });
     }
 
@@ -391,14 +352,13 @@ mod tests {
         let x: Vec<f32> = (0..5000).map(|i| ((i * 7919) % 1000) as f32 * 1e-3 - 0.5).collect();
         let positions: Vec<f64> = (1..700).map(|k| f64::from(k) * 7.137).collect();
         let read = |chunk: usize| {
-            let mut ring = SampleRing::new(64);
-            let mut cursor = Cursor::default();
+            let mut ring = SampleRing::new(128);
             let mut out = Vec::new();
             let mut next = 0;
             for part in x.chunks(chunk) {
-                ring.append(part, 32, |w| {
+                ring.append(part, |w| {
                     while next < positions.len() && positions[next] <= w.written() as f64 {
-                        out.push(w.running_sum(&mut cursor, positions[next]));
+                        out.push(w.running_sum(positions[next]));
                         next += 1;
                     }
                 });
@@ -412,7 +372,7 @@ mod tests {
         let last = positions[positions.len() - 1];
         let n = last as usize;
         let exact = x[..n].iter().map(|&v| f64::from(v)).sum::<f64>() + (last - n as f64) * f64::from(x[n]);
-        assert!((whole[whole.len() - 1] - exact).abs() < 1e-3, "{} vs {exact}", whole[whole.len() - 1]);
+        assert!((whole[whole.len() - 1] - exact).abs() < 1e-9, "{} vs {exact}", whole[whole.len() - 1]);
     }
 
     #[test]
@@ -426,7 +386,7 @@ mod tests {
         let mut ring = SampleRing::new(1024);
         let mut clock = ChipClock::new(11.025);
         let mut periods = Vec::new();
-        feed(&mut ring, &mut Cursor::default(), &mut clock, &x, |chip, _| {
+        feed(&mut ring, &mut clock, &x, |chip, _| {
             periods.push(chip.period);
         });
         let settled = &periods[periods.len() - 500..];

@@ -23,7 +23,7 @@
 //! misses in a row return it to searching.
 
 use super::cancel::{Replica, Residual, residual_samples};
-use super::chips::{ACQUIRE, Chip, ChipClock, ChipRing, Cursor, Plain, SampleRing, Signal, TRACK, Window};
+use super::chips::{ACQUIRE, Chip, ChipClock, ChipRing, Plain, SampleRing, Signal, TRACK, Window};
 use super::flicker::FlickerCanceller;
 use super::report::{Detection, RateMeter};
 use super::tone::ToneDecoder;
@@ -211,7 +211,6 @@ const PIECE: usize = 1024;
 struct Stage {
     /// Whether the stage runs: the first always, the others while every stage above cancels a beacon.
     running: bool,
-    cursor: Cursor,
     clock: ChipClock,
     chips: ChipRing,
     state: State,
@@ -239,7 +238,6 @@ impl Stage {
     fn new(samples_per_chip: f64, replica_entries: usize) -> Self {
         Self {
             running: false,
-            cursor: Cursor::default(),
             clock: ChipClock::new(samples_per_chip),
             chips: ChipRing::new(2 * MANCHESTER_FRAME_CHIPS + 16),
             state: State::Search,
@@ -249,11 +247,10 @@ impl Stage {
         }
     }
 
-    /// Starts the stage at `position` (a chip boundary of the stage above), reading the samples from
-    /// `cursor` (the stage above's) less the replicas of `uppers`.
-    fn begin(&mut self, uppers: &[Stage], window: &Window<'_>, position: f64, cursor: Cursor) {
+    /// Starts the stage at `position` (a chip boundary of the stage above), reading the samples less the
+    /// replicas of `uppers`.
+    fn begin(&mut self, uppers: &[Stage], window: &Window<'_>, position: f64) {
         self.running = true;
-        self.cursor = cursor;
         self.state = State::Search;
         self.replica.stop();
         self.chips.clear();
@@ -262,8 +259,7 @@ impl Stage {
         for (c, upper) in cursors.iter_mut().zip(uppers) {
             *c = upper.replica.newest_cursor();
         }
-        let mut signal =
-            Residual { plain: Plain { window, cursor: &mut self.cursor }, uppers, cursors, limit: position };
+        let mut signal = Residual { plain: Plain { window }, uppers, cursors, limit: position };
         let sum = signal.running_sum(position);
         self.clock = ChipClock::starting_at(self.clock.nominal(), position, sum);
     }
@@ -276,14 +272,11 @@ pub struct ManchesterDecoder {
     chip_rate_hz: f64,
     cancellations: usize,
     ring: SampleRing,
-    /// Samples of the past the slowest stage may still read.
-    keep: usize,
     stages: Vec<Stage>,
     rate: RateMeter,
     slicer: ChipSlicer,
-    /// The residual trace: the next sample it gives, and its places in the samples and the replicas.
+    /// The residual trace: the next sample it gives, and its places in the replicas.
     residual_next: u64,
-    residual_cursor: Cursor,
     residual_cursors: [u64; MAX_STAGES],
     /// Tone beacons heard too, on what is left once the Manchester beacons are cancelled.
     tones: Option<Box<Tones>>,
@@ -322,6 +315,7 @@ impl ManchesterDecoder {
         let reach = ChipClock::new(samples_per_chip).reach().ceil() as usize;
         let stages = cancellations + 1;
         // Each stage reads at most a chip and its reach behind the one above.
+        // The samples of the past the slowest stage may still read.
         let keep = (stages + 2) * reach + 8;
         let ring = SampleRing::new(keep + PIECE + 4096);
         let replica_entries = ((PIECE + keep) as f64 / (samples_per_chip * 0.96)) as usize + 64;
@@ -332,12 +326,10 @@ impl ManchesterDecoder {
             chip_rate_hz,
             cancellations,
             ring,
-            keep,
             stages,
             rate: RateMeter::default(),
             slicer: ChipSlicer::default(),
             residual_next: 0,
-            residual_cursor: Cursor::default(),
             residual_cursors: [0; MAX_STAGES],
             tones: None,
             flicker: FlickerCanceller::new(sample_rate_hz),
@@ -410,11 +402,17 @@ impl ManchesterDecoder {
 
     /// The beacons this rate's stages cancel now.
     fn cancelled_here(&self) -> impl Iterator<Item = BeaconId> + '_ {
-        self.stages
+        self.stages[..self.stages_cancelling()]
             .iter()
             .filter(|s| s.running && s.replica.is_active())
             .filter_map(|s| s.state.locked_id())
             .map(BeaconId::Manchester)
+    }
+
+    /// The stages whose beacons are taken out of what the stages below, the tones and the next rate hear: all
+    /// of them, or none with no cancelling (whose one stage keeps a replica only to aid its flicker fit).
+    fn stages_cancelling(&self) -> usize {
+        if self.cancellations == 0 { 0 } else { self.stages.len() }
     }
 
     /// Decodes more samples; detections are appended to `out` in time order.
@@ -450,7 +448,7 @@ impl ManchesterDecoder {
     fn push_observed(&mut self, samples: &[f32], out: &mut Vec<Detection>, observe: &mut dyn FnMut(usize, &Chip)) {
         if let Some(mut below) = self.below.take() {
             let first_of_push = out.len();
-            let stages = self.stages.len();
+            let stages = self.stages_cancelling();
             self.push_inner(samples, out, observe, Some((&mut below.residual, stages)));
             // What the rate below finds, it finds under every beacon this rate cancels.
             let above = self.cancelled_here().count();
@@ -468,7 +466,7 @@ impl ManchesterDecoder {
         match self.tones.take() {
             None => self.push_inner(samples, out, observe, None),
             Some(mut tones) => {
-                let stages = self.stages.len();
+                let stages = self.stages_cancelling();
                 self.push_inner(samples, out, observe, Some((&mut tones.residual, stages)));
                 tones.decoder.push(&tones.residual, out);
                 tones.residual.clear();
@@ -485,21 +483,10 @@ impl ManchesterDecoder {
         mut residual: Option<(&mut Vec<f32>, usize)>,
     ) {
         let first_new = out.len();
-        let Self {
-            ring,
-            stages,
-            sample_rate_hz,
-            rate,
-            flicker,
-            keep,
-            residual_next,
-            residual_cursor,
-            residual_cursors,
-            ..
-        } = self;
+        let Self { ring, stages, sample_rate_hz, rate, flicker, residual_next, residual_cursors, .. } = self;
         let mut context = Context { fs: *sample_rate_hz, out, rate, flicker, observe };
         for piece in samples.chunks(PIECE) {
-            ring.append(piece, *keep, |window| {
+            ring.append(piece, |window| {
                 advance(stages, 0, window, window.written() as f64, &mut context);
                 if let Some((residual, below)) = residual.as_mut() {
                     let uppers = &stages[..(*below).min(stages.len())];
@@ -510,7 +497,7 @@ impl ManchesterDecoder {
                         .fold(window.written() as f64, f64::min);
                     let to = (read as u64).max(*residual_next);
                     let cursors = &mut residual_cursors[..uppers.len()];
-                    residual_samples(window, residual_cursor, uppers, cursors, *residual_next, to, residual);
+                    residual_samples(window, uppers, cursors, *residual_next, to, residual);
                     *residual_next = to;
                 }
             });
@@ -549,8 +536,7 @@ fn advance(stages: &mut [Stage], i: usize, window: &Window<'_>, limit: f64, cont
             Some(Change::Locked) => {
                 let (uppers, rest) = stages.split_at_mut(i + 1);
                 if let Some(next) = rest.first_mut() {
-                    let above = &uppers[i];
-                    next.begin(uppers, window, position, above.cursor);
+                    next.begin(uppers, window, position);
                 }
             }
             Some(Change::Unlocked) => {
@@ -564,7 +550,8 @@ fn advance(stages: &mut [Stage], i: usize, window: &Window<'_>, limit: f64, cont
 }
 
 /// Reads stage `i`'s chips up to `limit`, stopping early at a chip that starts or stops its cancelling.
-/// The last stage (`last`) has no stage below to read its replica, and keeps none.
+/// The last stage (`last`) has no stage below to read its replica, and keeps none, unless it is the first:
+/// the first stage's replica also tells the flicker fit which part of each chip is the beacon's own.
 fn run(
     stage: &mut Stage,
     (i, last): (usize, bool),
@@ -580,9 +567,9 @@ fn run(
         held += 1;
     }
     let taken = &taken[..held];
-    let Stage { cursor, clock, chips, state, replica, replica_cursors, search_from, .. } = stage;
-    let mut signal =
-        Residual { plain: Plain { window, cursor }, uppers, cursors: &mut replica_cursors[..uppers.len()], limit };
+    let keeps_replica = !last || i == 0;
+    let Stage { clock, chips, state, replica, replica_cursors, search_from, .. } = stage;
+    let mut signal = Residual { plain: Plain { window }, uppers, cursors: &mut replica_cursors[..uppers.len()], limit };
     while let Some(chip) = clock.next_chip(&mut signal) {
         // The first stage fits the flicker: locked, leaving out its beacon's own part of the chip (its frame
         // repeats, and its spectral lines may sit near a mains harmonic). The flicker is the same in the
@@ -607,7 +594,7 @@ fn run(
         let change = match (before.locked_id(), state.locked_id()) {
             (None, Some(id)) => {
                 if let State::Locked { next, .. } = *state
-                    && !last
+                    && keeps_replica
                 {
                     replica.start(id, next, chips, next.saturating_sub(2 * FRAME + LEAD));
                 }
@@ -628,7 +615,7 @@ fn run(
             }
             (None, None) => None,
         };
-        if !last {
+        if keeps_replica {
             replica.push(&chip, chip.value);
         }
         if change.is_some() {

@@ -10,7 +10,7 @@
 //! pattern is reported once `3 P` chips hold three agreeing periods (FRAME.md, after the paper's Section VI),
 //! then once a period while the periods keep agreeing.
 
-use super::chips::{ACQUIRE, Chip, ChipClock, ChipRing, Cursor, SampleRing, TRACK, feed};
+use super::chips::{ACQUIRE, Chip, ChipClock, ChipRing, SampleRing, TRACK, feed};
 use super::flicker::FlickerCanceller;
 use super::manchester::q_function;
 use super::report::{Detection, RateMeter};
@@ -175,7 +175,6 @@ pub struct NrzDecoder {
     pattern_bits: usize,
     inverted: bool,
     ring: SampleRing,
-    cursor: Cursor,
     clock: ChipClock,
     chips: ChipRing,
     baseline: Baseline,
@@ -240,7 +239,6 @@ impl NrzDecoder {
             pattern_bits,
             inverted,
             ring,
-            cursor: Cursor::default(),
             clock,
             chips: ChipRing::new(16),
             baseline: Baseline::default(),
@@ -287,23 +285,10 @@ impl NrzDecoder {
     }
 
     fn push_observed(&mut self, samples: &[f32], out: &mut Vec<Detection>, mut observe: impl FnMut(&Chip, u8)) {
-        let Self {
-            ring,
-            cursor,
-            clock,
-            chips,
-            baseline,
-            flicker,
-            tracker,
-            scratch,
-            sample_rate_hz,
-            inverted,
-            rate,
-            ..
-        } = self;
+        let Self { ring, clock, chips, baseline, flicker, tracker, scratch, sample_rate_hz, inverted, rate, .. } = self;
         let fs = *sample_rate_hz;
         let sign = if *inverted { -1.0 } else { 1.0 };
-        feed(ring, cursor, clock, samples, |chip, clock| {
+        feed(ring, clock, samples, |chip, clock| {
             chips.push(chip);
             // Blind until a pattern locks, then aided by the decisions.
             let aided = tracker.is_locked();
