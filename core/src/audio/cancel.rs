@@ -142,7 +142,8 @@ impl Model {
         // tracker's: a fresh lock settles in a few frames, a long one smooths over a second.
         self.chips += 1.0;
         let n = self.chips;
-        let (g1, g2) = if 6.0 / (n * (n + 1.0)) > CLOCK_GAINS.1 {
+        // `6 / (n (n + 1)) > CLOCK_GAINS.1`, without a division a chip once the tracker's gains rule.
+        let (g1, g2) = if n * (n + 1.0) < 6.0 / CLOCK_GAINS.1 {
             (2.0 * (2.0 * n - 1.0) / (n * (n + 1.0)), 6.0 / (n * (n + 1.0)))
         } else {
             CLOCK_GAINS
