@@ -1,9 +1,10 @@
 //! Both decoders on 60 s of 48 kHz audio, and the production decoder cancelling: one beacon with
-//! cancellation off (against the default, on), and three beacons at 0 / -6 / -12 dB it must cancel to hear.
+//! cancellation off (against the default, on), three beacons at 0 / -6 / -12 dB it must cancel to hear, and
+//! beacons at two chip rates, the slower 10 dB under.
 //! Throughput is in samples a second: divide by 48,000 for the multiple of real time.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use lumisurvey_core::audio::{DecoderConfig, PaperDecoder, RobustDecoder};
+use lumisurvey_core::audio::{DecoderConfig, MoreChipRates, PaperDecoder, RobustDecoder};
 use lumisurvey_core::frame::Mode;
 use lumisurvey_core::sim::{AudioScenario, Beacon};
 
@@ -56,6 +57,21 @@ fn decoders(c: &mut Criterion) {
     .render();
     let config = DecoderConfig::new(48_000.0).check().expect("a valid config");
     bench_robust(&mut group, "robust manchester, three beacons 0 / -6 / -12 dB", &config, &three);
+    let two_rates = AudioScenario {
+        seconds: 60.0,
+        level_dbfs: -30.0,
+        snr_db: Some(13.0),
+        others: vec![(Beacon { chip_rate_hz: 4000.0, ..lamp("0x1a2b", 6_000.0, 5.5) }, -20.0)],
+        ..AudioScenario::new(Beacon { chip_rate_hz: 2000.0, ..lamp("0x3c4d", -11_000.0, 17.2) })
+    }
+    .render();
+    let config = DecoderConfig {
+        more_chip_rates: MoreChipRates::new(&[2000.0]).expect("one more rate"),
+        ..DecoderConfig::new(48_000.0)
+    }
+    .check()
+    .expect("a valid config");
+    bench_robust(&mut group, "robust manchester, 4000 and 2000 chips/s, -10 dB", &config, &two_rates);
     group.finish();
 }
 

@@ -22,7 +22,7 @@ pub(crate) const MAX_SAMPLE: f32 = 1e6;
 /// `integral_a^b x = P(b) - P(a)` with `P(t) = sum_{n < floor t} x_n + (t - floor t) x_{floor t}`.
 ///
 /// Each sample is stored as it arrives with the running sum before it, `S_n = sum_{m < n} x_m`, summed in
-/// `f64` one sample after another from the start of the stream: `P(t)` is then two look-ups, however many
+/// `f64` in the same order from the start of the stream whatever the chunks: `P(t)` is then two look-ups, however many
 /// readers (a decoder's stages, the residual trace) ask, and its value depends only on the samples, never on
 /// how they were chunked. The ring keeps the last `capacity()` samples; a reader may reach back as far as
 /// the ring holds less the chunk being appended.
@@ -34,9 +34,14 @@ pub(crate) struct SampleRing {
     mask: usize,
     /// Samples ever written; the next sample's absolute index.
     written: u64,
-    /// `S_written`: the sum of every sample.
+    /// `S_written`: the sum of every sample; the sum before the current block of [`SUM_BLOCK`], and within it.
     total: f64,
+    base: f64,
+    within: f64,
 }
+
+/// Samples a block of the running sum.
+const SUM_BLOCK: usize = 8;
 
 /// A [`SampleRing`] being read, once a chunk is in.
 #[derive(Debug)]
@@ -71,7 +76,8 @@ impl Signal for Plain<'_, '_> {
 impl SampleRing {
     pub fn new(min_capacity: usize) -> Self {
         let capacity = min_capacity.next_power_of_two();
-        Self { buf: vec![0.0; capacity], sums: vec![0.0; capacity], mask: capacity - 1, written: 0, total: 0.0 }
+        let (buf, sums) = (vec![0.0; capacity], vec![0.0; capacity]);
+        Self { buf, sums, mask: capacity - 1, written: 0, total: 0.0, base: 0.0, within: 0.0 }
     }
 
     /// The longest chunk [`SampleRing::append`] takes at once: the ring's size.
@@ -98,10 +104,15 @@ impl SampleRing {
 
     /// Stores `samples`, each as `clean` makes it, with the running sum before it: in the ring's at most two
     /// runs of slots, so that the loop needs no bounds check.
+    ///
+    /// The sum is kept as the sum before the current block of [`SUM_BLOCK`] samples (blocks counted from the
+    /// stream's start) plus the sum within it, so that the additions chained one after another are one a
+    /// block, not one a sample: a block's own additions start from zero and overlap the next block's.
     #[inline(always)]
     fn store(&mut self, samples: &[f32], clean: impl Fn(f32) -> f32) {
-        let mut total = self.total;
+        let (mut base, mut within) = (self.base, self.within);
         let mut at = self.written as usize & self.mask;
+        let mut place = self.written as usize % SUM_BLOCK;
         let mut rest = samples;
         while !rest.is_empty() {
             let n = rest.len().min(self.buf.len() - at);
@@ -109,13 +120,20 @@ impl SampleRing {
             for ((b, s), &x) in self.buf[at..at + n].iter_mut().zip(&mut self.sums[at..at + n]).zip(part) {
                 let x = clean(x);
                 *b = x;
-                *s = total;
-                total += f64::from(x);
+                *s = base + within;
+                within += f64::from(x);
+                place += 1;
+                if place == SUM_BLOCK {
+                    base += within;
+                    within = 0.0;
+                    place = 0;
+                }
             }
             rest = next;
             at = 0;
         }
-        self.total = total;
+        (self.base, self.within) = (base, within);
+        self.total = base + within;
         self.written += samples.len() as u64;
     }
 }
