@@ -112,9 +112,11 @@ fn guessing_the_chip_rate_of_a_frozen_window_finds_the_beacons_clock() {
     harness.run_steps(2);
     harness.get_by_role_and_label(Role::Button, "Guess chip rate").click();
     let guessed =
-        |h: &Harness<'_, LumiApp>| h.state().live().frozen().is_some_and(|f| f.guessed_chip_rate_hz.is_some());
+        |h: &Harness<'_, LumiApp>| h.state().live().frozen().is_some_and(|f| f.guessed_chip_rates_hz.is_some());
     run_until(&mut harness, Duration::from_secs(20), guessed);
-    let guess = harness.state().live().frozen().and_then(|f| f.guessed_chip_rate_hz).flatten().unwrap();
+    let rates = harness.state().live().frozen().and_then(|f| f.guessed_chip_rates_hz.clone()).unwrap();
+    assert_eq!(rates.len(), 1, "one beacon, one rate: {rates:?}");
+    let guess = rates[0];
     // 4000 chips/s + 1.2 %, within 0.2 %.
     assert!((guess - 4048.0).abs() < 8.0, "{guess}");
 }

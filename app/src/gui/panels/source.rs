@@ -306,14 +306,19 @@ fn decoder_ui(ui: &mut egui::Ui, settings: &mut Settings) -> Option<SessionComma
 /// is not a rate. Returns whether they changed.
 fn more_rates_ui(ui: &mut egui::Ui, settings: &mut Settings) -> bool {
     let id = ui.make_persistent_id("more chip rates");
+    let edit_id = id.with("edit");
     let written = |rates: &[f64]| rates.iter().map(|r| format!("{r}")).collect::<Vec<_>>().join(", ");
-    let (mut text, mut error) = ui
-        .data_mut(|d| d.get_temp::<(String, Option<String>)>(id))
-        .unwrap_or_else(|| (written(&settings.more_chip_rates_hz), None));
+    // The text typed is kept while it is being typed or refused; otherwise the field shows the settings (which
+    // the debugger's "Use them" may have changed).
+    let focused = ui.memory(|m| m.has_focus(edit_id));
+    let (mut text, mut error) = match ui.data_mut(|d| d.get_temp::<(String, Option<String>)>(id)) {
+        Some((text, error)) if focused || error.is_some() => (text, error),
+        _ => (written(&settings.more_chip_rates_hz), None),
+    };
     let mut changed = false;
     ui.horizontal(|ui| {
         let label = ui.label("Also at");
-        let edit = egui::TextEdit::singleline(&mut text).hint_text("2000, 3000").desired_width(110.0);
+        let edit = egui::TextEdit::singleline(&mut text).id(edit_id).hint_text("2000, 3000").desired_width(110.0);
         let r = ui.add(edit).labelled_by(label.id).on_hover_text(
             "Chip rates of other Manchester beacons, chips/s, comma-separated, strongest first: each rate is \
              decoded from what the rates before leave once their beacons are cancelled",

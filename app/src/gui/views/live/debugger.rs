@@ -4,7 +4,7 @@
 //! paper decoder's score over start points, the spectrum, a chip-rate guess, and exports.
 
 use egui_plot::{Line, Plot, PlotPoints, VLine};
-use lumisurvey_core::audio::FrameMark;
+use lumisurvey_core::audio::{FrameMark, MoreChipRates};
 use lumisurvey_core::frame::Mode;
 
 use super::frozen::{Analysis, Frozen, Residual};
@@ -280,17 +280,23 @@ fn toolbar_ui(ui: &mut egui::Ui, frozen: &Frozen, out: &mut Outbox) {
         if button(ui, "Guess chip rate", LiveAction::GuessChipRate) {
             out.ask(LiveCommand::GuessChipRate);
         }
-        match frozen.guessed_chip_rate_hz {
+        match &frozen.guessed_chip_rates_hz {
             _ if frozen.guessing => {
                 ui.spinner();
             }
-            Some(Some(hz)) => {
-                ui.label(format!("{hz:.1} chips/s"));
-                if ui.button("Use it").on_hover_text("Set the decoder's chip rate and restart").clicked() {
-                    out.ask(LiveCommand::UseChipRate(hz));
+            Some(rates) if !rates.is_empty() => {
+                let written: Vec<String> = rates.iter().map(|hz| format!("{hz:.1}")).collect();
+                ui.label(format!("{} chips/s", written.join(", ")));
+                let (use_label, hover) = match rates.len() {
+                    1 => ("Use it", "Set the decoder's chip rate and restart"),
+                    _ => ("Use them", "Decode at these chip rates, strongest first, and restart"),
+                };
+                if ui.button(use_label).on_hover_text(hover).clicked() {
+                    let more = MoreChipRates::new(&rates[1..]).unwrap_or_default();
+                    out.ask(LiveCommand::UseChipRates(rates[0], more));
                 }
             }
-            Some(None) => {
+            Some(_) => {
                 ui.colored_label(palette.warning, "none found");
             }
             None => {}
@@ -344,7 +350,7 @@ fn spectrum_ui(ui: &mut egui::Ui, frozen: &Frozen, analysis: &Analysis) {
         .collect();
     Plot::new("spectrum").height(160.0).x_axis_label("frequency (Hz)").y_axis_label("dBFS").show(ui, |plot_ui| {
         plot_ui.line(Line::new("spectrum", PlotPoints::new(points)).color(palette.waveform));
-        if let Some(Some(hz)) = frozen.guessed_chip_rate_hz {
+        for &hz in frozen.guessed_chip_rates_hz.iter().flatten() {
             plot_ui.vline(VLine::new("guessed chip rate", hz).color(palette.decision));
         }
     });

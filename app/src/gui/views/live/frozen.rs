@@ -5,8 +5,8 @@
 use std::sync::Arc;
 
 use lumisurvey_core::audio::{
-    DecoderConfig, FrameMark, ManchesterDecoder, PaperDecoder, PaperTrace, Spectrum, frame_marks, guess_chip_rate_hz,
-    missed_manchester_frames, spectrum,
+    DecoderConfig, FrameMark, MAX_CHIP_RATES, ManchesterDecoder, PaperDecoder, PaperTrace, Spectrum, find_chip_rates,
+    frame_marks, guess_chip_rate_hz, missed_manchester_frames, spectrum,
 };
 use lumisurvey_core::frame::{BeaconId, Mode};
 
@@ -22,8 +22,8 @@ pub struct Frozen {
     pub mode: Mode,
     /// `None` until the analysis job is done.
     pub analysis: Option<Analysis>,
-    /// "Guess chip rate": `None` until a guess came, then the guess or nothing found.
-    pub guessed_chip_rate_hz: Option<Option<f64>>,
+    /// "Guess chip rate": `None` until a guess came, then the rates found, strongest first (none: empty).
+    pub guessed_chip_rates_hz: Option<Vec<f64>>,
     /// A guess is being made.
     pub guessing: bool,
     /// The highest absolute sample, for the amplitude range.
@@ -91,7 +91,7 @@ impl Residual {
 impl Frozen {
     pub fn new(window: Window, mode: Mode) -> Self {
         let peak = f64::from(window.samples.iter().fold(0f32, |m, &x| m.max(x.abs())));
-        Self { window: Arc::new(window), mode, analysis: None, guessed_chip_rate_hz: None, guessing: false, peak }
+        Self { window: Arc::new(window), mode, analysis: None, guessed_chip_rates_hz: None, guessing: false, peak }
     }
 
     /// The amplitude range (half of it) that holds the whole window: steady however it is zoomed.
@@ -147,9 +147,15 @@ impl Analysis {
     }
 }
 
-/// The chip rate that stands out in `window`'s edges, if one does.
-pub fn guess_chip_rate(window: &Window) -> Option<f64> {
-    guess_chip_rate_hz(&window.samples, window.sample_rate_hz)
+/// The chip rates in `window`: for `manchester`, every rate whose beacons decode there, strongest first,
+/// each found in what cancelling up to `cancellations` beacons at the rates before leaves; for the other
+/// chip mode, the one that stands out in its edges, if one does.
+pub fn guess_chip_rates(window: &Window, mode: Mode, cancellations: usize) -> Vec<f64> {
+    let (x, fs) = (&window.samples, window.sample_rate_hz);
+    match mode {
+        Mode::Manchester => find_chip_rates(x, fs, cancellations, MAX_CHIP_RATES).iter().map(|l| l.rate_hz).collect(),
+        _ => guess_chip_rate_hz(x, fs).into_iter().collect(),
+    }
 }
 
 #[cfg(test)]
@@ -190,5 +196,32 @@ mod tests {
         let (from, to) = (24_000, 47_000);
         let ratio = rms(&residual.window.samples[from..to]) / rms(&window.samples[from..to]);
         assert!(ratio < 0.2, "residual RMS {ratio:.3} of the samples'");
+    }
+
+    #[test]
+    fn a_window_of_beacons_at_two_chip_rates_gives_both_rates_strongest_first() {
+        // 0x3c4d at 2000 chips/s 10 dB under 0x1a2b at 4000, in a 2 s window: both rates within 0.2 %.
+        let lamp = |id: &str, rate: f64, clock_ppm: f64| Beacon {
+            chip_rate_hz: rate,
+            clock_ppm,
+            ..Beacon::new(id.parse().unwrap())
+        };
+        let (fast, slow) = (lamp("0x1a2b", 4000.0, 6_000.0), lamp("0x3c4d", 2000.0, -11_000.0));
+        let truth = [fast.true_chip_rate_hz(), slow.true_chip_rate_hz()];
+        let s = AudioScenario {
+            seconds: 2.0,
+            level_dbfs: -30.0,
+            snr_db: Some(13.0),
+            others: vec![(fast, -20.0)],
+            ..AudioScenario::new(slow)
+        };
+        let samples = s.render();
+        let window = Window { sample_rate_hz: 48_000.0, first_sample: 0, samples, chips: vec![], detections: vec![] };
+        let rates = guess_chip_rates(&window, Mode::Manchester, 4);
+        assert_eq!(rates.len(), 2, "{rates:?}");
+        for (r, t) in rates.iter().zip(truth) {
+            assert!((r / t - 1.0).abs() < 2e-3, "{rates:?} for {truth:?}");
+        }
+        assert_eq!(guess_chip_rates(&window, Mode::NrzPattern, 4).len(), 1, "one guess in the other chip mode");
     }
 }

@@ -8,6 +8,7 @@ pub mod frozen;
 mod tests;
 
 use egui::Key;
+use lumisurvey_core::audio::MoreChipRates;
 use lumisurvey_core::audio::wav::{SampleFormat, write_wav};
 
 use crate::gui::actions::{Action, ActionStates, Menu, Spec, ctrl, plain};
@@ -20,7 +21,7 @@ use crate::gui::theme::Palette;
 use crate::gui::views::View;
 use crate::gui::widgets::waveform::{Gesture, Shown, SteadyRange, peak_between, waveform_ui};
 use debugger::Debugger;
-use frozen::{Analysis, Frozen, guess_chip_rate};
+use frozen::{Analysis, Frozen, guess_chip_rates};
 
 /// The meter's scale, dBFS.
 const METER_FLOOR_DBFS: f64 = -60.0;
@@ -36,7 +37,8 @@ pub enum LiveCommand {
     FreezeOrResume,
     GuessChipRate,
     /// Decode at this chip rate from now on (the guess), restarting the capture.
-    UseChipRate(f64),
+    /// The chip rates to decode: the strongest, and those after it.
+    UseChipRates(f64, MoreChipRates),
     ExportWindowWav,
     ExportBits,
     /// Twice or half the window, within its range.
@@ -122,7 +124,7 @@ pub struct LiveView {
     /// Freezes so far: the key of the jobs on the frozen window, so that one of an earlier freeze is dropped.
     freezes: u64,
     analysis: Latest<u64, Analysis>,
-    guess: Latest<u64, Option<f64>>,
+    guess: Latest<u64, Vec<f64>>,
     debugger: Debugger,
     scratch: Vec<[f64; 2]>,
     /// The live plot's amplitude: following the level, or fixed by Ctrl+wheel.
@@ -144,11 +146,15 @@ impl LiveView {
             LiveCommand::GuessChipRate => {
                 let Some(f) = &mut self.frozen else { return };
                 let window = f.window.clone();
-                self.guess.start(cx.jobs, "chip rate guess", self.freezes, move |_| Some(guess_chip_rate(&window)));
+                let (mode, cancellations) = (cx.settings.mode, decoder_config(cx.settings).cancellations);
+                self.guess.start(cx.jobs, "chip rate guess", self.freezes, move |_| {
+                    Some(guess_chip_rates(&window, mode, cancellations))
+                });
                 f.guessing = true;
             }
-            LiveCommand::UseChipRate(hz) => {
-                cx.settings.chip_rate_hz = hz.round();
+            LiveCommand::UseChipRates(first, more) => {
+                cx.settings.chip_rate_hz = first.round();
+                cx.settings.more_chip_rates_hz = more.as_slice().iter().map(|r| r.round()).collect();
                 cx.out.ask(SessionCommand::Restart);
             }
             LiveCommand::ExportWindowWav => self.export_window_wav(cx.settings, cx.out),
@@ -235,8 +241,9 @@ impl View for LiveView {
             frozen.analysis = Some(analysis);
         }
         if let Some(guess) = self.guess.take(&self.freezes) {
-            frozen.guessed_chip_rate_hz = Some(guess);
-            if guess.is_none() {
+            let none = guess.is_empty();
+            frozen.guessed_chip_rates_hz = Some(guess);
+            if none {
                 cx.out.warn("No chip rate stands out in this window.");
             }
         }

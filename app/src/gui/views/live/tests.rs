@@ -134,12 +134,15 @@ fn frozen_the_chip_rate_is_guessed_and_used() {
     h.run_steps(2);
     h.get_by_role_and_label(Role::Button, "Guess chip rate").click();
     h.run_steps(2);
-    let guess = h.state().view.frozen().and_then(|f| f.guessed_chip_rate_hz).flatten().expect("a guess");
+    let rates = h.state().view.frozen().and_then(|f| f.guessed_chip_rates_hz.clone()).expect("a guess");
+    assert_eq!(rates.len(), 1, "{rates:?}");
+    let guess = rates[0];
     assert!((guess - 4000.0).abs() < 8.0, "{guess}");
     h.get_by_label(&format!("{guess:.1} chips/s"));
     h.get_by_role_and_label(Role::Button, "Use it").click();
     h.run_steps(1);
     assert_eq!(h.state().settings.chip_rate_hz, guess.round());
+    assert_eq!(h.state().settings.more_chip_rates_hz, [] as [f64; 0], "one rate found, no other");
     assert_eq!(h.state().asked, [Command::Session(SessionCommand::Restart)], "the capture restarts at the new rate");
 }
 
