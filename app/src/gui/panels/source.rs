@@ -318,7 +318,7 @@ fn more_rates_ui(ui: &mut egui::Ui, settings: &mut Settings) -> bool {
     let mut changed = false;
     ui.horizontal(|ui| {
         let label = ui.label("Also at");
-        let edit = egui::TextEdit::singleline(&mut text).id(edit_id).hint_text("2000, 3000").desired_width(110.0);
+        let edit = egui::TextEdit::singleline(&mut text).id(edit_id).hint_text("none").desired_width(110.0);
         let r = ui.add(edit).labelled_by(label.id).on_hover_text(
             "Chip rates of other Manchester beacons, chips/s, comma-separated, strongest first: each rate is \
              decoded from what the rates before leave once their beacons are cancelled",
