@@ -305,6 +305,11 @@ impl ChipRing {
         self.count
     }
 
+    /// Puts `chip` in chip `k`'s place (for a copy of another ring's chips, addressed as there).
+    pub fn set(&mut self, k: u64, chip: Chip) {
+        self.buf[k as usize & self.mask] = chip;
+    }
+
     /// Forgets every chip (the next pushed is chip 0).
     pub fn clear(&mut self) {
         self.count = 0;

@@ -35,6 +35,9 @@ const FRAME: u64 = MANCHESTER_FRAME_CHIPS as u64;
 const LEAD: u64 = 4;
 /// Chips after the frame that its reading uses (the first two sync chips of the next frame).
 const TRAIL: u64 = 2;
+/// Chips read past a frame's last before it is read, so that the stages below, which read a chip or two
+/// behind, can be brought up to cover it with their replicas (see [`Stage::pending`]).
+const READ_DELAY: u64 = 3;
 /// While searching, and on the frame that confirms a new ID, the sync chips' swing must reach this share of
 /// the frame's: two beacons 5 dB apart on clocks 116 ppm apart read as a third at 0.63 (one of 10,000 random
 /// mixes, `core/tests/no_wrong_id.rs`; none at 0.7).
@@ -219,6 +222,14 @@ struct Stage {
     replica_cursors: [u64; MAX_STAGES],
     /// Frames that start before this sample are not searched (another stage may have reported them).
     search_from: f64,
+    /// A frame's reading waits on the newest chip while the stages below catch up to it: a locked stage
+    /// reads its frames less the beacons the stages below cancel, so that two beacons a few dB apart do not
+    /// cost the stronger its frames.
+    pending: bool,
+    /// The chips of the frame being read, less the replicas of the stages below.
+    cleaned: ChipRing,
+    /// This stage's place in each replica below.
+    lower_cursors: [u64; MAX_STAGES],
 }
 
 impl AsRef<Replica> for Stage {
@@ -227,11 +238,13 @@ impl AsRef<Replica> for Stage {
     }
 }
 
-/// What a chip changed in a stage's cancelling.
+/// What a chip changed in a stage's cancelling, or what it waits for.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Change {
     Locked,
     Unlocked,
+    /// The stages below are to catch up to here before the stage reads a frame.
+    CatchUp,
 }
 
 impl Stage {
@@ -244,6 +257,9 @@ impl Stage {
             replica: Replica::new(replica_entries),
             replica_cursors: [0; MAX_STAGES],
             search_from: 0.0,
+            pending: false,
+            cleaned: ChipRing::new(2 * MANCHESTER_FRAME_CHIPS + 16),
+            lower_cursors: [0; MAX_STAGES],
         }
     }
 
@@ -251,6 +267,7 @@ impl Stage {
     /// replicas of `uppers`.
     fn begin(&mut self, uppers: &[Stage], window: &Window<'_>, position: f64) {
         self.running = true;
+        self.pending = false;
         self.state = State::Search;
         self.replica.stop();
         self.chips.clear();
@@ -525,7 +542,7 @@ fn advance(stages: &mut [Stage], i: usize, window: &Window<'_>, limit: f64, cont
     loop {
         let (uppers, rest) = stages.split_at_mut(i);
         let Some((stage, lower)) = rest.split_first_mut() else { return };
-        let change = run(stage, (i, lower.is_empty()), uppers, window, limit, context);
+        let change = run(stage, (i, lower.is_empty()), uppers, lower, window, limit, context);
         let position = stage.clock.next_start().min(stage.replica.end());
         let lower_running = lower.first().is_some_and(|s| s.running);
         if lower_running {
@@ -533,6 +550,7 @@ fn advance(stages: &mut [Stage], i: usize, window: &Window<'_>, limit: f64, cont
         }
         match change {
             None => return,
+            Some(Change::CatchUp) => {}
             Some(Change::Locked) => {
                 let (uppers, rest) = stages.split_at_mut(i + 1);
                 if let Some(next) = rest.first_mut() {
@@ -549,13 +567,15 @@ fn advance(stages: &mut [Stage], i: usize, window: &Window<'_>, limit: f64, cont
     }
 }
 
-/// Reads stage `i`'s chips up to `limit`, stopping early at a chip that starts or stops its cancelling.
+/// Reads stage `i`'s chips up to `limit`, stopping early at a chip that starts or stops its cancelling, or
+/// before a frame's reading that the stages below (`lower`) must first catch up to.
 /// The last stage (`last`) has no stage below to read its replica, and keeps none, unless it is the first:
 /// the first stage's replica also tells the flicker fit which part of each chip is the beacon's own.
 fn run(
     stage: &mut Stage,
     (i, last): (usize, bool),
     uppers: &[Stage],
+    lower: &[Stage],
     window: &Window<'_>,
     limit: f64,
     context: &mut Context<'_>,
@@ -568,27 +588,48 @@ fn run(
     }
     let taken = &taken[..held];
     let keeps_replica = !last || i == 0;
-    let Stage { clock, chips, state, replica, replica_cursors, search_from, .. } = stage;
+    let cancelling_below = lower.iter().any(|s| s.running && s.replica.is_active());
+    let Stage {
+        clock, chips, state, replica, replica_cursors, search_from, pending, cleaned, lower_cursors, ..
+    } = stage;
     let mut signal = Residual { plain: Plain { window }, uppers, cursors: &mut replica_cursors[..uppers.len()], limit };
-    while let Some(chip) = clock.next_chip(&mut signal) {
-        // The first stage fits the flicker: locked, leaving out its beacon's own part of the chip (its frame
-        // repeats, and its spectral lines may sit near a mains harmonic). The flicker is the same in the
-        // residual, so a stage below takes out the first stage's fit at its own chip's time; a fit of its
-        // own would find the lines of what the cancelling leaves at the frame rate's multiples.
-        let value = if i == 0 {
-            let own = replica.predict();
-            context.flicker.process_aided(chip.value, chip.period, |cleaned| (cleaned, own))
+    let mut resumed = std::mem::take(pending);
+    loop {
+        let chip = if resumed {
+            resumed = false;
+            *chips.get(chips.count() - 1)
         } else {
-            chip.value - context.flicker.fitted_at(chip.start + 0.5 * chip.period)
+            let Some(chip) = clock.next_chip(&mut signal) else { break };
+            // The first stage fits the flicker: locked, leaving out its beacon's own part of the chip (its
+            // frame repeats, and its spectral lines may sit near a mains harmonic). The flicker is the same in
+            // the residual, so a stage below takes out the first stage's fit at its own chip's time; a fit of
+            // its own would find the lines of what the cancelling leaves at the frame rate's multiples.
+            let value = if i == 0 {
+                let own = replica.predict();
+                context.flicker.process_aided(chip.value, chip.period, |cleaned| (cleaned, own))
+            } else {
+                chip.value - context.flicker.fitted_at(chip.start + 0.5 * chip.period)
+            };
+            let chip = Chip { value, ..chip };
+            (context.observe)(i, &chip);
+            chips.push(chip);
+            if cancelling_below && reads_a_frame(state, chips.count()) {
+                *pending = true;
+                return Some(Change::CatchUp);
+            }
+            chip
         };
-        let chip = Chip { value, ..chip };
-        (context.observe)(i, &chip);
         let before = *state;
-        chips.push(chip);
         let count = chips.count();
-        if count >= LEAD + FRAME + TRAIL {
-            let j = count - FRAME - TRAIL; // the frame whose reading this chip completes
-            let reader = Reader { chips, fs: context.fs, taken, search_from: *search_from };
+        if count >= LEAD + FRAME + TRAIL + READ_DELAY {
+            let j = count - FRAME - TRAIL - READ_DELAY; // the frame whose reading this chip completes
+            let frame_chips: &ChipRing = if cancelling_below && reads_a_frame(state, count) {
+                less_replicas(chips, cleaned, lower, lower_cursors, j);
+                cleaned
+            } else {
+                chips
+            };
+            let reader = Reader { chips: frame_chips, fs: context.fs, taken, search_from: *search_from };
             step(state, &reader, j, clock, context);
         }
         let change = match (before.locked_id(), state.locked_id()) {
@@ -623,6 +664,29 @@ fn run(
         }
     }
     None
+}
+
+/// Whether the chip that made `count` completes the reading of a frame in `state` (while locked, or
+/// confirming a new beacon); a search reads at every chip, while no stage below runs.
+fn reads_a_frame(state: &State, count: u64) -> bool {
+    let Some(j) = count.checked_sub(LEAD + FRAME + TRAIL + READ_DELAY).map(|k| k + LEAD) else { return false };
+    match *state {
+        State::Search => false,
+        State::Candidate { next, .. } | State::Locked { next, .. } => j >= next,
+    }
+}
+
+/// Fills `cleaned` with the chips of the frame at `j` (and those its reading uses around it), each less the
+/// mean over its interval of every replica the stages below cancel.
+fn less_replicas(chips: &ChipRing, cleaned: &mut ChipRing, lower: &[Stage], cursors: &mut [u64; MAX_STAGES], j: u64) {
+    for k in j - LEAD..j + FRAME + TRAIL {
+        let c = *chips.get(k);
+        let mut below = 0.0;
+        for (s, cursor) in lower.iter().zip(cursors.iter_mut()).filter(|(s, _)| s.running && s.replica.is_active()) {
+            below += s.replica.integral(cursor, c.start + c.period) - s.replica.integral(cursor, c.start);
+        }
+        cleaned.set(k, Chip { value: c.value - below / c.period, ..c });
+    }
 }
 
 /// A stage's view for reading frames: its chips, and what the stages above hold.
