@@ -48,6 +48,9 @@ const ACQUIRE_MIN_SNR: f64 = 2.0;
 const ACQUIRE_MIN_BIT: f64 = 0.3;
 /// Misses in a row that end a lock.
 const MAX_MISSES: u32 = 3;
+/// A first frame is confirmed by one of the next this many frames, at its place (a whole number of frames
+/// on), reading as clearly with the same ID, while those between fail their CRC.
+const CONFIRM_WITHIN_FRAMES: u32 = 4;
 /// A stage below the first, which searches the residual for as long as no beacon is left there, tries one
 /// chip in this many as a frame's start (coprime with the frame's 54 chips): a fifth of the cost, and a
 /// beacon that appears found within 5 frames of where it would be otherwise (67 ms at 4000 chips/s) ...
@@ -185,10 +188,11 @@ pub fn q_function(x: f64) -> f64 {
 enum State {
     /// Trying every chip position.
     Search,
-    /// One good frame at `next - 54`, waiting for the next to confirm it.
-    Candidate { next: u64, id: u16, first: Detection },
-    /// Reading every 54 chips.
-    Locked { next: u64, id: u16, amplitude: f64, misses: u32 },
+    /// One good frame at chip `at`, waiting for a frame at `next` (a whole number of frames on) to confirm
+    /// it, `waited` frames having failed their CRC since.
+    Candidate { next: u64, at: u64, id: u16, first: Detection, waited: u8 },
+    /// Reading every 54 chips; `inverted` is the polarity its frames read with.
+    Locked { next: u64, id: u16, amplitude: f64, misses: u32, inverted: bool },
 }
 
 impl State {
@@ -587,11 +591,14 @@ fn run(
         held += 1;
     }
     let taken = &taken[..held];
+    let polarity = uppers.first().and_then(|u| match u.state {
+        State::Locked { inverted, .. } => Some(inverted),
+        _ => None,
+    });
     let keeps_replica = !last || i == 0;
     let cancelling_below = lower.iter().any(|s| s.running && s.replica.is_active());
-    let Stage {
-        clock, chips, state, replica, replica_cursors, search_from, pending, cleaned, lower_cursors, ..
-    } = stage;
+    let Stage { clock, chips, state, replica, replica_cursors, search_from, pending, cleaned, lower_cursors, .. } =
+        stage;
     let mut signal = Residual { plain: Plain { window }, uppers, cursors: &mut replica_cursors[..uppers.len()], limit };
     let mut resumed = std::mem::take(pending);
     loop {
@@ -629,7 +636,8 @@ fn run(
             } else {
                 chips
             };
-            let reader = Reader { chips: frame_chips, fs: context.fs, taken, search_from: *search_from };
+            let reader =
+                Reader { chips: frame_chips, fs: context.fs, taken, inverted: polarity, search_from: *search_from };
             step(state, &reader, j, clock, context);
         }
         let change = match (before.locked_id(), state.locked_id()) {
@@ -695,6 +703,9 @@ struct Reader<'a> {
     fs: f64,
     /// The IDs the stages above are locked on: found here they are what is left of their cancelling.
     taken: &'a [u16],
+    /// Whether the first stage's beacon reads inverted: every beacon on one photodiode and amplifier reads
+    /// with the same polarity, so a frame below that reads the other way is what a cancelling left.
+    inverted: Option<bool>,
     search_from: f64,
 }
 
@@ -715,6 +726,21 @@ fn detection(reader: &Reader<'_>, j: u64, id: u16, read: &FrameRead, crc_ok: boo
     }
 }
 
+/// Whether `rival`, a reading a bit or two away from a first frame's `first`, passes its CRC with another ID
+/// (one a stage above holds included) and reads more clearly: then `first` is likely that frame read off its
+/// place. A beacon repeats one frame, so such a misreading repeats too, and so does what cancelling a beacon
+/// leaves of it at first (measured: the residual of 0x229b read 2 bits late as 0x8a6d, confirmed two
+/// frames on once a confirmation could wait).
+fn is_clearer_rival(rival: &FrameRead, first: &FrameRead) -> bool {
+    rival.id.is_some() && rival.id != first.id && rival.snr() > ACQUIRE_MIN_SNR && rival.weakest > first.weakest
+}
+
+/// Whether a reading a bit or two before the first frame at `j` is a clearer rival of it (the search has
+/// passed those places; the ones after are looked at as their chips come in).
+fn clearer_rival_before(chips: &ChipRing, j: u64, first: &FrameRead) -> bool {
+    [2, 4].into_iter().filter(|&d| j >= LEAD + d).any(|d| is_clearer_rival(&read_frame(chips, j - d), first))
+}
+
 /// Whether a first frame of a new ID, or the next that confirms it, may be taken: every bit clearly
 /// Manchester. A beacon repeats one frame, so a reading a chip off repeats the same wrong word, which passes
 /// the CRC once in 256 beacons; and two beacons summed can read as a third (measured: a beacon 5 dB under
@@ -725,12 +751,14 @@ fn acceptable_first(read: &FrameRead) -> bool {
 }
 
 fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, context: &mut Context<'_>) {
-    let Reader { chips, fs, taken, search_from } = *reader;
+    let Reader { chips, fs, taken, search_from, .. } = *reader;
     let good = |d: Detection, context: &mut Context<'_>| {
         context.rate.add(&d);
         context.out.push(d);
     };
-    let new_id = |read: &FrameRead| read.id.filter(|id| !taken.contains(id) && acceptable_first(read));
+    let polarity_ok = |read: &FrameRead| reader.inverted.is_none_or(|inverted| (read.sync < 0.0) == inverted);
+    let new_id =
+        |read: &FrameRead| read.id.filter(|id| !taken.contains(id) && acceptable_first(read) && polarity_ok(read));
     match *state {
         State::Search => {
             if chips.get(j - LEAD).start < search_from {
@@ -752,12 +780,20 @@ fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, c
                 return;
             }
             let read = read_frame(chips, j);
-            if let Some(id) = new_id(&read) {
+            if let Some(id) = new_id(&read).filter(|_| !clearer_rival_before(chips, j, &read)) {
                 let first = detection(reader, j, id, &read, true);
-                *state = State::Candidate { next: j + FRAME, id, first };
+                *state = State::Candidate { next: j + FRAME, at: j, id, first, waited: 0 };
             }
         }
-        State::Candidate { next, id, first } => {
+        State::Candidate { next, at, id, first, waited } => {
+            if j == at + 2 || j == at + 4 {
+                // The rivals a bit or two later, once their chips are in (see `clearer_rival`).
+                if is_clearer_rival(&read_frame(chips, j), &read_frame(chips, at)) {
+                    *state = State::Search;
+                    step(state, reader, j, clock, context);
+                }
+                return;
+            }
             if j < next {
                 return;
             }
@@ -766,13 +802,17 @@ fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, c
                 good(first, context);
                 good(detection(reader, j, id, &read, true), context);
                 clock.set_gains(TRACK);
-                *state = State::Locked { next: j + FRAME, id, amplitude: read.amplitude, misses: 0 };
+                let inverted = read.sync < 0.0;
+                *state = State::Locked { next: j + FRAME, id, amplitude: read.amplitude, misses: 0, inverted };
+            } else if new_id(&read).is_none() && u32::from(waited) + 1 < CONFIRM_WITHIN_FRAMES {
+                // Another beacon a few dB away spoils most frames: the next that reads may confirm.
+                *state = State::Candidate { next: j + FRAME, at, id, first, waited: waited + 1 };
             } else {
                 *state = State::Search;
                 step(state, reader, j, clock, context);
             }
         }
-        State::Locked { next, id, amplitude, misses } => {
+        State::Locked { next, id, amplitude, misses, inverted } => {
             if j < next {
                 return;
             }
@@ -780,7 +820,7 @@ fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, c
             if read.id == Some(id) {
                 good(detection(reader, j, id, &read, true), context);
                 let amplitude = amplitude + 0.1 * (read.amplitude - amplitude);
-                *state = State::Locked { next: j + FRAME, id, amplitude, misses: 0 };
+                *state = State::Locked { next: j + FRAME, id, amplitude, misses: 0, inverted };
                 return;
             }
             if let Some(new_id) = new_id(&read) {
@@ -788,7 +828,7 @@ fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, c
                 // the next frame confirms it.
                 let first = detection(reader, j, new_id, &read, true);
                 clock.set_gains(ACQUIRE);
-                *state = State::Candidate { next: j + FRAME, id: new_id, first };
+                *state = State::Candidate { next: j + FRAME, at: j, id: new_id, first, waited: 0 };
                 return;
             }
             if read.is_present(amplitude) {
@@ -798,7 +838,7 @@ fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, c
                 clock.set_gains(ACQUIRE);
                 *state = State::Search;
             } else {
-                *state = State::Locked { next: j + FRAME, id, amplitude, misses: misses + 1 };
+                *state = State::Locked { next: j + FRAME, id, amplitude, misses: misses + 1, inverted };
             }
         }
     }
