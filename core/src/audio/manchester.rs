@@ -17,10 +17,19 @@
 //!   and the first two bits, against `+1 +1 +1 -1 -1 -1`; its sign gives the polarity.
 //!
 //! A frame counts only by its CRC. Searching, the decoder tries every chip position; a frame that passes is
-//! held until the next frame, 54 chips on, passes with the same ID, and only then are both reported, as is a
-//! frame of another ID while locked (noise passes one CRC in 256, two in a row at the right spacing with the
-//! same ID practically never). Locked, it reads every 54 chips; a frame that fails while the beacon is still there is reported as bad, and three
-//! misses in a row return it to searching.
+//! held until a later frame, a whole number of frames on (within four, the frames between failing their
+//! CRC, as another beacon a few dB away makes them), passes as clearly with the same ID, and only then are
+//! both reported, as is a frame of another ID while locked (noise passes one CRC in 256, twice at the right
+//! spacing with the same ID practically never). A first frame with a clearer rival reading a bit or two
+//! away, of another ID, is that frame read off its place, and is dropped. Locked, it reads every 54 chips; a
+//! frame that fails while the beacon is still there is reported as bad, and three misses in a row return it
+//! to searching.
+//!
+//! Stages: once a stage locks, the stage below reads the samples less its beacon ([`super::cancel`]), and
+//! a locked stage reads its own frames less the beacons the stages below cancel (it reads each frame three
+//! chips late and lets them catch up first), so two beacons a few dB apart do not spoil each other's frames
+//! once both are found. Every beacon on one photodiode and amplifier reads with the same polarity: below the
+//! first stage, a frame of the other polarity is what a cancelling left, not a beacon.
 
 use super::cancel::{Replica, Residual, residual_samples};
 use super::chips::{ACQUIRE, Chip, ChipClock, ChipRing, Plain, SampleRing, Signal, TRACK, Window};
@@ -584,17 +593,8 @@ fn run(
     limit: f64,
     context: &mut Context<'_>,
 ) -> Option<Change> {
-    let mut taken = [0u16; MAX_STAGES];
-    let mut held = 0;
-    for id in uppers.iter().filter_map(|u| u.state.locked_id()) {
-        taken[held] = id;
-        held += 1;
-    }
+    let (taken, held, polarity) = held_above(uppers);
     let taken = &taken[..held];
-    let polarity = uppers.first().and_then(|u| match u.state {
-        State::Locked { inverted, .. } => Some(inverted),
-        _ => None,
-    });
     let keeps_replica = !last || i == 0;
     let cancelling_below = lower.iter().any(|s| s.running && s.replica.is_active());
     let Stage { clock, chips, state, replica, replica_cursors, search_from, pending, cleaned, lower_cursors, .. } =
@@ -674,6 +674,21 @@ fn run(
     None
 }
 
+/// The IDs the stages above are locked on (the first `held`), and whether the first stage's reads inverted.
+fn held_above(uppers: &[Stage]) -> ([u16; MAX_STAGES], usize, Option<bool>) {
+    let mut taken = [0u16; MAX_STAGES];
+    let mut held = 0;
+    for id in uppers.iter().filter_map(|u| u.state.locked_id()) {
+        taken[held] = id;
+        held += 1;
+    }
+    let polarity = uppers.first().and_then(|u| match u.state {
+        State::Locked { inverted, .. } => Some(inverted),
+        _ => None,
+    });
+    (taken, held, polarity)
+}
+
 /// Whether the chip that made `count` completes the reading of a frame in `state` (while locked, or
 /// confirming a new beacon); a search reads at every chip, while no stage below runs.
 fn reads_a_frame(state: &State, count: u64) -> bool {
@@ -750,44 +765,54 @@ fn acceptable_first(read: &FrameRead) -> bool {
     read.sync.abs() > ACQUIRE_MIN_SYNC && read.snr() > ACQUIRE_MIN_SNR && read.weakest > ACQUIRE_MIN_BIT
 }
 
-fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, context: &mut Context<'_>) {
+impl Reader<'_> {
+    /// The ID of `read` if it may begin a beacon here: clear, not one a stage above holds, and (below the
+    /// first stage) with the first stage's polarity.
+    fn new_id(&self, read: &FrameRead) -> Option<u16> {
+        let polarity_ok = self.inverted.is_none_or(|inverted| (read.sync < 0.0) == inverted);
+        read.id.filter(|id| !self.taken.contains(id) && acceptable_first(read) && polarity_ok)
+    }
+}
+
+/// Searching: a first frame at `j`, if one reads there.
+fn search(state: &mut State, reader: &Reader<'_>, j: u64) {
     let Reader { chips, fs, taken, search_from, .. } = *reader;
+    if chips.get(j - LEAD).start < search_from {
+        return;
+    }
+    // Below the first stage, a frame is looked for at one chip in SEARCH_STRIDE_BELOW: a beacon's frames
+    // start 54 chips apart, and 54 and the stride share no factor, so one of its next few frames starts on
+    // a chip looked at.
+    let searched_s = (chips.get(j - LEAD).start - search_from) / fs;
+    if !taken.is_empty() && searched_s > FULL_SEARCH_S && j % SEARCH_STRIDE_BELOW != 0 {
+        return;
+    }
+    // Cheap gate first: the six sync chips, less their baseline, must show a run of three and three: every
+    // one of the first three above every one of the last three (or, inverted, below).
+    let z = sync_chips(chips, j);
+    let (lo_first, hi_first) = (z[0].min(z[1]).min(z[2]), z[0].max(z[1]).max(z[2]));
+    let (lo_last, hi_last) = (z[3].min(z[4]).min(z[5]), z[3].max(z[4]).max(z[5]));
+    if lo_first <= hi_last && hi_first >= lo_last {
+        return;
+    }
+    let read = read_frame(chips, j);
+    if let Some(id) = reader.new_id(&read).filter(|_| !clearer_rival_before(chips, j, &read)) {
+        let first = detection(reader, j, id, &read, true);
+        *state = State::Candidate { next: j + FRAME, at: j, id, first, waited: 0 };
+    }
+}
+
+fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, context: &mut Context<'_>) {
+    let chips = reader.chips;
     let good = |d: Detection, context: &mut Context<'_>| {
         context.rate.add(&d);
         context.out.push(d);
     };
-    let polarity_ok = |read: &FrameRead| reader.inverted.is_none_or(|inverted| (read.sync < 0.0) == inverted);
-    let new_id =
-        |read: &FrameRead| read.id.filter(|id| !taken.contains(id) && acceptable_first(read) && polarity_ok(read));
     match *state {
-        State::Search => {
-            if chips.get(j - LEAD).start < search_from {
-                return;
-            }
-            // Below the first stage, a frame is looked for at one chip in SEARCH_STRIDE_BELOW: a beacon's
-            // frames start 54 chips apart, and 54 and the stride share no factor, so one of its next few
-            // frames starts on a chip looked at.
-            let searched_s = (chips.get(j - LEAD).start - search_from) / fs;
-            if !taken.is_empty() && searched_s > FULL_SEARCH_S && j % SEARCH_STRIDE_BELOW != 0 {
-                return;
-            }
-            // Cheap gate first: the six sync chips, less their baseline, must show a run of three and
-            // three: every one of the first three above every one of the last three (or, inverted, below).
-            let z = sync_chips(chips, j);
-            let (lo_first, hi_first) = (z[0].min(z[1]).min(z[2]), z[0].max(z[1]).max(z[2]));
-            let (lo_last, hi_last) = (z[3].min(z[4]).min(z[5]), z[3].max(z[4]).max(z[5]));
-            if lo_first <= hi_last && hi_first >= lo_last {
-                return;
-            }
-            let read = read_frame(chips, j);
-            if let Some(id) = new_id(&read).filter(|_| !clearer_rival_before(chips, j, &read)) {
-                let first = detection(reader, j, id, &read, true);
-                *state = State::Candidate { next: j + FRAME, at: j, id, first, waited: 0 };
-            }
-        }
+        State::Search => search(state, reader, j),
         State::Candidate { next, at, id, first, waited } => {
             if j == at + 2 || j == at + 4 {
-                // The rivals a bit or two later, once their chips are in (see `clearer_rival`).
+                // The rivals a bit or two later, once their chips are in (see `is_clearer_rival`).
                 if is_clearer_rival(&read_frame(chips, j), &read_frame(chips, at)) {
                     *state = State::Search;
                     step(state, reader, j, clock, context);
@@ -804,7 +829,7 @@ fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, c
                 clock.set_gains(TRACK);
                 let inverted = read.sync < 0.0;
                 *state = State::Locked { next: j + FRAME, id, amplitude: read.amplitude, misses: 0, inverted };
-            } else if new_id(&read).is_none() && u32::from(waited) + 1 < CONFIRM_WITHIN_FRAMES {
+            } else if reader.new_id(&read).is_none() && u32::from(waited) + 1 < CONFIRM_WITHIN_FRAMES {
                 // Another beacon a few dB away spoils most frames: the next that reads may confirm.
                 *state = State::Candidate { next: j + FRAME, at, id, first, waited: waited + 1 };
             } else {
@@ -823,7 +848,7 @@ fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, c
                 *state = State::Locked { next: j + FRAME, id, amplitude, misses: 0, inverted };
                 return;
             }
-            if let Some(new_id) = new_id(&read) {
+            if let Some(new_id) = reader.new_id(&read) {
                 // Another beacon, or a misread that passed the CRC: like any first frame, it counts only once
                 // the next frame confirms it.
                 let first = detection(reader, j, new_id, &read, true);

@@ -276,6 +276,47 @@ fn a_weaker_beacon_is_heard_under_a_stronger_one_once_that_is_cancelled() {
 }
 
 #[test]
+fn two_beacons_2_db_apart_are_both_kept_once_found() {
+    // Clocks 3 % apart, the weaker at a chip SNR of 15 dB, 6 s, seeds 1 to 8 at 44.1 and 48 kHz. Finding the
+    // pair is slow: its first frames must both read clearly while each spoils the other's. Once found, each
+    // reads its frames less the other. Measured: 5 of the 16 found within 6 s (at 2.3 to 5.0 s), and then
+    // 0.967 to 1.0 of their frames; before, neither was ever heard.
+    let strong = lamp(0x1a2b, 15_000.0, 7.3);
+    let weak = lamp(0x3c4d, -15_000.0, 31.7);
+    let mut found = 0;
+    for seed in 1..=8 {
+        for fs in [44_100.0, 48_000.0] {
+            let s = AudioScenario {
+                sample_rate_hz: fs,
+                seconds: 6.0,
+                level_dbfs: -22.0,
+                snr_db: Some(15.0),
+                others: vec![(strong.clone(), -20.0)],
+                seed,
+                ..AudioScenario::new(weak.clone())
+            };
+            let r = robust(&s);
+            if r.beacons.is_empty() {
+                continue;
+            }
+            assert_eq!(r.beacons.len(), 2, "seed {seed}, {fs} Hz: {:?}", r.beacons);
+            found += 1;
+            let from = r.detections.iter().find(|d| d.crc_ok).map_or(0.0, |d| d.t_s) + 0.1;
+            for b in [&strong, &weak] {
+                let own: Vec<Detection> = r.detections.iter().filter(|d| d.id == b.id).copied().collect();
+                let share = 1.0 - crate::ber::decoder_frames(&own, b, s.seconds, from).rate();
+                assert!(
+                    share >= 0.95,
+                    "seed {seed}, {fs} Hz: {} kept {share:.3} of its frames after {from:.2} s",
+                    b.id
+                );
+            }
+        }
+    }
+    assert!(found >= 4, "the pair found in {found} of 16 captures");
+}
+
+#[test]
 fn three_beacons_at_0_6_and_12_db_are_all_heard() {
     // The weakest at a chip SNR of 15 dB, each on its own clock; each cancelled in turn.
     let lamps = [
