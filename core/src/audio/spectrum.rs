@@ -220,7 +220,8 @@ const ALIASES: usize = 8;
 /// Rates this close, as a share, are one decoder's: its clock pulls in from 3.5 %.
 const SAME_RATE: f64 = 0.03;
 
-/// The spectrum of a capture's edge energy `e_n = (x_n - x_{n-1})^2` over FRAME.md's chip rates.
+/// The spectrum of a capture's edge energy (the squared step across each sample, over `h` samples a side)
+/// over FRAME.md's chip rates.
 struct EdgeLines {
     magnitude: Vec<f64>,
     bin_hz: f64,
