@@ -150,11 +150,12 @@ fn decode_audio_hears_beacons_at_several_chip_rates() {
         }
         assert_eq!(v["chip_rates_hz"].as_array().unwrap().len(), 2, "{rates}");
         if rates == "auto" {
-            assert!(
-                text(&out.stderr).contains("chip rates found in its first 3.0 s: 4024,1978"),
-                "{}",
-                text(&out.stderr)
-            );
+            // The rates said, to a tenth of a chip a second: each within 0.1 % of the truth.
+            let stderr = text(&out.stderr);
+            let said = stderr.split("chip rates found in its first 3.0 s: ").nth(1).expect("the rates said");
+            let said: Vec<f64> = said.trim().split(',').map(|r| r.parse().unwrap()).collect();
+            let near = |r: f64, t: f64| (r / t - 1.0).abs() < 1e-3;
+            assert!(said.len() == 2 && near(said[0], 4024.0) && near(said[1], 1978.0), "{stderr}");
         }
     }
     let v = decode_json(wav, &[]);
@@ -169,6 +170,7 @@ fn decode_audio_hears_beacons_at_several_chip_rates() {
         (vec![wav, "--chip-rate", "4000,abc"], "not a finite number"),
         (vec![wav, "--chip-rate", "4000,10"], "10 is outside 100 to 100000"),
         (vec![wav, "--chip-rate", "1000,2000,3000,4000,5000"], "5 rates given; at most 4"),
+        (vec![wav, "--chip-rate", "4000,2000,4050"], "4000 and 4050 are one rate"),
         (vec![wav, "--chip-rate", "4000,2000", "--mode", "nrz-pattern"], "only in manchester mode"),
         (vec![silence, "--chip-rate", "auto"], "found no rate"),
     ] {

@@ -4,7 +4,8 @@
 use anyhow::Context;
 use clap::Args;
 use lumisurvey_core::audio::{
-    CHIP_RATE_LIMITS_HZ, DEFAULT_CANCELLATIONS, DecoderConfig, MAX_CANCELLATIONS, MAX_CHIP_RATES, MoreChipRates, Report,
+    CHIP_RATE_LIMITS_HZ, DEFAULT_CANCELLATIONS, DecoderConfig, MAX_CANCELLATIONS, MAX_CHIP_RATES, MoreChipRates,
+    Report, close_chip_rates,
 };
 use lumisurvey_core::text::Compact;
 
@@ -91,6 +92,13 @@ fn chip_rates(text: &str) -> Result<ChipRates, String> {
     let rates = text.split(',').map(one).collect::<Result<Vec<f64>, String>>()?;
     if rates.len() > MAX_CHIP_RATES {
         return Err(format!("{} rates given; at most {MAX_CHIP_RATES} are decoded at once", rates.len()));
+    }
+    if let Some((a, b)) = close_chip_rates(&rates) {
+        return Err(format!(
+            "{} and {} are one rate to the decoder (its clock pulls in from 3 %): give it once",
+            Compact(a),
+            Compact(b)
+        ));
     }
     Ok(ChipRates::Given(rates))
 }

@@ -60,10 +60,22 @@ pub enum DecodeError {
     Cancellations(usize),
     #[error("several chip rates are decoded only in manchester mode")]
     SeveralRates,
+    #[error("chip rates {} and {} are one rate to the decoder (its clock pulls in from 3 %)", Compact(*.0), Compact(*.1))]
+    SameRate(f64, f64),
 }
 
 /// Chip rates decoded at once, at most.
 pub const MAX_CHIP_RATES: usize = 4;
+/// Chip rates this close, as a share of the lower, are one to a decoder: its clock pulls in from 3.5 %.
+pub const SAME_RATE_SHARE: f64 = 0.03;
+
+/// Two of `rates` within [`SAME_RATE_SHARE`] of each other, if any: one decoder's clock hears both, and a
+/// second decoder at the other would only read what the first leaves of the same beacons.
+pub fn close_chip_rates(rates: &[f64]) -> Option<(f64, f64)> {
+    rates.iter().enumerate().find_map(|(i, &a)| {
+        rates[i + 1..].iter().find(|&&b| (a - b).abs() <= SAME_RATE_SHARE * a.min(b)).map(|&b| (a, b))
+    })
+}
 
 /// The chip rates after the first that a `manchester` decoder also hears (at most [`MAX_CHIP_RATES`] in all),
 /// in the order they are decoded: each from what the ones before leave once their beacons are cancelled.
@@ -142,6 +154,10 @@ impl DecoderConfig {
         }
         if !self.more_chip_rates.is_empty() && self.mode != Mode::Manchester {
             return Err(DecodeError::SeveralRates);
+        }
+        let rates: Vec<f64> = self.chip_rates_hz().collect();
+        if let Some((a, b)) = close_chip_rates(&rates) {
+            return Err(DecodeError::SameRate(a, b));
         }
         for chip_rate_hz in self.chip_rates_hz() {
             let chip_ok = (CHIP_RATE_LIMITS_HZ.0..=CHIP_RATE_LIMITS_HZ.1).contains(&chip_rate_hz);

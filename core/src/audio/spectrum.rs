@@ -217,8 +217,8 @@ const MIN_COMB_SCORE: f64 = 12.0;
 const LINE_TOLERANCE_BINS: f64 = 3.0;
 /// Foldings of the sample rate looked through for a line's origin.
 const ALIASES: usize = 8;
-/// Rates this close, as a share, are one decoder's: its clock pulls in from 3.5 %.
-const SAME_RATE: f64 = 0.03;
+/// Rates this close, as a share, are one decoder's.
+const SAME_RATE: f64 = super::SAME_RATE_SHARE;
 
 /// The spectrum of a capture's edge energy (the squared step across each sample, over `h` samples a side)
 /// over FRAME.md's chip rates.

@@ -523,6 +523,8 @@ fn impossible_configurations_are_refused() {
     let c = DecoderConfig { more_chip_rates: MoreChipRates::new(&[30_000.0]).unwrap(), ..DecoderConfig::new(48_000.0) };
     assert!(matches!(c.check(), Err(DecodeError::ChipRate { chip_rate_hz: 30_000.0, .. })));
     assert_eq!(MoreChipRates::new(&[1000.0; MAX_CHIP_RATES]), None, "the first rate and three more at most");
+    let c = DecoderConfig { more_chip_rates: MoreChipRates::new(&[4050.0]).unwrap(), ..DecoderConfig::new(48_000.0) };
+    assert_eq!(c.check(), Err(DecodeError::SameRate(4000.0, 4050.0)));
 }
 
 /// Sizes come from these numbers (a chip's samples, the tone decoder's FFT): absurd ones are refused with the

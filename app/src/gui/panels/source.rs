@@ -358,6 +358,9 @@ fn parse_rates(text: &str) -> Result<Vec<f64>, String> {
     if rates.len() >= MAX_CHIP_RATES {
         return Err(format!("at most {} more rates", MAX_CHIP_RATES - 1));
     }
+    if let Some((a, b)) = lumisurvey_core::audio::close_chip_rates(&rates) {
+        return Err(format!("{a} and {b} are one rate to the decoder"));
+    }
     Ok(rates)
 }
 
@@ -371,5 +374,6 @@ mod tests {
         assert_eq!(super::parse_rates("2000, fast"), Err("fast is not a chip rate from 100 to 100000".into()));
         assert_eq!(super::parse_rates("1e9"), Err("1e9 is not a chip rate from 100 to 100000".into()));
         assert_eq!(super::parse_rates("1000 2000 3000 5000"), Err("at most 3 more rates".into()));
+        assert_eq!(super::parse_rates("2000, 2020"), Err("2000 and 2020 are one rate to the decoder".into()));
     }
 }
