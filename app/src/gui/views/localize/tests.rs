@@ -87,19 +87,19 @@ fn play(h: &mut Harness<'static, Alone>, detections: &[Detection], until_s: f64)
 #[test]
 fn it_follows_a_simulated_walk_through_the_demo_office() {
     let mut h = harness();
-    h.get_by_label_contains("the open survey: 272 fingerprints, 6 beacons");
+    h.get_by_label_contains("the open survey: 275 fingerprints, 6 beacons");
     let (truth, detections) = walk();
     h.state_mut().view.tracking.set_truth(Some(truth));
     play(&mut h, &detections, 30.0);
     let (median, steps) = h.state().view.tracking().median_error_m().expect("steps located");
-    // Measured: 1.37 m over 57 steps; one lamp heard at a time places the receiver on a ring round it.
+    // Measured: 0.83 m over 58 steps.
     assert!(steps >= 50 && median < 2.0, "median {median:.2} m over {steps} steps");
     h.get_by_label_contains("against the simulated walk: median");
     let latest = h.state().view.tracking().latest().cloned().expect("a step");
     if latest.estimate.is_some() {
         h.get_by_label_contains("uncertainty");
         h.get_by_label("nearest fingerprints");
-        assert!(h.query_by_label_contains("0x010").is_some(), "the beacons used are listed");
+        assert!(h.query_all_by_label_contains("0x010").next().is_some(), "the beacons used are listed");
     } else {
         h.get_by_label_contains("nothing heard that the map knows");
     }
