@@ -103,5 +103,8 @@ mod tests {
         let x: Vec<f32> = (0..48_000).map(|_| (0.1 * rng.gaussian()) as f32).collect();
         assert_eq!(find_chip_rates(&x, 48_000.0, 4, 4), []);
         assert_eq!(find_chip_rates(&x[..10], 48_000.0, 4, 4), []);
+        // A short capture at a high rate: spectral bins wider than a frame rate's comb.
+        assert_eq!(find_chip_rates(&x[..1100], 384_000.0, 4, 4), []);
+        assert_eq!(find_chip_rates(&x[..1100], 768_000.0, 4, 4), []);
     }
 }

@@ -167,7 +167,9 @@ pub fn frame_comb_lines(
     let rate_hi = (1.1 * CHIP_RATE_RANGE_HZ.1).min(0.25 * sample_rate_hz);
     let step_hz = 0.5 * bin_hz; // of the chip rate: its frame_chips-th line moves half a bin
     let steps = ((rate_hi - rate_lo) / step_hz) as usize;
-    if steps < 8 {
+    // The slowest comb's lines must lie bins apart (a short capture at a high sample rate has bins wider
+    // than a frame rate).
+    if steps < 8 || rate_lo / frame_chips as f64 / bin_hz < 2.0 {
         return Vec::new();
     }
     let score: Vec<f64> = (0..steps)
