@@ -382,13 +382,25 @@ impl ManchesterDecoder {
     /// Also hears tone beacons (`tones`): a tone decoder reads what is left once the Manchester beacons are
     /// cancelled, where a Manchester lamp's own harmonics no longer hide a tone under it.
     pub fn hearing_tones(mut self, tones: bool) -> Self {
-        if let Some(below) = self.below.as_mut() {
-            below.decoder = below.decoder.clone().hearing_tones(tones);
-            return self;
-        }
-        self.tones = tones
-            .then(|| Box::new(Tones { decoder: ToneDecoder::new(self.sample_rate_hz, false), residual: Vec::new() }));
+        self.set_tones(tones);
         self
+    }
+
+    /// Gives the last decoder of the chain a tone decoder, or takes it away.
+    fn set_tones(&mut self, tones: bool) {
+        match self.below.as_mut() {
+            Some(below) => below.decoder.set_tones(tones),
+            None => {
+                self.tones = tones.then(|| {
+                    Box::new(Tones { decoder: ToneDecoder::new(self.sample_rate_hz, false), residual: Vec::new() })
+                });
+            }
+        }
+    }
+
+    /// The chip rates of the decoders after this one.
+    fn more_rates(&self) -> Vec<f64> {
+        self.chain().skip(1).map(|d| d.chip_rate_hz).collect()
     }
 
     /// The decoders of the chain, this one first.
@@ -398,14 +410,13 @@ impl ManchesterDecoder {
 
     /// Forgets everything heard, as if new.
     pub fn reset(&mut self) {
-        let more: Vec<f64> = self.chain().skip(1).map(|d| d.chip_rate_hz).collect();
         let tones = self.chain().any(|d| d.tones.is_some());
-        *self =
-            Self::with_rates(self.sample_rate_hz, self.chip_rate_hz, &more, self.cancellations).hearing_tones(tones);
+        *self = Self::with_rates(self.sample_rate_hz, self.chip_rate_hz, &self.more_rates(), self.cancellations)
+            .hearing_tones(tones);
     }
 
     pub(crate) fn config(&self) -> super::ValidConfig {
-        let more: Vec<f64> = self.chain().skip(1).map(|d| d.chip_rate_hz).collect();
+        let more = self.more_rates();
         super::ValidConfig(super::DecoderConfig {
             chip_rate_hz: self.chip_rate_hz,
             cancellations: self.cancellations,

@@ -86,7 +86,7 @@ pub struct MoreChipRates {
 }
 
 impl MoreChipRates {
-    /// The rates, of which the first `MAX_CHIP_RATES - 1` are kept; `None` if there are more.
+    /// The rates, at most `MAX_CHIP_RATES - 1` of them; `None` if there are more.
     pub fn new(rates_hz: &[f64]) -> Option<Self> {
         let mut more = Self::default();
         if rates_hz.len() > more.rates_hz.len() {
