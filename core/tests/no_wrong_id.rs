@@ -71,8 +71,8 @@ fn no_id_is_reported_that_was_not_sent() {
             }
         }
     }
-    // The test reads the decoder at work, not a silent one. Measured: 5,978 of the 7,247 such beacons heard
-    // (82 %) in 0.3 s; those lost are mostly under a stronger one that took the first frames to lock.
+    // The test reads the decoder at work, not a silent one. Measured: 6,244 of the 7,247 such beacons heard
+    // (86 %) in 0.3 s; those lost are mostly under a stronger one that took the first frames to lock.
     eprintln!("{heard} of {hearable} hearable beacons heard");
     assert!(f64::from(heard) >= 0.7 * f64::from(hearable), "{heard} of {hearable} hearable beacons heard");
 }

@@ -191,13 +191,15 @@ impl Model {
         }
         // The fitted shape at each place (without the mean), per unit swing, and its scale in the level's
         // average.
-        let shape =
-            |x: &[f64; REGRESSORS]| (b[1] * x[1] + b[2] * x[2] + b[3] * x[3] + b[4] * x[4] + b[5] * x[5]) / swing;
+        let mut shape = [0.0; FRAME];
+        for (f, x) in shape.iter_mut().zip(&self.x) {
+            *f = (b[1] * x[1] + b[2] * x[2] + b[3] * x[3] + b[4] * x[4] + b[5] * x[5]) / swing;
+        }
         let y_mean = self.level_mean.iter().sum::<f64>() / FRAME as f64;
-        let f_mean = self.x.iter().map(shape).sum::<f64>() / FRAME as f64;
+        let f_mean = shape.iter().sum::<f64>() / FRAME as f64;
         let (mut num, mut den) = (0.0, 0.0);
-        for (x, y) in self.x.iter().zip(&self.level_mean) {
-            let f = shape(x) - f_mean;
+        for (f, y) in shape.iter().zip(&self.level_mean) {
+            let f = f - f_mean;
             num += f * (y - y_mean);
             den += f * f;
         }
@@ -360,8 +362,25 @@ impl Replica {
         if self.count == 0 {
             return 0.0;
         }
-        let oldest = self.count.saturating_sub(self.entries.len() as u64);
         let entry = |i: u64| &self.entries[i as usize & self.mask];
+        let oldest = self.count.saturating_sub(self.entries.len() as u64);
+        // Most often `t` lies in the entry the cursor names, or the next (a chip clock reads forwards).
+        let i = *cursor;
+        if i >= oldest && i < self.count {
+            let e = entry(i);
+            if e.start <= t {
+                if t < e.end {
+                    return e.sum_before + (t - e.start) * e.value;
+                }
+                if i + 1 < self.count {
+                    let next = entry(i + 1);
+                    if next.start <= t && t < next.end {
+                        *cursor = i + 1;
+                        return next.sum_before + (t - next.start) * next.value;
+                    }
+                }
+            }
+        }
         let mut i = (*cursor).clamp(oldest, self.count - 1);
         while i + 1 < self.count && entry(i + 1).start <= t {
             i += 1;
@@ -396,6 +415,7 @@ impl<S: AsRef<Replica>> Signal for Residual<'_, '_, S> {
         self.limit
     }
 
+    #[inline]
     fn running_sum(&mut self, t: f64) -> f64 {
         let mut sum = self.plain.running_sum(t);
         for (upper, cursor) in self.uppers.iter().zip(self.cursors.iter_mut()) {

@@ -108,26 +108,53 @@ impl SampleRing {
     /// The sum is kept as the sum before the current block of [`SUM_BLOCK`] samples (blocks counted from the
     /// stream's start) plus the sum within it, so that the additions chained one after another are one a
     /// block, not one a sample: a block's own additions start from zero and overlap the next block's.
+    ///
+    /// Whole blocks are stored in one unrolled loop each; the ring's size is a multiple of the block's, so no
+    /// block straddles its end.
     #[inline(always)]
     fn store(&mut self, samples: &[f32], clean: impl Fn(f32) -> f32) {
         let (mut base, mut within) = (self.base, self.within);
         let mut at = self.written as usize & self.mask;
         let mut place = self.written as usize % SUM_BLOCK;
         let mut rest = samples;
+        let one = |b: &mut f32, s: &mut f64, x: f32, base: &mut f64, within: &mut f64, place: &mut usize| {
+            let x = clean(x);
+            *b = x;
+            *s = *base + *within;
+            *within += f64::from(x);
+            *place += 1;
+            if *place == SUM_BLOCK {
+                *base += *within;
+                *within = 0.0;
+                *place = 0;
+            }
+            x
+        };
         while !rest.is_empty() {
             let n = rest.len().min(self.buf.len() - at);
             let (part, next) = rest.split_at(n);
-            for ((b, s), &x) in self.buf[at..at + n].iter_mut().zip(&mut self.sums[at..at + n]).zip(part) {
-                let x = clean(x);
-                *b = x;
-                *s = base + within;
-                within += f64::from(x);
-                place += 1;
-                if place == SUM_BLOCK {
-                    base += within;
-                    within = 0.0;
-                    place = 0;
+            let (buf, sums) = (&mut self.buf[at..at + n], &mut self.sums[at..at + n]);
+            // The samples up to the next block's start, one by one.
+            let head = if place == 0 { 0 } else { (SUM_BLOCK - place).min(n) };
+            for ((b, s), &x) in buf[..head].iter_mut().zip(&mut sums[..head]).zip(&part[..head]) {
+                one(b, s, x, &mut base, &mut within, &mut place);
+            }
+            let whole = (n - head) / SUM_BLOCK * SUM_BLOCK;
+            let blocks = buf[head..head + whole].chunks_exact_mut(SUM_BLOCK);
+            let block_sums = sums[head..head + whole].chunks_exact_mut(SUM_BLOCK);
+            for ((b, s), x) in blocks.zip(block_sums).zip(part[head..head + whole].chunks_exact(SUM_BLOCK)) {
+                let mut w = 0.0;
+                for k in 0..SUM_BLOCK {
+                    let v = clean(x[k]);
+                    b[k] = v;
+                    s[k] = base + w;
+                    w += f64::from(v);
                 }
+                base += w;
+            }
+            let tail = head + whole;
+            for ((b, s), &x) in buf[tail..].iter_mut().zip(&mut sums[tail..]).zip(&part[tail..]) {
+                one(b, s, x, &mut base, &mut within, &mut place);
             }
             rest = next;
             at = 0;
@@ -145,9 +172,10 @@ impl Window<'_> {
 
     /// `P(t)` for `t <= written()`, within the samples the ring holds.
     pub fn running_sum(&self, t: f64) -> f64 {
-        // Positions are never negative, so truncation is the floor (and, unlike `floor`, one instruction on
-        // every x86-64).
-        let n = t as u64;
+        // Positions are never negative, so truncation is the floor (and, through `i64`, unlike `floor` or a
+        // conversion straight to `u64`, one instruction on every x86-64).
+        debug_assert!(t >= 0.0, "a position before the stream: {t}");
+        let n = t as i64 as u64;
         let ring = self.ring;
         if n >= ring.written {
             return ring.total;
@@ -245,6 +273,7 @@ impl ChipClock {
     /// error measured two chips before, `b_{k+1} = b_k + T (1 + kp e_{k-2})`. The straddling interval of
     /// boundary `b_k` runs between the two chips' mid-points (Gardner's mid-symbol sample), so the ring is
     /// read at two increasing positions a chip.
+    #[inline]
     pub fn next_chip(&mut self, signal: &mut impl Signal) -> Option<Chip> {
         let t = self.next_start;
         let length = self.period * (1.0 + self.gains.kp * self.corrections[1]);

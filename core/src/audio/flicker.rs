@@ -32,6 +32,26 @@ const IDLE_STRIDE: u64 = 16;
 /// Chips at the start fitted one by one whatever the flicker, so strong flicker is found within the first
 /// frames.
 const WARM_UP_CHIPS: u64 = 2000;
+/// The fit is kept as it stood at the start of every this many chips, for [`FlickerCanceller::fitted_at`]:
+/// a decoder's stage below reads a chip or two behind the first, by how much depending on how the samples
+/// came in, so it takes out the fit as it stood at a chip before its own, never the fit of the moment.
+const SNAPSHOT_CHIPS: u64 = 64;
+/// Snapshots kept: they reach 1024 chips back. A stage below lags the first by at most the piece of
+/// 1024 samples the stages are handed at a time, and a chip is at least two samples (the chip rate is at most
+/// half the sample rate), so 512 chips.
+const SNAPSHOTS: usize = 16;
+
+/// The fit at the start of a chip: what [`FlickerCanceller::fitted_at`] evaluates.
+#[derive(Debug, Clone, Copy, Default)]
+struct Snapshot {
+    /// The chip's start, samples from the start of the stream.
+    from_samples: f64,
+    alpha: [f64; TERMS],
+    beta: [f64; TERMS],
+    /// A term's power must pass this to be taken out (the significance test's threshold then).
+    noise: f64,
+    active: bool,
+}
 
 /// The flicker canceller's state.
 #[derive(Debug, Clone)]
@@ -48,6 +68,10 @@ pub(crate) struct FlickerCanceller {
     active: bool,
     chips: u64,
     updates: u64,
+    snapshots: [Snapshot; SNAPSHOTS],
+    /// Snapshots ever taken, and whether any kept has a term that stands out.
+    taken: usize,
+    any_active: bool,
 }
 
 impl FlickerCanceller {
@@ -62,6 +86,9 @@ impl FlickerCanceller {
             active: false,
             chips: 0,
             updates: 0,
+            snapshots: [Snapshot::default(); SNAPSHOTS],
+            taken: 0,
+            any_active: false,
         }
     }
 
@@ -70,6 +97,9 @@ impl FlickerCanceller {
     /// data, less the mean), which the fit then leaves out, so data that repeats (and has spectral lines) is
     /// not fitted as flicker.
     pub fn process_aided<R>(&mut self, value: f64, period_samples: f64, decide: impl FnOnce(f64) -> (R, f64)) -> R {
+        if self.chips % SNAPSHOT_CHIPS == 0 {
+            self.snapshot();
+        }
         let mid_samples = self.elapsed_samples + 0.5 * period_samples;
         self.elapsed_samples += period_samples;
         self.chips += 1;
@@ -111,19 +141,46 @@ impl FlickerCanceller {
 }
 
 impl FlickerCanceller {
+    /// Keeps the fit as it stands, at the start of the next chip.
+    fn snapshot(&mut self) {
+        let mu = Self::step_size(self.updates, 1.0);
+        self.snapshots[self.taken % SNAPSHOTS] = Snapshot {
+            from_samples: self.elapsed_samples,
+            alpha: self.alpha,
+            beta: self.beta,
+            noise: SIGNIFICANCE * mu * self.error_power / 4.0,
+            active: self.active,
+        };
+        self.taken += 1;
+        self.any_active = self.snapshots.iter().any(|s| s.active);
+    }
+
     /// The flicker this canceller takes out (its terms that stand out) at `t_samples` samples from the
-    /// start of the stream it fits, which must be where its own chips began; zero while none stands out.
+    /// start of the stream it fits, which must be where its own chips began and which its chips must have
+    /// passed; zero while none stands out. The fit is the one that stood at the start of the last chip a
+    /// snapshot was kept at before `t_samples` (the oldest kept, if `t_samples` is older), so the value does
+    /// not depend on how far past `t_samples` the fit has run.
     pub fn fitted_at(&self, t_samples: f64) -> f64 {
-        if !self.active {
+        if !self.any_active {
             return 0.0;
         }
-        let mu = Self::step_size(self.updates, 1.0);
-        let noise = SIGNIFICANCE * mu * self.error_power / 4.0;
+        let kept = self.taken.min(SNAPSHOTS);
+        let Some(snapshot) = (1..=kept)
+            .map(|back| &self.snapshots[(self.taken - back) % SNAPSHOTS])
+            .find(|s| s.from_samples <= t_samples)
+            .or_else(|| kept.checked_sub(1).map(|oldest| &self.snapshots[(self.taken - 1 - oldest) % SNAPSHOTS]))
+        else {
+            return 0.0;
+        };
+        if !snapshot.active {
+            return 0.0;
+        }
         let references = references(t_samples.max(0.0) / self.sample_rate_hz);
         let mut significant = 0.0;
         for (i, &(c, s)) in references.iter().enumerate() {
-            if self.alpha[i] * self.alpha[i] + self.beta[i] * self.beta[i] > noise {
-                significant += self.alpha[i] * c + self.beta[i] * s;
+            let (a, b) = (snapshot.alpha[i], snapshot.beta[i]);
+            if a * a + b * b > snapshot.noise {
+                significant += a * c + b * s;
             }
         }
         significant
@@ -142,7 +199,7 @@ fn references(t_s: f64) -> [(f64, f64); TERMS] {
     for (f, family_hz) in FAMILIES_HZ.iter().enumerate() {
         // The phase modulo one period keeps its precision however long the capture.
         let turns = family_hz * t_s; // never negative: truncation is the floor, without a call to libm
-        let cycles = turns - (turns as u64) as f64;
+        let cycles = turns - (turns as i64) as f64;
         let (s1, c1) = sin_cos_turns(cycles);
         let (mut c, mut s) = (c1, s1);
         for h in 0..HARMONICS {

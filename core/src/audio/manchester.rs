@@ -16,14 +16,21 @@
 //! - Sync: the six sync chips, less the baseline drawn by the cubic through the two bits before the frame
 //!   and the first two bits, against `+1 +1 +1 -1 -1 -1`; its sign gives the polarity.
 //!
-//! A frame counts only by its CRC. Searching, the decoder tries every chip position; a frame that passes is
-//! held until a later frame, a whole number of frames on (within four, the frames between failing their
-//! CRC, as another beacon a few dB away makes them), passes as clearly with the same ID, and only then are
-//! both reported, as is a frame of another ID while locked (noise passes one CRC in 256, twice at the right
+//! A frame counts only by its CRC. Searching, the decoder tries every chip position; a frame that passes
+//! clearly is held until a later frame, a whole number of frames on (within four, the frames between failing
+//! their CRC, as another beacon a few dB away makes them), passes as clearly with the same ID, and only then
+//! are both reported, as is a frame of another ID while locked (noise passes one CRC in 256, twice at the right
 //! spacing with the same ID practically never). A first frame with a clearer rival reading a bit or two
 //! away, of another ID, is that frame read off its place, and is dropped. Locked, it reads every 54 chips; a
 //! frame that fails while the beacon is still there is reported as bad, and three misses in a row return it
 //! to searching.
+//!
+//! Two beacons 0 to 3 dB apart spoil each other's frames: the stronger's bits read from `1 - a` to `1 + a`
+//! of their swing (`a` the weaker's share of it), so its frames pass their CRC but rarely read clearly, and
+//! a phantom the two make reads as clearly. Such a pair of frames begins a trial lock: the beacon is
+//! cancelled, so that the stage below finds the other, but nothing is reported until two frames in a row
+//! read clearly less what the stages below cancel (within 16 frames, else the trial ends). A real beacon
+//! then reads clean; a phantom, less a real beacon, does not.
 //!
 //! Stages: once a stage locks, the stage below reads the samples less its beacon ([`super::cancel`]), and
 //! a locked stage reads its own frames less the beacons the stages below cancel (it reads each frame three
@@ -47,14 +54,25 @@ const TRAIL: u64 = 2;
 /// Chips read past a frame's last before it is read, so that the stages below, which read a chip or two
 /// behind, can be brought up to cover it with their replicas (see [`Stage::pending`]).
 const READ_DELAY: u64 = 3;
-/// While searching, and on the frame that confirms a new ID, the sync chips' swing must reach this share of
+/// A new ID is reported once two of its frames read clearly ([`acceptable_first`]): the sync chips' swing must reach this share of
 /// the frame's: two beacons 5 dB apart on clocks 116 ppm apart read as a third at 0.63 (one of 10,000 random
 /// mixes, `core/tests/no_wrong_id.rs`; none at 0.7).
 const ACQUIRE_MIN_SYNC: f64 = 0.7;
-/// A frame needs this bit SNR (`mean |d| / sigma_d`) to be taken while searching.
+/// ... its bit SNR (`mean |d| / sigma_d`) this ...
 const ACQUIRE_MIN_SNR: f64 = 2.0;
-/// While searching, every bit's `|d_m|` must reach this share of the frame's mean.
+/// ... and every bit's `|d_m|` this share of the frame's mean.
 const ACQUIRE_MIN_BIT: f64 = 0.3;
+/// A frame on its way to a trial lock ([`acceptable_trial`]) needs a sync of at least this share of the
+/// frame's swing, ...
+const TRIAL_MIN_SYNC: f64 = 0.5;
+/// ... every bit this share of the mean (a beacon 3 dB over another on its own clock reads bits from about
+/// 0.3 of the mean up; 1 dB over, 0.1 up) ...
+const TRIAL_MIN_BIT: f64 = 0.1;
+/// ... and this bit SNR.
+const TRIAL_MIN_SNR: f64 = 1.5;
+/// Frames a trial lock may last without being proven (two frames in a row that read clearly, or a clear
+/// first frame confirmed by a clear one within [`CONFIRM_WITHIN_FRAMES`]).
+const TRIAL_FRAMES: u8 = 16;
 /// Misses in a row that end a lock.
 const MAX_MISSES: u32 = 3;
 /// A first frame is confirmed by one of the next this many frames, at its place (a whole number of frames
@@ -100,46 +118,75 @@ impl FrameRead {
 /// Reads the frame whose first sync chip is chip `j` (chips `j - LEAD .. j + 54 + TRAIL` must be in the
 /// ring).
 fn read_frame(chips: &ChipRing, j: u64) -> FrameRead {
-    let y = |k: u64| chips.value(k);
-    let mut d = [0.0f64; MANCHESTER_FRAME_BITS];
-    let mut s = [0.0f64; MANCHESTER_FRAME_BITS];
-    for m in 0..MANCHESTER_FRAME_BITS {
-        let c0 = j + 6 + 2 * m as u64;
-        d[m] = y(c0) - y(c0 + 1);
-        s[m] = y(c0) + y(c0 + 1);
-    }
-    let last = MANCHESTER_FRAME_BITS - 1;
-    let mut corrected = [0.0f64; MANCHESTER_FRAME_BITS];
-    for m in 1..last {
-        corrected[m] = d[m] + (s[m + 1] - s[m - 1]) / 8.0;
-    }
-    let interior_amplitude = corrected[1..last].iter().map(|v| v.abs()).sum::<f64>() / (last - 1) as f64;
-    let z = sync_chips(chips, j);
-    let sync_sum = z[0] + z[1] + z[2] - z[3] - z[4] - z[5];
-    // The edge bits' slopes reach into the sync chips around the frame, whose data is known: the last two
-    // sync chips are off (`0 0`), the next frame's first two on (`1 1`).
-    let polarity = if sync_sum < 0.0 { -1.0 } else { 1.0 };
-    let sync_before = y(j + 4) + y(j + 5) + polarity * interior_amplitude;
-    let sync_after = y(j + FRAME) + y(j + FRAME + 1) - polarity * interior_amplitude;
-    corrected[0] = d[0] + (s[1] - sync_before) / 8.0;
-    corrected[last] = d[last] + (sync_after - s[last - 1]) / 8.0;
-    let residual_power =
-        (1..last - 1).map(|m| (s[m - 1] - 3.0 * s[m] + 3.0 * s[m + 1] - s[m + 2]).powi(2)).sum::<f64>()
-            / (last - 2) as f64;
-    let sigma = (residual_power / 20.0).sqrt();
-    let amplitude = corrected.iter().map(|v| v.abs()).sum::<f64>() / MANCHESTER_FRAME_BITS as f64;
-    let sync = sync_sum / (3.0 * amplitude).max(1e-30);
+    FrameBits::of(chips, j).read()
+}
 
-    let inverted = sync < 0.0;
-    let word = corrected.iter().fold(0u32, |word, &v| (word << 1) | u32::from((v < 0.0) != inverted));
-    let id = check_frame_word(word);
-    // Only a frame that passes its CRC is reported with its confidence; a search reads thousands that do not.
-    let confidence = match id {
-        Some(_) => corrected.iter().map(|v| 1.0 - q_function(v.abs() / sigma.max(1e-30))).product(),
-        None => 0.0,
-    };
-    let weakest = corrected.iter().map(|v| v.abs()).fold(f64::INFINITY, f64::min) / amplitude.max(1e-30);
-    FrameRead { id, sync, amplitude, sigma, confidence, weakest }
+/// As [`read_frame`], but only a frame that passes its CRC: a search reads thousands that do not, and
+/// their noise and clarity are never looked at.
+fn read_valid_frame(chips: &ChipRing, j: u64) -> Option<FrameRead> {
+    let bits = FrameBits::of(chips, j);
+    bits.id.map(|_| bits.read())
+}
+
+/// A frame's bits, corrected for the baseline, and the word they make.
+struct FrameBits {
+    /// `d_m` less the baseline's slope.
+    corrected: [f64; MANCHESTER_FRAME_BITS],
+    /// The pair sums `s_m`.
+    s: [f64; MANCHESTER_FRAME_BITS],
+    sync_sum: f64,
+    id: Option<u16>,
+}
+
+impl FrameBits {
+    fn of(chips: &ChipRing, j: u64) -> Self {
+        let y = |k: u64| chips.value(k);
+        let mut d = [0.0f64; MANCHESTER_FRAME_BITS];
+        let mut s = [0.0f64; MANCHESTER_FRAME_BITS];
+        for m in 0..MANCHESTER_FRAME_BITS {
+            let c0 = j + 6 + 2 * m as u64;
+            d[m] = y(c0) - y(c0 + 1);
+            s[m] = y(c0) + y(c0 + 1);
+        }
+        let last = MANCHESTER_FRAME_BITS - 1;
+        let mut corrected = [0.0f64; MANCHESTER_FRAME_BITS];
+        for m in 1..last {
+            corrected[m] = d[m] + (s[m + 1] - s[m - 1]) / 8.0;
+        }
+        let interior_amplitude = corrected[1..last].iter().map(|v| v.abs()).sum::<f64>() / (last - 1) as f64;
+        let z = sync_chips(chips, j);
+        let sync_sum = z[0] + z[1] + z[2] - z[3] - z[4] - z[5];
+        // The edge bits' slopes reach into the sync chips around the frame, whose data is known: the last two
+        // sync chips are off (`0 0`), the next frame's first two on (`1 1`).
+        let polarity = if sync_sum < 0.0 { -1.0 } else { 1.0 };
+        let sync_before = y(j + 4) + y(j + 5) + polarity * interior_amplitude;
+        let sync_after = y(j + FRAME) + y(j + FRAME + 1) - polarity * interior_amplitude;
+        corrected[0] = d[0] + (s[1] - sync_before) / 8.0;
+        corrected[last] = d[last] + (sync_after - s[last - 1]) / 8.0;
+        // The polarity is the sync's sign (its swing, the mean `|d|`, is never negative).
+        let inverted = sync_sum < 0.0;
+        let word = corrected.iter().fold(0u32, |word, &v| (word << 1) | u32::from((v < 0.0) != inverted));
+        Self { corrected, s, sync_sum, id: check_frame_word(word) }
+    }
+
+    /// The frame's amplitude, noise, sync, clarity and (for one that passes its CRC) confidence.
+    fn read(&self) -> FrameRead {
+        let Self { corrected, s, sync_sum, id } = self;
+        let last = MANCHESTER_FRAME_BITS - 1;
+        let residual_power =
+            (1..last - 1).map(|m| (s[m - 1] - 3.0 * s[m] + 3.0 * s[m + 1] - s[m + 2]).powi(2)).sum::<f64>()
+                / (last - 2) as f64;
+        let sigma = (residual_power / 20.0).sqrt();
+        let amplitude = corrected.iter().map(|v| v.abs()).sum::<f64>() / MANCHESTER_FRAME_BITS as f64;
+        let sync = sync_sum / (3.0 * amplitude).max(1e-30);
+        // Only a frame that passes its CRC is reported with its confidence.
+        let confidence = match id {
+            Some(_) => corrected.iter().map(|v| 1.0 - q_function(v.abs() / sigma.max(1e-30))).product(),
+            None => 0.0,
+        };
+        let weakest = corrected.iter().map(|v| v.abs()).fold(f64::INFINITY, f64::min) / amplitude.max(1e-30);
+        FrameRead { id: *id, sync, amplitude, sigma, confidence, weakest }
+    }
 }
 
 /// Lagrange weights of the cubic through bit centres `-3, -1, 7, 9` (chips from the sync's start),
@@ -198,16 +245,37 @@ enum State {
     /// Trying every chip position.
     Search,
     /// One good frame at chip `at`, waiting for a frame at `next` (a whole number of frames on) to confirm
-    /// it, `waited` frames having failed their CRC since.
-    Candidate { next: u64, at: u64, id: u16, first: Detection, waited: u8 },
-    /// Reading every 54 chips; `inverted` is the polarity its frames read with.
-    Locked { next: u64, id: u16, amplitude: f64, misses: u32, inverted: bool },
+    /// it, `waited` frames having failed their CRC since; `clear` if the frame was clear enough to begin a
+    /// beacon on its own ([`acceptable_first`]), not only a trial ([`acceptable_trial`]).
+    Candidate { next: u64, at: u64, id: u16, first: Detection, waited: u8, clear: bool },
+    /// Reading every 54 chips; `inverted` is the polarity its frames read with. On `trial`, the beacon is
+    /// cancelled for the stages below but not reported until two frames in a row read clearly, less what
+    /// they cancel (or a clear first frame is confirmed by a clear one, as a candidate would be).
+    Locked { next: u64, id: u16, amplitude: f64, misses: u32, inverted: bool, trial: Option<Trial> },
+}
+
+/// A trial lock: frames it may still last, the last frame if it read clearly, and the candidate's first
+/// frame if that read clearly, with the last frame start that may confirm it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Trial {
+    left: u8,
+    clear: Option<Detection>,
+    first: Option<(Detection, u64)>,
 }
 
 impl State {
+    /// The beacon cancelled: locked, or on trial.
     fn locked_id(&self) -> Option<u16> {
         match *self {
             Self::Locked { id, .. } => Some(id),
+            _ => None,
+        }
+    }
+
+    /// The beacon cancelled and reported: locked, not on trial.
+    fn proven_id(&self) -> Option<u16> {
+        match *self {
+            Self::Locked { id, trial: None, .. } => Some(id),
             _ => None,
         }
     }
@@ -446,7 +514,7 @@ impl ManchesterDecoder {
         self.stages[..self.stages_cancelling()]
             .iter()
             .filter(|s| s.running && s.replica.is_active())
-            .filter_map(|s| s.state.locked_id())
+            .filter_map(|s| s.state.proven_id())
             .map(BeaconId::Manchester)
     }
 
@@ -458,13 +526,13 @@ impl ManchesterDecoder {
 
     /// Decodes more samples; detections are appended to `out` in time order.
     pub fn push(&mut self, samples: &[f32], out: &mut Vec<Detection>) {
-        self.push_observed(samples, out, &mut |_, _| {});
+        self.push_observed(samples, out, &mut |_, _| {}, None);
     }
 
     /// As [`Self::push`], also appending every chip the first stage read to `chips`.
     pub fn push_traced(&mut self, samples: &[f32], out: &mut Vec<Detection>, chips: &mut Vec<ChipMark>) {
         let mut slicer = self.slicer;
-        self.push_observed(samples, out, &mut |stage, chip| {
+        let mut observe = |stage, chip: &Chip| {
             if stage != 0 {
                 return;
             }
@@ -475,7 +543,8 @@ impl ManchesterDecoder {
                 level: chip.value as f32,
                 high,
             });
-        });
+        };
+        self.push_observed(samples, out, &mut observe, None);
         self.slicer = slicer;
     }
 
@@ -486,7 +555,20 @@ impl ManchesterDecoder {
         self.push_inner(samples, out, &mut |_, _| {}, Some((residual, stages)));
     }
 
-    fn push_observed(&mut self, samples: &[f32], out: &mut Vec<Detection>, observe: &mut dyn FnMut(usize, &Chip)) {
+    /// As [`Self::push`], also appending to `residual` the samples less every beacon cancelled at every chip
+    /// rate (what the last rate's tone decoder would hear), as far as the last rate's stages have read.
+    pub fn push_residual_of_all(&mut self, samples: &[f32], out: &mut Vec<Detection>, residual: &mut Vec<f32>) {
+        self.push_observed(samples, out, &mut |_, _| {}, Some(residual));
+    }
+
+    /// Pushes `samples` through this rate and the rates after it; `last` takes what the last rate leaves.
+    fn push_observed(
+        &mut self,
+        samples: &[f32],
+        out: &mut Vec<Detection>,
+        observe: &mut dyn FnMut(usize, &Chip),
+        last: Option<&mut Vec<f32>>,
+    ) {
         if let Some(mut below) = self.below.take() {
             let first_of_push = out.len();
             let stages = self.stages_cancelling();
@@ -494,7 +576,7 @@ impl ManchesterDecoder {
             // What the rate below finds, it finds under every beacon this rate cancels.
             let above = self.cancelled_here().count();
             let first_new = out.len();
-            below.decoder.push_observed(&below.residual, out, &mut |_, _| {});
+            below.decoder.push_observed(&below.residual, out, &mut |_, _| {}, last);
             for d in &mut out[first_new..] {
                 d.under = d.under.saturating_add(u8::try_from(above).unwrap_or(u8::MAX));
             }
@@ -504,12 +586,16 @@ impl ManchesterDecoder {
             out[first_of_push..].sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
             return;
         }
-        match self.tones.take() {
-            None => self.push_inner(samples, out, observe, None),
-            Some(mut tones) => {
-                let stages = self.stages_cancelling();
+        let stages = self.stages_cancelling();
+        match (self.tones.take(), last) {
+            (None, None) => self.push_inner(samples, out, observe, None),
+            (None, Some(last)) => self.push_inner(samples, out, observe, Some((last, stages))),
+            (Some(mut tones), last) => {
                 self.push_inner(samples, out, observe, Some((&mut tones.residual, stages)));
                 tones.decoder.push(&tones.residual, out);
+                if let Some(last) = last {
+                    last.extend_from_slice(&tones.residual);
+                }
                 tones.residual.clear();
                 self.tones = Some(tones);
             }
@@ -604,10 +690,10 @@ fn run(
     limit: f64,
     context: &mut Context<'_>,
 ) -> Option<Change> {
-    let (taken, held, polarity) = held_above(uppers);
+    let (taken, held, inverted) = held_above(uppers);
     let taken = &taken[..held];
     let keeps_replica = !last || i == 0;
-    let cancelling_below = lower.iter().any(|s| s.running && s.replica.is_active());
+    let below_cancels = lower.iter().any(|s| s.running && s.replica.is_active());
     let Stage { clock, chips, state, replica, replica_cursors, search_from, pending, cleaned, lower_cursors, .. } =
         stage;
     let mut signal = Residual { plain: Plain { window }, uppers, cursors: &mut replica_cursors[..uppers.len()], limit };
@@ -631,7 +717,7 @@ fn run(
             let chip = Chip { value, ..chip };
             (context.observe)(i, &chip);
             chips.push(chip);
-            if cancelling_below && reads_a_frame(state, chips.count()) {
+            if below_cancels && reads_a_frame(state, chips.count()) {
                 *pending = true;
                 return Some(Change::CatchUp);
             }
@@ -641,14 +727,19 @@ fn run(
         let count = chips.count();
         if count >= LEAD + FRAME + TRAIL + READ_DELAY {
             let j = count - FRAME - TRAIL - READ_DELAY; // the frame whose reading this chip completes
-            let frame_chips: &ChipRing = if cancelling_below && reads_a_frame(state, count) {
+            let cleaning = below_cancels && reads_a_frame(state, count);
+            if cleaning {
                 less_replicas(chips, cleaned, lower, lower_cursors, j);
-                cleaned
-            } else {
-                chips
+            }
+            let frame_chips: &ChipRing = if cleaning { cleaned } else { chips };
+            let reader = Reader {
+                chips: frame_chips,
+                fs: context.fs,
+                taken,
+                inverted,
+                search_from: *search_from,
+                below_cancels,
             };
-            let reader =
-                Reader { chips: frame_chips, fs: context.fs, taken, inverted: polarity, search_from: *search_from };
             step(state, &reader, j, clock, context);
         }
         let change = match (before.locked_id(), state.locked_id()) {
@@ -713,11 +804,18 @@ fn reads_a_frame(state: &State, count: u64) -> bool {
 /// Fills `cleaned` with the chips of the frame at `j` (and those its reading uses around it), each less the
 /// mean over its interval of every replica the stages below cancel.
 fn less_replicas(chips: &ChipRing, cleaned: &mut ChipRing, lower: &[Stage], cursors: &mut [u64; MAX_STAGES], j: u64) {
+    // Chips tile: each replica's integral at a chip's end is the one at the next chip's start.
+    let mut last_end = [(f64::NAN, 0.0); MAX_STAGES];
     for k in j - LEAD..j + FRAME + TRAIL {
         let c = *chips.get(k);
+        let end = c.start + c.period;
         let mut below = 0.0;
-        for (s, cursor) in lower.iter().zip(cursors.iter_mut()).filter(|(s, _)| s.running && s.replica.is_active()) {
-            below += s.replica.integral(cursor, c.start + c.period) - s.replica.integral(cursor, c.start);
+        let active = lower.iter().zip(cursors.iter_mut()).filter(|(s, _)| s.running && s.replica.is_active());
+        for ((s, cursor), last) in active.zip(&mut last_end) {
+            let at_end = s.replica.integral(cursor, end);
+            let at_start = if last.0 == c.start { last.1 } else { s.replica.integral(cursor, c.start) };
+            below += at_end - at_start;
+            *last = (end, at_end);
         }
         cleaned.set(k, Chip { value: c.value - below / c.period, ..c });
     }
@@ -733,6 +831,8 @@ struct Reader<'a> {
     /// with the same polarity, so a frame below that reads the other way is what a cancelling left.
     inverted: Option<bool>,
     search_from: f64,
+    /// Whether a stage below cancels a beacon: a trial lock then waits for its replica to settle.
+    below_cancels: bool,
 }
 
 fn detection(reader: &Reader<'_>, j: u64, id: u16, read: &FrameRead, crc_ok: bool) -> Detection {
@@ -764,7 +864,10 @@ fn is_clearer_rival(rival: &FrameRead, first: &FrameRead) -> bool {
 /// Whether a reading a bit or two before the first frame at `j` is a clearer rival of it (the search has
 /// passed those places; the ones after are looked at as their chips come in).
 fn clearer_rival_before(chips: &ChipRing, j: u64, first: &FrameRead) -> bool {
-    [2, 4].into_iter().filter(|&d| j >= LEAD + d).any(|d| is_clearer_rival(&read_frame(chips, j - d), first))
+    [2, 4]
+        .into_iter()
+        .filter(|&d| j >= LEAD + d)
+        .any(|d| read_valid_frame(chips, j - d).is_some_and(|rival| is_clearer_rival(&rival, first)))
 }
 
 /// Whether a first frame of a new ID, or the next that confirms it, may be taken: every bit clearly
@@ -776,12 +879,29 @@ fn acceptable_first(read: &FrameRead) -> bool {
     read.sync.abs() > ACQUIRE_MIN_SYNC && read.snr() > ACQUIRE_MIN_SNR && read.weakest > ACQUIRE_MIN_BIT
 }
 
+/// Whether a first frame, or the next that confirms it, may begin a trial lock: a beacon a few dB over
+/// another on its own clock reads with some bits and sync chips weakened by the other's chips, and so does
+/// a phantom that the two make. A trial cancels the beacon, so that the stages below find the other, and
+/// the beacon is reported only once one of its frames, less the others, reads clearly.
+fn acceptable_trial(read: &FrameRead) -> bool {
+    read.sync.abs() > TRIAL_MIN_SYNC && read.snr() > TRIAL_MIN_SNR && read.weakest > TRIAL_MIN_BIT
+}
+
 impl Reader<'_> {
     /// The ID of `read` if it may begin a beacon here: clear, not one a stage above holds, and (below the
     /// first stage) with the first stage's polarity.
     fn new_id(&self, read: &FrameRead) -> Option<u16> {
+        self.allowed_id(read).filter(|_| acceptable_first(read))
+    }
+
+    /// The ID of `read` if it may begin a trial lock here.
+    fn trial_id(&self, read: &FrameRead) -> Option<u16> {
+        self.allowed_id(read).filter(|_| acceptable_trial(read))
+    }
+
+    fn allowed_id(&self, read: &FrameRead) -> Option<u16> {
         let polarity_ok = self.inverted.is_none_or(|inverted| (read.sync < 0.0) == inverted);
-        read.id.filter(|id| !self.taken.contains(id) && acceptable_first(read) && polarity_ok)
+        read.id.filter(|id| !self.taken.contains(id) && polarity_ok)
     }
 }
 
@@ -806,25 +926,22 @@ fn search(state: &mut State, reader: &Reader<'_>, j: u64) {
     if lo_first <= hi_last && hi_first >= lo_last {
         return;
     }
-    let read = read_frame(chips, j);
-    if let Some(id) = reader.new_id(&read).filter(|_| !clearer_rival_before(chips, j, &read)) {
+    let Some(read) = read_valid_frame(chips, j) else { return };
+    if let Some(id) = reader.trial_id(&read).filter(|_| !clearer_rival_before(chips, j, &read)) {
         let first = detection(reader, j, id, &read, true);
-        *state = State::Candidate { next: j + FRAME, at: j, id, first, waited: 0 };
+        let clear = acceptable_first(&read);
+        *state = State::Candidate { next: j + FRAME, at: j, id, first, waited: 0, clear };
     }
 }
 
 fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, context: &mut Context<'_>) {
     let chips = reader.chips;
-    let good = |d: Detection, context: &mut Context<'_>| {
-        context.rate.add(&d);
-        context.out.push(d);
-    };
     match *state {
         State::Search => search(state, reader, j),
-        State::Candidate { next, at, id, first, waited } => {
+        State::Candidate { next, at, id, first, waited, clear } => {
             if j == at + 2 || j == at + 4 {
                 // The rivals a bit or two later, once their chips are in (see `is_clearer_rival`).
-                if is_clearer_rival(&read_frame(chips, j), &read_frame(chips, at)) {
+                if read_valid_frame(chips, j).is_some_and(|rival| is_clearer_rival(&rival, &read_frame(chips, at))) {
                     *state = State::Search;
                     step(state, reader, j, clock, context);
                 }
@@ -834,50 +951,112 @@ fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, c
                 return;
             }
             let read = read_frame(chips, j);
-            if read.id == Some(id) && acceptable_first(&read) {
-                good(first, context);
-                good(detection(reader, j, id, &read, true), context);
+            if read.id == Some(id) && acceptable_trial(&read) {
+                let proven = clear && acceptable_first(&read);
+                if proven {
+                    report(first, context);
+                    report(detection(reader, j, id, &read, true), context);
+                }
                 clock.set_gains(TRACK);
+                // On trial, this frame, if clear, is the first of two in a row; a clear first frame may still
+                // be confirmed as it would have been.
+                let trial = (!proven).then(|| Trial {
+                    left: TRIAL_FRAMES,
+                    clear: acceptable_first(&read).then(|| detection(reader, j, id, &read, true)),
+                    first: clear.then_some((first, at + u64::from(CONFIRM_WITHIN_FRAMES) * FRAME)),
+                });
                 let inverted = read.sync < 0.0;
-                *state = State::Locked { next: j + FRAME, id, amplitude: read.amplitude, misses: 0, inverted };
-            } else if reader.new_id(&read).is_none() && u32::from(waited) + 1 < CONFIRM_WITHIN_FRAMES {
+                let amplitude = read.amplitude;
+                *state = State::Locked { next: j + FRAME, id, amplitude, misses: 0, inverted, trial };
+                return;
+            }
+            // A clear candidate gives way only to a clear frame of another beacon.
+            let rival = if clear { reader.new_id(&read) } else { reader.trial_id(&read) };
+            if rival.is_none() && u32::from(waited) + 1 < CONFIRM_WITHIN_FRAMES {
                 // Another beacon a few dB away spoils most frames: the next that reads may confirm.
-                *state = State::Candidate { next: j + FRAME, at, id, first, waited: waited + 1 };
+                *state = State::Candidate { next: j + FRAME, at, id, first, waited: waited + 1, clear };
             } else {
                 *state = State::Search;
                 step(state, reader, j, clock, context);
             }
         }
-        State::Locked { next, id, amplitude, misses, inverted } => {
-            if j < next {
-                return;
+        State::Locked { .. } => step_locked(state, reader, j, clock, context),
+    }
+}
+
+/// Locked (or on trial): the frame at `j`, if it is the next.
+fn step_locked(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, context: &mut Context<'_>) {
+    let State::Locked { next, id, amplitude, misses, inverted, trial } = *state else { return };
+    if j < next {
+        return;
+    }
+    let read = read_frame(reader.chips, j);
+    let next = j + FRAME;
+    if read.id == Some(id) {
+        let amplitude = amplitude + 0.1 * (read.amplitude - amplitude);
+        let this = detection(reader, j, id, &read, true);
+        let trial = match trial {
+            None => None,
+            // On trial, the beacon is proven by two frames in a row that read clearly, or by a clear first
+            // frame and a clear one within CONFIRM_WITHIN_FRAMES of it.
+            Some(Trial { clear: Some(before), .. }) if acceptable_first(&read) => {
+                report(before, context);
+                None
             }
-            let read = read_frame(chips, j);
-            if read.id == Some(id) {
-                good(detection(reader, j, id, &read, true), context);
-                let amplitude = amplitude + 0.1 * (read.amplitude - amplitude);
-                *state = State::Locked { next: j + FRAME, id, amplitude, misses: 0, inverted };
-                return;
+            Some(Trial { first: Some((before, by)), .. }) if j <= by && acceptable_first(&read) => {
+                report(before, context);
+                None
             }
-            if let Some(new_id) = reader.new_id(&read) {
-                // Another beacon, or a misread that passed the CRC: like any first frame, it counts only once
-                // the next frame confirms it.
-                let first = detection(reader, j, new_id, &read, true);
-                clock.set_gains(ACQUIRE);
-                *state = State::Candidate { next: j + FRAME, at: j, id: new_id, first, waited: 0 };
-                return;
+            Some(Trial { left, first, .. }) if left > 1 => {
+                Some(Trial { left: left - 1, clear: acceptable_first(&read).then_some(this), first })
             }
-            if read.is_present(amplitude) {
-                context.out.push(detection(reader, j, id, &read, false));
-            }
-            if misses + 1 >= MAX_MISSES {
+            Some(_) => {
                 clock.set_gains(ACQUIRE);
                 *state = State::Search;
-            } else {
-                *state = State::Locked { next: j + FRAME, id, amplitude, misses: misses + 1, inverted };
+                return;
             }
+        };
+        if trial.is_none() {
+            report(this, context);
         }
+        *state = State::Locked { next, id, amplitude, misses: 0, inverted, trial };
+        return;
     }
+    if let Some(new_id) = reader.new_id(&read) {
+        // Another beacon, or a misread that passed the CRC: like any first frame, it counts only once
+        // the next frame confirms it.
+        let first = detection(reader, j, new_id, &read, true);
+        clock.set_gains(ACQUIRE);
+        *state = State::Candidate { next, at: j, id: new_id, first, waited: 0, clear: true };
+        return;
+    }
+    if let Some(Trial { left, first, .. }) = trial {
+        // On trial, nothing is reported, and the trial ends within TRIAL_FRAMES: sooner on misses, unless a
+        // stage below has found a beacon under this one, whose fresh replica may still spoil this one's frames.
+        *state = if left > 1 && (misses + 1 < MAX_MISSES || reader.below_cancels) {
+            let trial = Some(Trial { left: left - 1, clear: None, first });
+            State::Locked { next, id, amplitude, misses: misses + 1, inverted, trial }
+        } else {
+            clock.set_gains(ACQUIRE);
+            State::Search
+        };
+        return;
+    }
+    if read.is_present(amplitude) {
+        context.out.push(detection(reader, j, id, &read, false));
+    }
+    if misses + 1 >= MAX_MISSES {
+        clock.set_gains(ACQUIRE);
+        *state = State::Search;
+    } else {
+        *state = State::Locked { next, id, amplitude, misses: misses + 1, inverted, trial: None };
+    }
+}
+
+/// Reports a frame that passed its CRC.
+fn report(d: Detection, context: &mut Context<'_>) {
+    context.rate.add(&d);
+    context.out.push(d);
 }
 
 #[cfg(test)]

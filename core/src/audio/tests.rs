@@ -244,29 +244,39 @@ fn assert_heard_in_mix(name: &str, r: &Report, b: &Beacon, level_dbfs: f64, seco
     );
 }
 
+/// The two lamps of the pair tests, the stronger first: clocks 3 % apart.
+fn pair_lamps() -> (Beacon, Beacon) {
+    (lamp(0x1a2b, 15_000.0, 7.3), lamp(0x3c4d, -15_000.0, 31.7))
+}
+
+/// The weaker of [`pair_lamps`] `below_db` under the stronger at -20 dBFS, at a chip SNR of 15 dB.
+fn pair(sample_rate_hz: f64, below_db: f64, seconds: f64, seed: u64) -> AudioScenario {
+    let (strong, weak) = pair_lamps();
+    AudioScenario {
+        sample_rate_hz,
+        seconds,
+        level_dbfs: -20.0 - below_db,
+        snr_db: Some(15.0),
+        others: vec![(strong, -20.0)],
+        seed,
+        ..AudioScenario::new(weak)
+    }
+}
+
 #[test]
 fn a_weaker_beacon_is_heard_under_a_stronger_one_once_that_is_cancelled() {
-    // Two lamps on clocks 3 % apart, the weaker at a chip SNR of 15 dB. Measured (4 s, seed 3): 97 % of the
-    // weaker's frames at 3 dB below, 99 % from 6 to 20 dB; without cancelling it is never heard. At 3 dB the
-    // weaker costs the stronger frames too (0.91 of them here): it reads the weaker as interference.
+    // Two lamps on clocks 3 % apart, the weaker at a chip SNR of 15 dB. Measured (3 s, seed 3): every frame of
+    // both from 0.5 s on, at 3, 10 and 20 dB below; without cancelling the weaker is never heard.
     for (fs, below) in [(48_000.0, 3.0), (48_000.0, 10.0), (44_100.0, 20.0)] {
         let name = format!("{fs} Hz, {below} dB below");
-        let strong = lamp(0x1a2b, 15_000.0, 7.3);
-        let weak = lamp(0x3c4d, -15_000.0, 31.7);
-        let s = AudioScenario {
-            sample_rate_hz: fs,
-            seconds: 3.0,
-            level_dbfs: -20.0 - below,
-            snr_db: Some(15.0),
-            others: vec![(strong.clone(), -20.0)],
-            seed: 3,
-            ..AudioScenario::new(weak.clone())
-        };
+        let (strong, weak) = pair_lamps();
+        let s = pair(fs, below, 3.0, 3);
         let x = s.render();
         let r = RobustDecoder::new(&config_for(&s, Mode::Manchester)).decode(&x);
-        let ids: Vec<BeaconId> = r.beacons.iter().map(|b| b.id).collect();
+        let mut ids: Vec<BeaconId> = r.beacons.iter().map(|b| b.id).collect();
+        ids.sort_unstable_by_key(ToString::to_string);
         assert_eq!(ids, [strong.id, weak.id], "{name}");
-        assert_heard_in_mix(&name, &r, &strong, -20.0, s.seconds, if below < 6.0 { 0.85 } else { 0.97 });
+        assert_heard_in_mix(&name, &r, &strong, -20.0, s.seconds, 0.97);
         assert_heard_in_mix(&name, &r, &weak, s.level_dbfs, s.seconds, 0.95);
         let alone = DecoderConfig { cancellations: 0, ..*config_for(&s, Mode::Manchester).get() };
         let r = RobustDecoder::new(&alone.check().unwrap()).decode(&x);
@@ -275,45 +285,57 @@ fn a_weaker_beacon_is_heard_under_a_stronger_one_once_that_is_cancelled() {
     }
 }
 
-#[test]
-fn two_beacons_2_db_apart_are_both_kept_once_found() {
-    // Clocks 3 % apart, the weaker at a chip SNR of 15 dB, 6 s, seeds 1 to 8 at 44.1 and 48 kHz. Finding the
-    // pair is slow: its first frames must both read clearly while each spoils the other's. Once found, each
-    // reads its frames less the other. Measured: 5 of the 16 found within 6 s (at 2.3 to 5.0 s), and then
-    // 0.967 to 1.0 of their frames; before, neither was ever heard.
-    let strong = lamp(0x1a2b, 15_000.0, 7.3);
-    let weak = lamp(0x3c4d, -15_000.0, 31.7);
-    let mut found = 0;
+/// A pair of lamps on clocks 3 % apart, the weaker `below_db` under the stronger at a chip SNR of 15 dB, 6 s
+/// from `seed`, decoded: for each of the 16 captures (seeds 1 to 8 at 44.1 and 48 kHz) in which both are
+/// heard, when the first frame came and the share of each one's frames from 0.1 s after it.
+fn pairs_found(below_db: f64) -> Vec<(f64, [f64; 2])> {
+    let (strong, weak) = pair_lamps();
+    let mut found = Vec::new();
     for seed in 1..=8 {
         for fs in [44_100.0, 48_000.0] {
-            let s = AudioScenario {
-                sample_rate_hz: fs,
-                seconds: 6.0,
-                level_dbfs: -22.0,
-                snr_db: Some(15.0),
-                others: vec![(strong.clone(), -20.0)],
-                seed,
-                ..AudioScenario::new(weak.clone())
-            };
+            let s = pair(fs, below_db, 6.0, seed);
             let r = robust(&s);
-            if r.beacons.is_empty() {
+            for d in r.detections.iter().filter(|d| d.crc_ok) {
+                assert!(d.id == strong.id || d.id == weak.id, "seed {seed}, {fs} Hz: {} reported", d.id);
+            }
+            if r.beacons.len() < 2 {
                 continue;
             }
-            assert_eq!(r.beacons.len(), 2, "seed {seed}, {fs} Hz: {:?}", r.beacons);
-            found += 1;
-            let from = r.detections.iter().find(|d| d.crc_ok).map_or(0.0, |d| d.t_s) + 0.1;
-            for b in [&strong, &weak] {
+            let first = r.detections.iter().find(|d| d.crc_ok).map_or(0.0, |d| d.t_s);
+            let share = |b: &Beacon| {
                 let own: Vec<Detection> = r.detections.iter().filter(|d| d.id == b.id).copied().collect();
-                let share = 1.0 - crate::ber::decoder_frames(&own, b, s.seconds, from).rate();
-                assert!(
-                    share >= 0.95,
-                    "seed {seed}, {fs} Hz: {} kept {share:.3} of its frames after {from:.2} s",
-                    b.id
-                );
-            }
+                1.0 - crate::ber::decoder_frames(&own, b, s.seconds, first + 0.1).rate()
+            };
+            found.push((first, [share(&strong), share(&weak)]));
         }
     }
-    assert!(found >= 4, "the pair found in {found} of 16 captures");
+    found
+}
+
+#[test]
+fn two_beacons_2_db_apart_are_both_found_at_once_and_kept() {
+    // Each spoils the other's frames, so the first frames only pass as a trial lock, and the lock is proven
+    // once the other, cancelled, leaves clear frames. Measured: all 16 found, at 0.09 to 0.31 s, then every
+    // frame of both kept. Before the trial locks, 5 of the 16 were found, at 2.3 to 5.0 s.
+    let found = pairs_found(2.0);
+    assert_eq!(found.len(), 16, "{found:?}");
+    for (first, shares) in &found {
+        assert!(*first < 0.6 && shares.iter().all(|&s| s >= 0.95), "found at {first:.2} s, then kept {shares:?}");
+    }
+}
+
+#[test]
+fn two_beacons_1_db_apart_are_both_found_and_kept_and_0_db_apart_sometimes() {
+    // Measured: 1 dB apart, all 16 found, at 0.20 to 4.2 s, then 0.978 to 1.0 of their frames kept; at
+    // 0 dB, 3 of the 16, at 0.35 to 2.6 s, then 0.998 to 1.0 (one was lost at once, keeping 0.30, until a
+    // trial lock waited out the misses while the stage below settled), and never a wrong ID.
+    let one = pairs_found(1.0);
+    assert_eq!(one.len(), 16, "1 dB: {one:?}");
+    for (first, shares) in &one {
+        assert!(shares.iter().all(|&s| s >= 0.95), "1 dB: found at {first:.2} s, then kept {shares:?}");
+    }
+    let zero = pairs_found(0.0);
+    assert!(zero.len() >= 2 && zero.iter().all(|(_, shares)| shares.iter().all(|&s| s >= 0.95)), "0 dB: {zero:?}");
 }
 
 #[test]
@@ -430,10 +452,12 @@ fn any_chunking_gives_the_same_detections() {
         beacon: Beacon { clock_ppm: 12_000.0, ..beacon("0x1234") },
         ..AudioScenario::new(beacon("0x1234"))
     };
-    // And two beacons 8 dB apart, the weaker heard once the stronger is cancelled.
+    // And two beacons 8 dB apart under mains flicker, the weaker heard once the stronger is cancelled (its
+    // stage takes out the first stage's flicker fit).
     let mix = AudioScenario {
         level_dbfs: -28.0,
         others: vec![(lamp(0x0a0b, -9_000.0, 17.0), -20.0)],
+        flicker_db: Some(10.0),
         seed: 4,
         ..AudioScenario::new(lamp(0x1234, 12_000.0, 0.0))
     };
@@ -444,7 +468,7 @@ fn any_chunking_gives_the_same_detections() {
     };
     // And beacons at two chip rates, the slower heard in what the faster's cancelling leaves.
     let (rates_mix, _) = two_rates(true, 48_000.0);
-    let rates_mix = AudioScenario { seconds: 1.5, ..rates_mix };
+    let rates_mix = AudioScenario { seconds: 1.5, flicker_db: Some(10.0), ..rates_mix };
     let cases = Mode::ALL.into_iter().map(|mode| (mode, &s, 1, false, None)).chain([
         (Mode::Manchester, &mix, 2, false, None),
         (Mode::Manchester, &tone_mix, 2, true, None),

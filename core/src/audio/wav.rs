@@ -261,7 +261,10 @@ impl<R: std::io::Read + std::io::Seek> WavReader<R> {
         self.source.read_exact(&mut self.bytes).map_err(|cause| WavError::Read { path: self.name.clone(), cause })?;
         let first = out.len();
         convert_channel(&self.bytes, &self.fmt, self.info.channel, out);
-        if let Some(i) = out[first..].iter().position(|s| !s.is_finite()) {
+        // Only float samples can be other than finite.
+        if matches!(self.fmt.format, SampleFormat::Float32)
+            && let Some(i) = out[first..].iter().position(|s| !s.is_finite())
+        {
             let index = (self.info.frames - self.remaining) as usize + i;
             return Err(WavError::NonFinite { index, channel: self.info.channel, value: out[first + i] });
         }
