@@ -5,3 +5,4 @@ pub mod capture;
 pub mod cli;
 mod files;
 pub mod gui;
+mod words;

@@ -18,7 +18,6 @@ mod settings;
 mod theme;
 mod views;
 mod widgets;
-mod words;
 
 use std::collections::VecDeque;
 use std::path::PathBuf;

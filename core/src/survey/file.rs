@@ -54,15 +54,25 @@ pub fn save_with<W: SyncWrite>(
     survey: &Survey,
     open: impl FnOnce(&Path) -> std::io::Result<W>,
 ) -> Result<(), SurveyError> {
-    if path.is_dir() {
-        let cause = std::io::Error::other("it is a folder; name a file in it");
-        return Err(SurveyError::Save { path: path.display().to_string(), cause });
-    }
     let text = to_ron(survey)?;
+    write_atomically(path, text.as_bytes(), open)
+        .map_err(|cause| SurveyError::Save { path: path.display().to_string(), cause })
+}
+
+/// Writes `bytes` to `path` as [`save`] does a survey: through a synced `NAME.tmp`, the old file kept as
+/// `NAME.bak`, renamed into place; on failure `path` is as it was and the temporary file is gone.
+pub(crate) fn write_atomically<W: SyncWrite>(
+    path: &Path,
+    bytes: &[u8],
+    open: impl FnOnce(&Path) -> std::io::Result<W>,
+) -> std::io::Result<()> {
+    if path.is_dir() {
+        return Err(std::io::Error::other("it is a folder; name a file in it"));
+    }
     let tmp = sibling(path, "tmp");
     let result = (|| {
         let mut out = open(&tmp)?;
-        out.write_all(text.as_bytes())?;
+        out.write_all(bytes)?;
         out.flush()?;
         out.sync()?;
         drop(out);
@@ -82,10 +92,9 @@ pub fn save_with<W: SyncWrite>(
         }
         Ok(())
     })();
-    result.map_err(|cause| {
+    result.inspect_err(|_| {
         let _ = std::fs::remove_file(&tmp);
         let _ = std::fs::remove_file(sibling(path, "bak.tmp"));
-        SurveyError::Save { path: path.display().to_string(), cause }
     })
 }
 

@@ -12,7 +12,7 @@ use crate::gui::panels::devices::{self, Group};
 use crate::gui::session::{Session, SessionAction, SessionCommand};
 use crate::gui::settings::{Settings, SourceKind};
 use crate::gui::theme::Palette;
-use crate::gui::words;
+use crate::words;
 
 /// Sample rates offered, where the device supports them.
 const COMMON_RATES_HZ: [u32; 8] = [8_000, 16_000, 22_050, 32_000, 44_100, 48_000, 96_000, 192_000];

@@ -14,7 +14,7 @@ use crate::gui::context::Outbox;
 use crate::gui::session::data::Window;
 use crate::gui::theme::Palette;
 use crate::gui::widgets::waveform::{Gesture, Shown, TimeView, waveform_ui};
-use crate::gui::words::count;
+use crate::words::count;
 
 /// The debugger's own state: where the cursors are, the time and amplitude shown, the frame selected.
 #[derive(Debug, Clone, Copy, PartialEq)]

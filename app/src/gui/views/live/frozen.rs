@@ -52,28 +52,22 @@ pub struct Residual {
 }
 
 impl Residual {
-    /// The window's residual after cancelling as many beacons as its good Manchester frames name (at most
-    /// `decoder`'s cancellations); `None` for none.
+    /// The window re-decoded with `decoder`'s chip rates and cancellations, less every beacon cancelled at
+    /// every rate; `None` where the window has no good Manchester frame or the decoder cancels nothing.
     fn of(window: &Window, decoder: &DecoderConfig) -> Option<Self> {
-        let mut ids: Vec<BeaconId> = window
-            .detections
-            .iter()
-            .filter(|d| d.crc_ok && matches!(d.id, BeaconId::Manchester(_)))
-            .map(|d| d.id)
-            .collect();
-        ids.sort_unstable();
-        ids.dedup();
-        let stages = ids.len().min(decoder.cancellations);
-        if stages == 0 || window.samples.is_empty() {
+        let heard = window.detections.iter().any(|d| d.crc_ok && matches!(d.id, BeaconId::Manchester(_)));
+        if !heard || decoder.cancellations == 0 || window.samples.is_empty() {
             return None;
         }
         let fs = window.sample_rate_hz;
-        let mut d = ManchesterDecoder::with_cancellations(fs, decoder.chip_rate_hz, decoder.cancellations);
+        let more = decoder.more_chip_rates.as_slice();
+        let mut d = ManchesterDecoder::with_rates(fs, decoder.chip_rate_hz, more, decoder.cancellations);
         let (mut detections, mut samples) = (Vec::new(), Vec::with_capacity(window.samples.len()));
-        d.push_residual(&window.samples, &mut detections, &mut samples, stages);
+        // Less every beacon cancelled at every chip rate.
+        d.push_residual_of_all(&window.samples, &mut detections, &mut samples);
         // The residual trails the input by the chip or two the stages have not read yet.
         samples.resize(window.samples.len(), 0.0);
-        let cancelled = d.cancelled().take(stages).collect();
+        let cancelled = d.cancelled().collect();
         let window = Window { sample_rate_hz: fs, first_sample: window.first_sample, samples, ..Window::default() };
         Some(Self { window, cancelled })
     }
@@ -223,5 +217,20 @@ mod tests {
             assert!((r / t - 1.0).abs() < 2e-3, "{rates:?} for {truth:?}");
         }
         assert_eq!(guess_chip_rates(&window, Mode::NrzPattern, 4).len(), 1, "one guess in the other chip mode");
+        // Told both rates, the residual is the window less both beacons, each cancelled at its own rate.
+        let config = DecoderConfig {
+            more_chip_rates: lumisurvey_core::audio::MoreChipRates::new(&[2000.0]).unwrap(),
+            ..DecoderConfig::new(48_000.0)
+        };
+        let (mut detections, mut chips) = (Vec::new(), Vec::new());
+        RobustDecoder::new(&config.check().unwrap()).push_traced(&window.samples, &mut detections, &mut chips);
+        let window = Window { chips, detections, ..window };
+        let residual = Analysis::of(&window, &config, &Cancel::default()).unwrap().residual.expect("a residual");
+        assert_eq!(residual.label(), "residual: less 0x1a2b, 0x3c4d");
+        let rms = |x: &[f32]| (x.iter().map(|v| f64::from(*v).powi(2)).sum::<f64>() / x.len() as f64).sqrt();
+        let (from, to) = (48_000, 95_000);
+        let ratio = rms(&residual.window.samples[from..to]) / rms(&window.samples[from..to]);
+        // Measured: 0.33 (the noise: the weaker's chip SNR is 13 dB); less the faster alone, 0.44.
+        assert!(ratio < 0.38, "residual RMS {ratio:.3} of the samples'");
     }
 }

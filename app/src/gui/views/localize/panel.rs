@@ -68,8 +68,8 @@ fn survey_ui(ui: &mut egui::Ui, parts: &Parts<'_>, cx: &mut Context<'_>) {
         ui.label(format!(
             "{}: {}, {}",
             l.map.name,
-            crate::gui::words::count(fingerprints, "fingerprint", "fingerprints"),
-            crate::gui::words::count(beacons, "beacon", "beacons")
+            crate::words::count(fingerprints, "fingerprint", "fingerprints"),
+            crate::words::count(beacons, "beacon", "beacons")
         ));
         for p in &l.plan_problems {
             ui.colored_label(ui.visuals().warn_fg_color, p);

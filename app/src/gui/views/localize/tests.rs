@@ -87,12 +87,12 @@ fn play(h: &mut Harness<'static, Alone>, detections: &[Detection], until_s: f64)
 #[test]
 fn it_follows_a_simulated_walk_through_the_demo_office() {
     let mut h = harness();
-    h.get_by_label_contains("the open survey: 275 fingerprints, 6 beacons");
+    h.get_by_label_contains("the open survey: 285 fingerprints, 6 beacons");
     let (truth, detections) = walk();
     h.state_mut().view.tracking.set_truth(Some(truth));
     play(&mut h, &detections, 30.0);
     let (median, steps) = h.state().view.tracking().median_error_m().expect("steps located");
-    // Measured: 0.83 m over 58 steps.
+    // Measured: 0.81 m over 58 steps.
     assert!(steps >= 50 && median < 2.0, "median {median:.2} m over {steps} steps");
     h.get_by_label_contains("against the simulated walk: median");
     let latest = h.state().view.tracking().latest().cloned().expect("a step");

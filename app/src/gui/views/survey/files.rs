@@ -98,7 +98,7 @@ impl SurveyView {
         match self.doc.save(&path) {
             Ok(plans) => {
                 cx.settings.remember_survey(&path);
-                let n = crate::gui::words::count(self.doc.survey.fingerprints.len(), "fingerprint", "fingerprints");
+                let n = crate::words::count(self.doc.survey.fingerprints.len(), "fingerprint", "fingerprints");
                 let beside: String = plans.iter().map(|p| format!(", and its plan image to {}", p.display())).collect();
                 cx.out.say(format!("Saved {n} to {}{beside}", path.display()));
                 if let Some(then) = self.after_save.take() {
@@ -220,12 +220,12 @@ impl SurveyView {
                     if lost == 0 {
                         cx.out.say(format!(
                             "Recovered {}: save to keep them.",
-                            crate::gui::words::count(applied, "unsaved edit", "unsaved edits")
+                            crate::words::count(applied, "unsaved edit", "unsaved edits")
                         ));
                     } else {
                         cx.out.warn(format!(
                             "Recovered {}; {lost} no longer fit the survey file and were left out.",
-                            crate::gui::words::count(applied, "edit", "edits")
+                            crate::words::count(applied, "edit", "edits")
                         ));
                     }
                     self.replace_document(doc, cx.settings);

@@ -25,7 +25,7 @@ use crate::gui::context::{Context, Outbox};
 use crate::gui::session::Status;
 use crate::gui::settings::{Settings, SourceKind};
 use crate::gui::views::View;
-use crate::gui::words::{count, position_m};
+use crate::words::{count, position_m};
 use document::Document;
 use plan::{ClickMode, PlanView};
 use tagging::{Kind, Pending, Tagging};

@@ -14,7 +14,7 @@ use crate::gui::actions::Action;
 use crate::gui::context::Context;
 use crate::gui::session::data::BeaconTable;
 use crate::gui::theme::Palette;
-use crate::gui::words::{count, position_m};
+use crate::words::{count, position_m};
 
 /// What the panel keeps between frames: text being typed.
 #[derive(Debug, Default)]

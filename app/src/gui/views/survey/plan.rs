@@ -24,7 +24,7 @@ use crate::gui::widgets::floor_plot::{
     Extent, FloorPlot, Mark, Overlay, Path, Plan, Shape, decode_plan, plan_extent_m,
 };
 use crate::gui::widgets::heatmap::{colour_bar_ui, grid_extent_m};
-use crate::gui::words::position_m;
+use crate::words::position_m;
 
 /// A fingerprint a simulator made (its receiver is the simulator, as a tag from a simulated source records):
 /// drawn as a ring, not a dot, so a map of simulated readings is never taken for a measured one.
@@ -479,7 +479,7 @@ fn nearest<T>(items: &[T], screen_distance: impl Fn(&T) -> f32) -> Option<&T> {
 /// A fingerprint's readings, for the tooltip of its dot: where, how long, and each beacon heard.
 fn readings_ui(ui: &mut egui::Ui, doc: &Document, f: &Fingerprint) {
     ui.strong(format!("{} on floor {}", position_m((f.x_m, f.y_m)), f.floor));
-    ui.label(format!("dwell {:.1} s, {}", f.dwell_s, crate::gui::words::count(f.heard.len(), "beacon", "beacons")));
+    ui.label(format!("dwell {:.1} s, {}", f.dwell_s, crate::words::count(f.heard.len(), "beacon", "beacons")));
     for h in &f.heard {
         let label = doc.survey.beacon(h.id).map(|b| b.label.as_str()).filter(|l| !l.is_empty());
         let name = label.map_or_else(|| h.id.to_string(), |l| format!("{} ({l})", h.id));

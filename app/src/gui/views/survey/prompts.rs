@@ -23,7 +23,7 @@ impl SurveyView {
                 Ok(r) => {
                     ui.label(format!(
                         "{} not saved: {}",
-                        crate::gui::words::count(r.edits.len(), "edit was", "edits were"),
+                        crate::words::count(r.edits.len(), "edit was", "edits were"),
                         path.display()
                     ));
                     ui.horizontal(|ui| {
