@@ -8,6 +8,8 @@ use clap::Subcommand;
 use lumisurvey_core::survey::{self, Severity, Survey, csv, validate};
 use lumisurvey_core::text::Escaped;
 
+use crate::words::count;
+
 #[derive(Debug, Subcommand)]
 pub enum SurveyCommand {
     /// A survey from wide CSV (position, optional floor, then one column a beacon ID, in dBFS).
@@ -51,10 +53,10 @@ pub fn run(cmd: SurveyCommand) -> anyhow::Result<()> {
             let survey = csv::to_survey(&table, &name)?;
             survey::save(&output, &survey)?;
             note!(
-                "wrote {}: {} fingerprints, {} beacons",
+                "wrote {}: {}, {}",
                 output.display(),
-                survey.fingerprints.len(),
-                survey.beacons.len()
+                count(survey.fingerprints.len(), "fingerprint", "fingerprints"),
+                count(survey.beacons.len(), "beacon", "beacons")
             );
             Ok(())
         }
@@ -114,7 +116,7 @@ pub fn info(survey: &Survey) -> String {
     if let Some((x0, y0, x1, y1)) = survey.extent_m() {
         out.push_str(&format!("extent x {x0:.2} to {x1:.2} m, y {y0:.2} to {y1:.2} m\n"));
     }
-    out.push_str(&format!("{} beacons\n", survey.beacons.len()));
+    out.push_str(&format!("{}\n", count(survey.beacons.len(), "beacon", "beacons")));
     // One pass over the fingerprints for every beacon's count.
     let mut heard_at: std::collections::HashMap<_, usize> = std::collections::HashMap::new();
     for f in &survey.fingerprints {

@@ -9,6 +9,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use anyhow::{Context, bail};
 use clap::Args as ClapArgs;
+
+use crate::words::count;
 use lumisurvey_core::audio::wav::WavReader;
 use lumisurvey_core::frame::Mode;
 use lumisurvey_core::survey::tally::{DEFAULT_MIN_FRAMES, Tally};
@@ -116,11 +118,11 @@ pub fn run(args: &BuildArgs) -> anyhow::Result<()> {
         heard_ids.into_iter().map(|id| SurveyBeacon { rate_hz: rate(id), ..SurveyBeacon::new(id) }).collect();
     survey::save(&args.output, &survey)?;
     note!(
-        "wrote {}: {} fingerprints from {} recordings, {} beacons",
+        "wrote {}: {} from {}, {}",
         args.output.display(),
-        survey.fingerprints.len(),
-        rows.len(),
-        survey.beacons.len()
+        count(survey.fingerprints.len(), "fingerprint", "fingerprints"),
+        count(rows.len(), "recording", "recordings"),
+        count(survey.beacons.len(), "beacon", "beacons")
     );
     Ok(())
 }
