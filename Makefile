@@ -8,7 +8,7 @@ DEB_PACKAGES := pkg-config libasound2-dev fonts-dejavu-core pulseaudio pulseaudi
 	libgl1-mesa-dri libegl1 libxkbcommon-x11-0 libxcursor1 libxrandr2 libxi6 libwayland-client0 \
 	xvfb x11-apps imagemagick xdotool
 
-.PHONY: run test deps lint fmt sweep bench screenshots demo fuzz install uninstall
+.PHONY: run test deps lint fmt sweep bench screenshots demo figures fuzz install uninstall
 
 deps:
 	@missing=""; for p in $(DEB_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
@@ -68,6 +68,20 @@ demo: deps
 screenshots: deps
 	$(CARGO) build -p lumisurvey
 	LUMISURVEY_UPDATE_DOCS=1 $(CARGO) test -p lumisurvey-tests --test window
+
+# The paper's Figures 7, 8 and 9 made by `lumisurvey plot` into docs/: the demo survey's light field and
+# strength against distance (its models fit in a scratch folder), and the bit error rate of a beacon fading by
+# 30 dB over 20 s.
+figures: deps
+	$(CARGO) build --release -p lumisurvey
+	@set -e; d=$$(mktemp -d); bin="$(TARGET_DIR)/release/lumisurvey"; \
+	cp surveys/demo.ron $$d/demo.ron; \
+	$$bin gp fit --survey $$d/demo.ron --ard; \
+	$$bin plot gp --models $$d/demo.models.ron --beacon 0x0101 -o docs/fig7_light_field.png; \
+	$$bin plot strength --survey $$d/demo.ron --beacon 0x0101 -o docs/fig8_strength.png; \
+	$$bin simulate audio -o $$d/fade.wav --seconds 20 --snr-db 16 --fade-db 30; \
+	$$bin plot ber $$d/fade.wav --id 0x1234 -o docs/fig9_ber.png; \
+	rm -rf $$d
 
 bench: deps
 	$(CARGO) bench --workspace

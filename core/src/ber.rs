@@ -1,10 +1,24 @@
 //! Error rates against signal strength (the paper's Fig. 9): frames sent by the simulator against frames a
-//! decoder reported, and the genie-aided matched-filter decoder that bounds what any receiver can do.
+//! decoder reported, the genie-aided matched-filter decoder that bounds what any receiver can do, and the
+//! bit error rate of a decoded stream against its strength.
+//!
+//! **Bit error rate against strength** ([`sub_packages`], [`BerCurve`]), as the paper measures it: the
+//! decoder's chips, read as Manchester bits (the sign of each data bit's two chips, sync chips left out),
+//! cut into sub-packages of 32 consecutive bits, each compared with the beacon's known word; a
+//! sub-package's strength is the mean of its bits' `|chip difference|` (the on-minus-off swing, in dBFS).
+//! Where each chip sits in its frame comes from the nearest frame the decoder reported (chips are counted
+//! from it), so where the chip clock slips between reported frames the bits are as random as the paper's
+//! sensor output at low light. The *decode threshold* is the lowest strength above which no sub-package
+//! has a wrong bit. The *repetition check* (Section VI: "only the repetitive patterns should be used")
+//! accepts a sub-package whose 32 bits equal the 32 read one frame (24 bits) later; random output passes
+//! with probability `2^-32`, so what passes is nearly always right, at any strength, without knowing the
+//! word (a read shifted by whole bits, where the chip clock slipped, repeats too, and passes wrong).
 //!
 //! The genie knows each chip's exact interval from the simulator's clock, integrates the signal over each
 //! chip (the matched filter of a rectangular chip), and decides each Manchester bit by the sign of the
 //! difference of its two chips, in the known polarity. A frame is right when all 24 data bits are.
 
+use crate::audio::ChipMark;
 use crate::audio::Detection;
 use crate::frame::{BeaconId, MANCHESTER_FRAME_BITS, MANCHESTER_FRAME_CHIPS, frame_word};
 use crate::sim::Beacon;
@@ -88,6 +102,149 @@ pub fn decoder_frames(detections: &[Detection], beacon: &Beacon, duration_s: f64
     FrameCount { sent: sent.len(), errors: sent.len() - right + wrong }
 }
 
+/// Bits a sub-package.
+pub const SUB_PACKAGE_BITS: usize = 32;
+
+/// 32 consecutive data bits of a decoded stream.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SubPackage {
+    /// Start of its first chip, seconds.
+    pub t_s: f64,
+    /// Mean `|chip difference|` of its bits, full-scale units.
+    pub amplitude: f64,
+    /// Bits that differ from the beacon's word.
+    pub errors: u32,
+    /// Its bits equal those one frame later.
+    pub repeats: bool,
+}
+
+/// The sub-packages of the Manchester beacon `id` in `chips` (the decoder's chips of the stage that heard
+/// it, in order), placed in their frames by `detections` (the decoder's good frames of `id`). Empty when no
+/// good frame of `id` lies on the chips.
+pub fn sub_packages(chips: &[ChipMark], detections: &[Detection], id: u16, sample_rate_hz: f64) -> Vec<SubPackage> {
+    let frame = MANCHESTER_FRAME_CHIPS;
+    let anchors: Vec<usize> = detections
+        .iter()
+        // A frame read under a stronger beacon was read by a lower stage, not on these chips.
+        .filter(|d| d.crc_ok && d.under == 0 && d.id == BeaconId::Manchester(id))
+        .filter_map(|d| {
+            let start = d.t_s * sample_rate_hz;
+            let i = chips.partition_point(|c| c.start_sample < start - 0.5);
+            chips.get(i).filter(|c| (c.start_sample - start).abs() <= 0.5 * c.period_samples).map(|_| i)
+        })
+        .collect();
+    if anchors.is_empty() {
+        return Vec::new();
+    }
+    // The polarity: on most anchors the sync's three high chips read above its three low ones.
+    let level = |i: usize| f64::from(chips[i].level);
+    let upright = anchors
+        .iter()
+        .filter(|&&a| a + 6 <= chips.len())
+        .map(|&a| (level(a) + level(a + 1) + level(a + 2) - level(a + 3) - level(a + 4) - level(a + 5)).signum())
+        .sum::<f64>()
+        >= 0.0;
+    let sign = if upright { 1.0 } else { -1.0 };
+    let word = frame_word(id);
+    // Every data bit on the chips: (first chip, decided, known, |difference|).
+    let mut bits = Vec::with_capacity(chips.len() / 2);
+    let mut nearest = 0;
+    let mut i = 0;
+    while i + 1 < chips.len() {
+        while nearest + 1 < anchors.len() && anchors[nearest + 1].abs_diff(i) <= anchors[nearest].abs_diff(i) {
+            nearest += 1;
+        }
+        let position = (i as i64 - anchors[nearest] as i64).rem_euclid(frame as i64) as usize;
+        if position < 6 || (position - 6) % 2 == 1 {
+            i += 1;
+            continue;
+        }
+        let m = (position - 6) / 2;
+        let d = sign * (level(i) - level(i + 1));
+        let known = (word >> (MANCHESTER_FRAME_BITS - 1 - m)) & 1 == 1;
+        bits.push((i, d < 0.0, known, d.abs()));
+        i += 2;
+    }
+    let per_frame = MANCHESTER_FRAME_BITS;
+    (0..bits.len() / SUB_PACKAGE_BITS)
+        .map(|k| {
+            let part = &bits[k * SUB_PACKAGE_BITS..(k + 1) * SUB_PACKAGE_BITS];
+            let later = bits.get(k * SUB_PACKAGE_BITS + per_frame..(k + 1) * SUB_PACKAGE_BITS + per_frame);
+            SubPackage {
+                t_s: chips[part[0].0].start_sample / sample_rate_hz,
+                amplitude: part.iter().map(|b| b.3).sum::<f64>() / SUB_PACKAGE_BITS as f64,
+                errors: part.iter().filter(|b| b.1 != b.2).count() as u32,
+                repeats: later.is_some_and(|l| l.iter().zip(part).all(|(a, b)| a.1 == b.1)),
+            }
+        })
+        .collect()
+}
+
+/// Sub-packages whose strength falls in one bin.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct BerBin {
+    /// The bin's middle, dBFS.
+    pub amplitude_dbfs: f64,
+    pub sub_packages: usize,
+    /// Wrong bits over all bits.
+    pub ber: f64,
+    /// Of the sub-packages, those the repetition check accepts, and their bit error rate.
+    pub repetitive: usize,
+    pub ber_repetitive: Option<f64>,
+}
+
+/// The bit error rate against strength, and the decode threshold.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct BerCurve {
+    pub sub_packages: usize,
+    /// The lowest strength above which no sub-package has a wrong bit, dBFS; `None` when the strongest has
+    /// one.
+    pub threshold_dbfs: Option<f64>,
+    /// Bins `bin_db` wide, weakest first; empty bins left out.
+    pub bins: Vec<BerBin>,
+}
+
+fn dbfs(amplitude: f64) -> f64 {
+    20.0 * amplitude.max(1e-12).log10()
+}
+
+impl BerCurve {
+    pub fn of(packages: &[SubPackage], bin_db: f64) -> Self {
+        let mut sorted: Vec<&SubPackage> = packages.iter().collect();
+        sorted.sort_by(|a, b| b.amplitude.total_cmp(&a.amplitude));
+        let clean = sorted.iter().take_while(|p| p.errors == 0).count();
+        let threshold_dbfs = (clean > 0).then(|| dbfs(sorted[clean - 1].amplitude));
+        let bin_db = if bin_db.is_finite() && bin_db > 0.0 { bin_db } else { 1.0 };
+        let mut bins: Vec<BerBin> = Vec::new();
+        for p in sorted.iter().rev() {
+            let centre = ((dbfs(p.amplitude) / bin_db).floor() + 0.5) * bin_db;
+            if bins.last().is_none_or(|b| b.amplitude_dbfs != centre) {
+                bins.push(BerBin {
+                    amplitude_dbfs: centre,
+                    sub_packages: 0,
+                    ber: 0.0,
+                    repetitive: 0,
+                    ber_repetitive: None,
+                });
+            }
+            let Some(bin) = bins.last_mut() else { continue };
+            bin.sub_packages += 1;
+            bin.ber += f64::from(p.errors);
+            if p.repeats {
+                bin.repetitive += 1;
+                *bin.ber_repetitive.get_or_insert(0.0) += f64::from(p.errors);
+            }
+        }
+        for bin in &mut bins {
+            bin.ber /= (bin.sub_packages * SUB_PACKAGE_BITS) as f64;
+            if let Some(e) = bin.ber_repetitive.as_mut() {
+                *e /= (bin.repetitive * SUB_PACKAGE_BITS) as f64;
+            }
+        }
+        Self { sub_packages: packages.len(), threshold_dbfs, bins }
+    }
+}
+
 /// The chip SNR (dB) at which a frame error rate curve crosses `target`, by log-linear interpolation between
 /// the first pair of points that straddles it; `None` if none does. Points are `(snr_db, fer)` in rising SNR.
 pub fn snr_at_rate(curve: &[(f64, f64)], target: f64) -> Option<f64> {
@@ -105,6 +262,44 @@ pub fn snr_at_rate(curve: &[(f64, f64)], target: f64) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bit_errors_rise_as_a_beacon_fades_and_the_repetition_check_keeps_only_right_bits() {
+        use crate::audio::ChipMark;
+        // From 16 dB chip SNR down by 30 dB over 20 s.
+        let s = AudioScenario {
+            seconds: 20.0,
+            snr_db: Some(16.0),
+            fade_db: 30.0,
+            ..AudioScenario::new(Beacon::new(BeaconId::Manchester(0x1234)))
+        };
+        let x = s.render();
+        let mut decoder = RobustDecoder::new(&DecoderConfig::new(48_000.0).check().unwrap());
+        let (mut detections, mut chips): (Vec<Detection>, Vec<ChipMark>) = (Vec::new(), Vec::new());
+        decoder.push_traced(&x, &mut detections, &mut chips);
+        let packages = sub_packages(&chips, &detections, 0x1234, 48_000.0);
+        // 20 s at 4000 chips/s: 80,000 chips, 35,555 data bits, 1111 sub-packages (more where the clock, lost at
+        // the weak end, runs fast).
+        assert!((1000..=1130).contains(&packages.len()), "{}", packages.len());
+        let curve = BerCurve::of(&packages, 2.0);
+        let strong = curve.bins.last().unwrap();
+        let weak = curve.bins.first().unwrap();
+        assert_eq!(strong.ber, 0.0, "{curve:?}");
+        // At the weak end the bits are nearly coin tosses (the paper: up to 60 %).
+        assert!(weak.ber > 0.2, "{curve:?}");
+        // The threshold: every sub-package above it is clean; it lies between the two ends.
+        let threshold = curve.threshold_dbfs.unwrap();
+        assert!(packages.iter().filter(|p| dbfs(p.amplitude) >= threshold).all(|p| p.errors == 0));
+        assert!(threshold > weak.amplitude_dbfs && threshold < strong.amplitude_dbfs + 2.0, "{threshold}");
+        // What repeats is right, at every strength.
+        let repeating: Vec<_> = packages.iter().filter(|p| p.repeats).collect();
+        assert!(repeating.len() > packages.len() / 3);
+        let wrong: u32 = repeating.iter().map(|p| p.errors).sum();
+        assert!(
+            wrong as usize * 1000 < repeating.len() * SUB_PACKAGE_BITS,
+            "{wrong} wrong bits in repeating sub-packages"
+        );
+    }
     use crate::audio::{DecoderConfig, RobustDecoder};
     use crate::sim::AudioScenario;
 

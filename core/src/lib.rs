@@ -5,6 +5,7 @@
 //! - [`sim`]: the physical simulator, deterministic from a seed: beacons, optics, sound card, noise.
 //! - [`audio`]: WAV files, the paper's decoder and the production streaming decoder.
 //! - [`ber`]: frame error rates against signal strength, and the genie-aided bound.
+//! - [`gp`]: Gaussian-process regression of a lamp's light field (exact inference, marginal-likelihood fit).
 //! - [`survey`]: the fingerprint map: types, RON files, validation, CSV, merge.
 //! - [`localize`]: nearest-match localization (kNN, weighted kNN) over an inverted index.
 //!   [`localize::track`] follows a receiver through a recording.
@@ -14,6 +15,7 @@
 pub mod audio;
 pub mod ber;
 pub mod frame;
+pub mod gp;
 pub mod localize;
 pub mod parallel;
 pub mod sim;

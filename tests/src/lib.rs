@@ -19,6 +19,18 @@ pub fn run(args: &[&str]) -> Output {
     Command::new(binary()).args(args).output().expect("the binary starts")
 }
 
+/// A process's output as text (lossy).
+pub fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// Runs the binary with `args`, which must succeed (the test fails with its stderr otherwise).
+pub fn ok(args: &[&str]) -> Output {
+    let out = run(args);
+    assert!(out.status.success(), "{args:?}: {}", text(&out.stderr));
+    out
+}
+
 /// A fresh folder for one test's files.
 pub fn scratch_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("lumisurvey-tests-{}-{name}", std::process::id()));

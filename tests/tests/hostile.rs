@@ -88,6 +88,11 @@ fn absurd_numbers_are_refused_with_their_range_before_anything_is_allocated() {
         (vec!["simulate", "survey", o[0], o[1], "--noise-db", "3"], "--ideal"),
         (vec!["track", "--survey", wav, wav, "--step-s", "0"], "outside 0.01 to 3600"),
         (vec!["track", "--survey", wav, wav, "--window-s", "nan"], "not a finite number"),
+        (vec!["simulate", "audio", o[0], o[1], "--fade-db", "1e300"], "outside 0 to 120"),
+        (vec!["simulate", "light-field", o[0], o[1], "--points", "0"], "1..=1000000"),
+        (vec!["gp", "fit", "--survey", wav, "--restarts", "1000"], "0..=100"),
+        (vec!["ber", wav, "--id", "0x1234", "--bin-db", "0"], "outside 0.1 to 20"),
+        (vec!["ber", wav, "--id", "0x1234", "--chip-rate", "nan"], "not a finite number"),
     ] {
         refused(&args, 2, what);
     }

@@ -2,18 +2,8 @@
 //! demo office, `track` follows it against the committed demo survey (recorded and decoded, as a photodiode
 //! hears); `survey build` makes a survey from recordings and refuses a bad line without writing.
 
-use lumisurvey_tests::{run, scratch_dir, workspace_root};
+use lumisurvey_tests::{ok, run, scratch_dir, text, workspace_root};
 use serde_json::Value;
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
-
-fn ok(args: &[&str]) -> std::process::Output {
-    let out = run(args);
-    assert!(out.status.success(), "{args:?}: {}", text(&out.stderr));
-    out
-}
 
 /// `(t_s, x_m, y_m)` of a truth CSV.
 fn truth(path: &std::path::Path) -> Vec<(f64, f64, f64)> {

@@ -16,10 +16,13 @@ macro_rules! note {
 }
 
 mod args;
+mod ber;
 mod decode_audio;
 mod devices;
+mod gp;
 mod listen;
 mod localize;
+mod plot;
 mod progress;
 mod report;
 mod simulate;
@@ -98,6 +101,14 @@ enum Command {
     Localize(localize::Args),
     /// Where a receiver was through a recording, every step, from a survey.
     Track(track::Args),
+    /// A Manchester beacon's bit error rate against its strength in a recording, and the decode threshold.
+    Ber(ber::Args),
+    /// Light-field models: fit one Gaussian process a beacon to a survey, predict from them.
+    #[command(subcommand)]
+    Gp(gp::GpCommand),
+    /// The paper's figures as PNG: strength against distance, bit error rate against strength, the field.
+    #[command(subcommand)]
+    Plot(plot::PlotCommand),
 }
 
 /// Runs the command line given by `args` (the program name first).
@@ -117,6 +128,9 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> ExitC
         Some(Command::Survey(cmd)) => survey::run(cmd),
         Some(Command::Localize(args)) => localize::run(&args),
         Some(Command::Track(args)) => track::run(&args),
+        Some(Command::Gp(cmd)) => gp::run(cmd),
+        Some(Command::Ber(args)) => ber::run(&args),
+        Some(Command::Plot(cmd)) => plot::run(cmd),
         None => {
             use crate::gui::{Overrides, SourceKind, Theme};
             let source = cli.window.source.map(|s| match s {

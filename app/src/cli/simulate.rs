@@ -2,6 +2,8 @@
 //! `lumisurvey simulate survey`: a surveyed room with lamps on its ceiling, and query points; by default each
 //! point recorded (every lamp summed at the photodiode) and decoded, `--ideal` by the per-lamp model.
 //! `lumisurvey simulate walk`: a WAV of a receiver walking through that room, and where it was.
+//! `lumisurvey simulate light-field`: the paper's scan of one lamp's light (a photodiode carried through a box
+//! in front of it), as a survey of one beacon.
 
 use std::path::PathBuf;
 
@@ -9,6 +11,7 @@ use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
 
 use super::args::number;
+use crate::words::count;
 use lumisurvey_core::audio::wav::{SampleFormat, WavRecorder};
 use lumisurvey_core::audio::{CHIP_RATE_LIMITS_HZ, DEFAULT_CANCELLATIONS, MAX_CANCELLATIONS};
 use lumisurvey_core::frame::{BeaconId, CHIP_RATE_RANGE_HZ, DEFAULT_CHIP_RATE_HZ, Mode};
@@ -23,6 +26,20 @@ pub enum Simulate {
     Survey(SurveyArgs),
     /// A WAV of a receiver walking through that room under its lamps, and the path it took.
     Walk(WalkArgs),
+    /// Readings of one lamp's light through a box in front of it (the paper's Section VI scan), as a survey.
+    LightField(LightFieldArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct LightFieldArgs {
+    /// The survey to write (RON): one beacon, 0x0101, at the origin facing +x; a fingerprint a reading.
+    #[arg(short = 'o', long = "output", value_name = "S.ron")]
+    output: PathBuf,
+    /// Readings (the paper took 1389).
+    #[arg(long, value_name = "N", default_value_t = 1389, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    points: u32,
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    seed: u64,
 }
 
 /// The simulated room, as `simulate survey` and `simulate walk` take it: the same options give the same
@@ -156,6 +173,10 @@ pub struct AudioArgs {
     /// each. --snr-db is the first beacon's.
     #[arg(long, value_name = "DB,...", default_value = "-20", value_delimiter = ',', allow_hyphen_values = true, value_parser = number(-120.0, 6.0))]
     level_dbfs: Vec<f64>,
+    /// The first beacon fades by this many dB over the recording, evenly in dB (a receiver walking away); the
+    /// noise stays as --snr-db sets it at the start.
+    #[arg(long, value_name = "DB", default_value_t = 0.0, value_parser = number(0.0, 120.0))]
+    fade_db: f64,
     /// An inverting amplifier: more light, lower sample.
     #[arg(long)]
     invert: bool,
@@ -173,7 +194,16 @@ pub fn run(cmd: Simulate) -> anyhow::Result<()> {
         Simulate::Audio(args) => audio(&args),
         Simulate::Survey(args) => survey(&args),
         Simulate::Walk(args) => walk(&args),
+        Simulate::LightField(args) => light_field(&args),
     }
+}
+
+fn light_field(args: &LightFieldArgs) -> anyhow::Result<()> {
+    use lumisurvey_core::sim::{LightFieldScan, light_field_survey};
+    let survey = light_field_survey(&LightFieldScan::default(), args.points as usize, args.seed);
+    lumisurvey_core::survey::save(&args.output, &survey)?;
+    note!("{} readings of one lamp: {}", survey.fingerprints.len(), args.output.display());
+    Ok(())
 }
 
 fn default_id(mode: Mode) -> BeaconId {
@@ -204,6 +234,7 @@ fn audio(args: &AudioArgs) -> anyhow::Result<()> {
         high_pass_hz: (args.hpf_hz > 0.0).then_some(args.hpf_hz),
         inverting: args.invert,
         seed: args.seed,
+        fade_db: args.fade_db,
         ..AudioScenario::new(beacon)
     };
     // Rendered and written a block at a time: an hour at 384 kHz needs no more memory than a second.
@@ -394,15 +425,19 @@ fn survey(args: &SurveyArgs) -> anyhow::Result<()> {
     lumisurvey_core::survey::save(&args.output, &survey)?;
     let heard_nothing = scene.grid().len() - survey.fingerprints.len();
     note!(
-        "wrote {}: {} fingerprints, {} beacons, a {w} x {h} m room{}",
+        "wrote {}: {}, {}, a {w} x {h} m room{}",
         args.output.display(),
-        survey.fingerprints.len(),
-        survey.beacons.len(),
-        if heard_nothing > 0 { format!(" ({heard_nothing} points heard no beacon)") } else { String::new() }
+        count(survey.fingerprints.len(), "fingerprint", "fingerprints"),
+        count(survey.beacons.len(), "beacon", "beacons"),
+        if heard_nothing > 0 {
+            format!(" ({} heard no beacon)", count(heard_nothing, "point", "points"))
+        } else {
+            String::new()
+        }
     );
     if let Some(path) = &args.queries {
-        let count = args.query_count as usize;
-        let queries = if args.ideal { scene.ideal_queries(count) } else { scene.rendered_queries(count)? };
+        let n = args.query_count as usize;
+        let queries = if args.ideal { scene.ideal_queries(n) } else { scene.rendered_queries(n)? };
         write_queries(path, &survey, &queries)?;
     }
     Ok(())

@@ -17,12 +17,14 @@
 //! The chip SNR that [`AudioScenario::snr_db`] sets is the matched filter's: `(a/2)^2 Ns / sigma^2`, with
 //! `Ns = Fs / Fc` samples a chip and `sigma^2` the white noise's variance a sample.
 
+mod light_field;
 mod live;
 mod optics;
 mod rng;
 mod soundcard;
 mod survey;
 
+pub use light_field::{LightFieldScan, SCANNED_BEACON, light_field_readings, light_field_survey};
 pub use live::{LiveScene, SWING_AT_1M_DBFS};
 pub use optics::{Led, Photodiode, Pose, Vec3, channel_gain, received_swing_v, shot_noise_rms_v};
 pub use rng::Rng;
@@ -371,6 +373,9 @@ pub struct AudioScenario {
     pub high_pass_hz: Option<f64>,
     pub inverting: bool,
     pub seed: u64,
+    /// The beacon fades by this many dB over the recording, evenly in dB (a receiver walking away); the
+    /// noise stays as `snr_db` sets it at the start.
+    pub fade_db: f64,
 }
 
 impl AudioScenario {
@@ -387,6 +392,7 @@ impl AudioScenario {
             high_pass_hz: Some(10.0),
             inverting: false,
             seed: 1,
+            fade_db: 0.0,
         }
     }
 
@@ -406,7 +412,20 @@ impl AudioScenario {
     pub fn capture(&self) -> Capture {
         let a = self.amplitude();
         let mut capture = Capture::new(self.sample_rate_hz, self.seconds, self.seed);
-        capture.sources.push(Source { beacon: self.beacon.clone(), amplitude: Envelope::constant(a) });
+        let amplitude = if self.fade_db == 0.0 {
+            Envelope::constant(a)
+        } else {
+            // Even in dB: 200 straight pieces, each within 0.01 dB of the curve for fades up to 60 dB.
+            Envelope(
+                (0..=200)
+                    .map(|k| {
+                        let f = f64::from(k) / 200.0;
+                        (f * self.seconds, a * 10f64.powf(-self.fade_db * f / 20.0))
+                    })
+                    .collect(),
+            )
+        };
+        capture.sources.push(Source { beacon: self.beacon.clone(), amplitude });
         for (beacon, level_dbfs) in &self.others {
             let amplitude = Envelope::constant(10f64.powf(level_dbfs / 20.0));
             capture.sources.push(Source { beacon: beacon.clone(), amplitude });
