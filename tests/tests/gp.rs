@@ -174,6 +174,56 @@ fn bad_input_is_one_clear_line() {
     assert!(!out_csv.exists());
 }
 
+#[test]
+fn bayes_refuses_models_it_cannot_use_and_warns_of_stale_ones() {
+    let dir = scratch_dir("gp-bayes-bad");
+    let (survey, other, queries) = (dir.join("office.ron"), dir.join("other.ron"), dir.join("q.csv"));
+    let (survey_s, other_s, queries_s) = (survey.to_str().unwrap(), other.to_str().unwrap(), queries.to_str().unwrap());
+    ok(&[
+        "simulate",
+        "survey",
+        "-o",
+        survey_s,
+        "--grid-m",
+        "1",
+        "--ideal",
+        "--queries",
+        queries_s,
+        "--query-count",
+        "5",
+    ]);
+    fn localize<'a>(s: &'a str, queries: &'a str) -> Vec<&'a str> {
+        vec!["localize", "--survey", s, "--query", queries, "--method", "bayes", "--json"]
+    }
+    refused(&localize(survey_s, queries_s), "needs the survey's light-field models: none at");
+    ok(&["gp", "fit", "--survey", survey_s]);
+    let models = dir.join("office.models.ron");
+    let json = ok(&localize(survey_s, queries_s));
+    assert!(text(&json.stdout).contains("\"queries\":5"), "{}", text(&json.stdout));
+    // Another survey's models, named with --models.
+    ok(&["simulate", "survey", "-o", other_s, "--grid-m", "1", "--ideal", "--seed", "9"]);
+    let renamed = std::fs::read_to_string(other_s).unwrap().replacen("name: \"", "name: \"elsewhere ", 1);
+    std::fs::write(other_s, renamed).unwrap();
+    let mut args = localize(other_s, queries_s);
+    args.extend(["--models", models.to_str().unwrap()]);
+    refused(&args, "not of");
+    // A survey changed since its models were fit: localized, with a warning naming the stale beacons.
+    let changed = std::fs::read_to_string(survey_s).unwrap().replacen("mean_dbfs: -", "mean_dbfs: -1", 1);
+    std::fs::write(survey_s, changed).unwrap();
+    let out = ok(&localize(survey_s, queries_s));
+    assert!(text(&out.stderr).contains("no longer match the survey's readings"), "{}", text(&out.stderr));
+    // A broken models file: one line, no answer.
+    let saved = std::fs::read_to_string(&models).unwrap();
+    std::fs::write(&models, &saved[..saved.len() / 3]).unwrap();
+    refused(&localize(survey_s, queries_s), "malformed models file");
+    std::fs::write(&models, saved.replacen("models: [", "models: [], x: [", 1)).unwrap();
+    refused(&localize(survey_s, queries_s), "malformed models file");
+    let mut grid = localize(survey_s, queries_s);
+    grid.extend(["--grid-m", "0"]);
+    let out = run(&grid);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+}
+
 /// Held-out RMSE of a model fit to the rows of `rows` not in every fifth, scored on every fifth.
 fn held_out(rows: &[(Vec<f64>, f64)], ard: bool) -> (lumisurvey_core::gp::Hyperparameters, f64, f64) {
     use lumisurvey_core::gp::{FitOptions, Inputs, Lengths, Prediction, fit};

@@ -175,6 +175,28 @@ fn import_and_localize(
     summary(&json)
 }
 
+/// The median error of `localize --method bayes` on the survey and queries [`import_and_localize`] made in
+/// the scratch folder of `name`, its models fit first (one length scale per axis).
+fn bayes_median(name: &str, grid_m: &str) -> f64 {
+    let dir = std::env::temp_dir().join(format!("lumisurvey-tests-{}-{name}", std::process::id()));
+    let (test_csv, s) = (dir.join("test.csv"), dir.join("map.ron"));
+    ok(&["gp", "fit", "--survey", p(&s), "--ard"]);
+    let json = ok(&[
+        "localize",
+        "--survey",
+        p(&s),
+        "--query",
+        p(&test_csv),
+        "--method",
+        "bayes",
+        "--grid-m",
+        grid_m,
+        "--json",
+    ]);
+    eprintln!("{name}, Bayes: {json}");
+    summary(&json).2
+}
+
 #[test]
 fn vlp36_real_fingerprints_localize_held_out_points() {
     let Some(dir) = shared_data("vlp36_rss_fingerprints") else { return };
@@ -198,6 +220,9 @@ fn vlp36_real_fingerprints_localize_held_out_points() {
     assert_eq!(n, 40);
     // 160 reference points over 2.8 x 2.75 m (one per 0.05 m2, about 0.22 m apart): stated tolerance.
     assert!(median < 0.25 && p90 < 0.5, "median {median:.3} m, p90 {p90:.3} m");
+    // Target: the light-field models' posterior at most 0.8 times weighted kNN's median.
+    let bayes = bayes_median("vlp36", "0.02");
+    assert!(bayes <= 0.8 * median, "Bayes median {bayes:.3} m, weighted kNN {median:.3} m");
 }
 
 #[test]

@@ -126,3 +126,34 @@ fn a_survey_is_built_from_recordings_and_a_bad_line_writes_nothing() {
         assert!(!other.exists());
     }
 }
+
+#[test]
+fn the_light_field_tracks_the_walk_far_closer_than_nearest_match() {
+    // The same kind of walk, tracked by the particle filter on the demo survey's light-field models and by
+    // weighted kNN, from one recording.
+    let dir = scratch_dir("track-bayes");
+    let (wav, truth_csv, survey) = (dir.join("walk.wav"), dir.join("truth.csv"), dir.join("demo.ron"));
+    std::fs::copy(workspace_root().join("surveys/demo.ron"), &survey).unwrap();
+    let (wav, truth_csv, survey) = (wav.to_str().unwrap(), truth_csv.to_str().unwrap(), survey.to_str().unwrap());
+    ok(&["simulate", "walk", "-o", wav, "--truth", truth_csv, "--seconds", "30", "--walk-seed", "3"]);
+    // Without models, bayes says how to make them.
+    let missing = run(&["track", "--survey", survey, wav, "--method", "bayes"]);
+    assert!(!missing.status.success() && text(&missing.stderr).contains("gp fit"), "{}", text(&missing.stderr));
+    ok(&["gp", "fit", "--survey", survey, "--ard"]);
+    let truth = truth(std::path::Path::new(truth_csv));
+    let track = |method: &str| {
+        let out = ok(&["track", "--survey", survey, wav, "--method", method, "--json"]);
+        serde_json::from_slice::<Value>(&out.stdout).expect("JSON on stdout")
+    };
+    let (bayes, wknn) = (track("bayes"), track("wknn"));
+    assert!(bayes["located"].as_u64().unwrap() >= 55, "{} of 60 steps located", bayes["located"]);
+    let ellipse = &bayes["track"][10]["ellipse"];
+    assert!(ellipse["semi_major_m"].as_f64().unwrap() >= ellipse["semi_minor_m"].as_f64().unwrap(), "{ellipse}");
+    let median = |v: &Value| {
+        let e = errors(v, &truth);
+        e[e.len() / 2]
+    };
+    let (bayes, wknn) = (median(&bayes), median(&wknn));
+    // Measured 2026-12-17: see the README's tracking table (the target: at most 0.35 m, a third of wknn's).
+    assert!(bayes <= 0.35 && bayes <= wknn / 3.0, "Bayes median {bayes:.3} m, weighted kNN {wknn:.3} m");
+}

@@ -4,10 +4,11 @@ use std::path::PathBuf;
 
 use anyhow::bail;
 use clap::Args as ClapArgs;
-use lumisurvey_core::localize::{Config, DEFAULT_FLOOR_DBFS, Map, Method};
+use lumisurvey_core::localize::{Config, DEFAULT_FLOOR_DBFS, Estimate, Map};
 use lumisurvey_core::survey::{self, Severity, csv, validate};
 
 use super::args::number;
+use super::bayes::{BayesArgs, LocateMethod, light_map};
 
 #[derive(Debug, ClapArgs)]
 pub struct Args {
@@ -16,9 +17,13 @@ pub struct Args {
     /// Wide CSV; where its position columns are filled they are the truth.
     #[arg(long, value_name = "Q.csv")]
     query: PathBuf,
-    #[arg(long, value_name = "M", default_value = "wknn")]
-    method: Method,
-    /// Neighbours.
+    /// knn, wknn (weighted by closeness in dB), or bayes (the light-field models' posterior, with what was
+    /// not heard: `gp fit` first).
+    #[arg(long, value_enum, value_name = "M", default_value = "wknn")]
+    method: LocateMethod,
+    #[command(flatten)]
+    bayes: BayesArgs,
+    /// Neighbours (knn, wknn).
     #[arg(short = 'k', value_name = "N", default_value_t = 4, value_parser = clap::value_parser!(u16).range(1..=1000))]
     k: u16,
     /// The amplitude a beacon not heard counts as, dBFS.
@@ -38,13 +43,20 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     if table.rows.is_empty() {
         bail!("{} has a header but no queries", args.query.display());
     }
-    let map = Map::from_survey(&survey, args.floor_dbfs);
-    let config = Config { method: args.method, k: usize::from(args.k) };
+    let queries: Vec<Vec<_>> = table.rows.iter().map(|row| row.heard(&table.beacons).collect()).collect();
+    let estimates: Vec<Option<Estimate>> = match args.method.nearest() {
+        Some(method) => {
+            let map = Map::from_survey(&survey, args.floor_dbfs);
+            map.locate_all(&queries, &Config { method, k: usize::from(args.k) })
+        }
+        None => {
+            let map = light_map(&args.survey, &survey, &args.bayes)?;
+            lumisurvey_core::parallel::map(&queries, |_, q| map.posterior(q).map(|p| p.estimate))
+        }
+    };
     let mut out = String::from("x_m,y_m,z_m,floor,uncertainty_m,error_m\n");
     let mut errors = Vec::new();
     let mut unplaced = 0;
-    let queries: Vec<Vec<_>> = table.rows.iter().map(|row| row.heard(&table.beacons).collect()).collect();
-    let estimates = map.locate_all(&queries, &config);
     for (row, est) in table.rows.iter().zip(estimates) {
         let Some(est) = est else {
             unplaced += 1;
@@ -63,7 +75,11 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         crate::files::write_atomically(path, out.as_bytes())?;
     }
     if unplaced > 0 {
-        note!("note: {unplaced} of {} queries heard no beacon the survey knows", table.rows.len());
+        note!(
+            "note: {unplaced} of {} queries heard no beacon the survey {}",
+            table.rows.len(),
+            if args.method == LocateMethod::Bayes { "has a model of" } else { "knows" }
+        );
     }
     errors.sort_by(f64::total_cmp);
     let stats = Stats::of(&errors);

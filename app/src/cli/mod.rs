@@ -16,6 +16,7 @@ macro_rules! note {
 }
 
 mod args;
+mod bayes;
 mod ber;
 mod decode_audio;
 mod devices;

@@ -1,5 +1,7 @@
 //! `lumisurvey track`: where a receiver was through a recording, against a saved survey. The recording is
-//! decoded once; then every step the window of frames ending there is located (`core::localize::track`).
+//! decoded once; then every step the window of frames ending there is located (`core::localize::track`), or,
+//! with `--method bayes`, a particle filter weighs each step's own frames by the light-field models
+//! (`core::localize::bayes::filter`).
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -7,6 +9,7 @@ use std::sync::atomic::Ordering;
 
 use anyhow::{Context, bail};
 use clap::Args as ClapArgs;
+use lumisurvey_core::localize::bayes::filter::{self, FilterConfig};
 use lumisurvey_core::localize::track::{Step, TrackConfig, track};
 use lumisurvey_core::localize::{Config, DEFAULT_FLOOR_DBFS, Map, Method};
 use lumisurvey_core::survey::tally::DEFAULT_MIN_FRAMES;
@@ -14,6 +17,7 @@ use lumisurvey_core::text::Compact;
 use serde::Serialize;
 
 use super::args::number;
+use super::bayes::{BayesArgs, LocateMethod, light_map};
 use super::report::{DecodeOptions, decode_wav};
 
 #[derive(Debug, ClapArgs)]
@@ -24,13 +28,25 @@ pub struct Args {
     /// The recording of the photodiode.
     #[arg(value_name = "FILE.wav")]
     file: PathBuf,
-    /// knn, or wknn (weighted by closeness in dB: the better of the two here).
-    #[arg(long, value_name = "M", default_value = "wknn")]
-    method: Method,
-    /// Neighbours.
+    /// knn, wknn (weighted by closeness in dB), or bayes (a particle filter on the light-field models, with
+    /// what was not heard: `gp fit` first).
+    #[arg(long, value_enum, value_name = "M", default_value = "wknn")]
+    method: LocateMethod,
+    #[command(flatten)]
+    bayes: BayesArgs,
+    /// With --method bayes: particles.
+    #[arg(long, value_name = "N", default_value_t = 2000, value_parser = clap::value_parser!(u32).range(10..=1_000_000))]
+    particles: u32,
+    /// With --method bayes: a typical walking speed, metres a second.
+    #[arg(long, value_name = "V", default_value_t = 1.0, value_parser = number(0.01, 20.0))]
+    speed_mps: f64,
+    /// With --method bayes: the filter's random seed.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    seed: u64,
+    /// Neighbours (knn, wknn).
     #[arg(short = 'k', value_name = "N", default_value_t = 4, value_parser = clap::value_parser!(u16).range(1..=1000))]
     k: u16,
-    /// Seconds of frames behind each estimate.
+    /// Seconds of frames behind each estimate (knn, wknn; bayes weighs each step's own frames).
     #[arg(long, value_name = "S", default_value_t = 2.0, value_parser = number(0.05, 3600.0))]
     window_s: f64,
     /// Seconds between estimates.
@@ -60,11 +76,19 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let frames = lumisurvey_core::audio::wav::WavReader::open(&args.file, args.decode.channel())?.info().frames;
     // The survey is loaded and indexed on a thread of its own while the recording decodes: a machine of two
     // cores does both in the time of the longer.
-    let floor_dbfs = args.floor_dbfs;
+    enum Located {
+        Nearest(Box<Map>),
+        Bayes(lumisurvey_core::localize::bayes::LightMap),
+    }
+    let load = || -> anyhow::Result<Located> {
+        let survey = super::localize::load_for_locating(&args.survey)?;
+        Ok(match args.method.nearest() {
+            Some(_) => Located::Nearest(Box::new(Map::from_survey(&survey, args.floor_dbfs))),
+            None => Located::Bayes(light_map(&args.survey, &survey, &args.bayes)?),
+        })
+    };
     let (map, decoded) = std::thread::scope(|scope| {
-        let map = std::thread::Builder::new().name("survey".into()).spawn_scoped(scope, || {
-            super::localize::load_for_locating(&args.survey).map(|s| Map::from_survey(&s, floor_dbfs))
-        });
+        let map = std::thread::Builder::new().name("survey".into()).spawn_scoped(scope, load);
         let decoded = super::progress::counted("decoding", frames, |done| {
             decode_wav(&args.file, &args.decode, &|n| done.store(n, Ordering::Relaxed))
                 .with_context(|| args.file.display().to_string())
@@ -89,19 +113,27 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         window_s: args.window_s,
         step_s: args.step_s,
         min_frames: args.min_frames,
-        locate: Config { method: args.method, k: usize::from(args.k) },
+        locate: Config { method: args.method.nearest().unwrap_or(Method::Wknn), k: usize::from(args.k) },
     };
-    let steps = track(&map, &decoded.detections, duration_s, &config);
+    let steps = match &map {
+        Located::Nearest(map) => track(map, &decoded.detections, duration_s, &config),
+        Located::Bayes(map) => {
+            let filter =
+                FilterConfig { particles: args.particles as usize, speed_mps: args.speed_mps, seed: args.seed };
+            filter::track(map, &decoded.detections, duration_s, &config, &filter)
+        }
+    };
     let located = steps.iter().filter(|s| s.estimate.is_some()).count();
+    let how = match args.method {
+        LocateMethod::Bayes => format!("{} particles, each step's own frames", args.particles),
+        method => format!("{method:?}, k = {}, windows of {} s", args.k, Compact(args.window_s)),
+    };
     note!(
-        "{}: {:.2} s, {} windows of {} s every {} s, {located} located ({:?}, k = {})",
+        "{}: {:.2} s, {} steps of {} s, {located} located ({how})",
         args.file.display(),
         duration_s,
         steps.len(),
-        Compact(args.window_s),
-        Compact(args.step_s),
-        args.method,
-        args.k
+        Compact(args.step_s)
     );
     if let Some(path) = &args.output {
         crate::files::write_atomically(path, track_csv(&steps).as_bytes())?;
@@ -157,6 +189,17 @@ struct JsonStep<'a> {
     floor: &'a str,
     uncertainty_m: f64,
     beacons: Vec<String>,
+    /// `--method bayes`: the covariance's one-sigma ellipse in the plane.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    ellipse: Option<JsonEllipse>,
+}
+
+#[derive(Debug, Serialize)]
+struct JsonEllipse {
+    semi_major_m: f64,
+    semi_minor_m: f64,
+    /// Of the major axis, from +x towards +y.
+    angle_deg: f64,
 }
 
 fn json(steps: &[Step]) -> JsonTrack<'_> {
@@ -173,6 +216,11 @@ fn json(steps: &[Step]) -> JsonTrack<'_> {
                 floor: &e.floor,
                 uncertainty_m: r(e.uncertainty_m),
                 beacons: s.heard.iter().map(|(id, _)| id.to_string()).collect(),
+                ellipse: e.ellipse.map(|e| JsonEllipse {
+                    semi_major_m: r(e.semi_major_m),
+                    semi_minor_m: r(e.semi_minor_m),
+                    angle_deg: (e.angle_deg * 100.0).round() / 100.0,
+                }),
             })
         })
         .collect();

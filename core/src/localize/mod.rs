@@ -29,6 +29,7 @@
 //! only while that bound could still beat the `k`-th best (and, in the end, the fingerprints that heard none
 //! of the query's beacons, in order of `S_f`).
 
+pub mod bayes;
 mod kdtree;
 pub mod track;
 
@@ -88,8 +89,34 @@ pub struct Estimate {
     pub floor: String,
     /// Nearest first.
     pub neighbours: Vec<Neighbour>,
-    /// The neighbours' (weighted) RMS distance from the estimate, metres.
+    /// The neighbours' (weighted) RMS distance from the estimate, or the posterior's RMS distance from its
+    /// mean (the square root of its covariance's trace), metres.
     pub uncertainty_m: f64,
+    /// The posterior's covariance in the plane as its one-sigma ellipse ([`bayes`]; `None` for nearest match).
+    pub ellipse: Option<Ellipse>,
+}
+
+/// A covariance's one-sigma ellipse in the plane.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ellipse {
+    pub semi_major_m: f64,
+    pub semi_minor_m: f64,
+    /// Of the major axis, from +x towards +y, degrees in `[-90, 90]`.
+    pub angle_deg: f64,
+}
+
+impl Ellipse {
+    /// The ellipse of the covariance `[[xx, xy], [xy, yy]]` (square metres): its eigenvalues' square roots
+    /// along its eigenvectors.
+    pub fn of_covariance(xx: f64, xy: f64, yy: f64) -> Self {
+        let mean = (xx + yy) / 2.0;
+        let radius = ((xx - yy) / 2.0).hypot(xy);
+        Self {
+            semi_major_m: (mean + radius).max(0.0).sqrt(),
+            semi_minor_m: (mean - radius).max(0.0).sqrt(),
+            angle_deg: (0.5 * (2.0 * xy).atan2(xx - yy)).to_degrees(),
+        }
+    }
 }
 
 /// The fingerprints, indexed for queries.
@@ -462,6 +489,7 @@ impl Map {
             floor: self.floor_names[floor].clone(),
             neighbours: Vec::new(),
             uncertainty_m: spread.sqrt(),
+            ellipse: None,
         })
     }
 }
