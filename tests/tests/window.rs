@@ -214,6 +214,12 @@ fn the_window_draws_its_panels_and_freezes_into_the_debugger() {
         let ink = localize.ink_in(x0, y0, x1, y1);
         assert!(ink > 0.02, "the {name} looks empty ({:.1} % ink)", 100.0 * ink);
     }
+    // M: from weighted kNN to GP Bayes, its models fit by a job, the particles a heatmap under the ellipse.
+    focus(&["key", "--window", &window, "m"]);
+    std::thread::sleep(Duration::from_secs(10));
+    let bayes = Shot::take(&display, &out.join("screenshot_localize_bayes.png"));
+    let changed = localize.rgb.iter().zip(&bayes.rgb).filter(|(a, b)| a != b).count() as f64 / bayes.rgb.len() as f64;
+    assert!(changed > 0.01, "M did not change the window ({:.1} % changed)", 100.0 * changed);
 }
 
 /// At a laptop's 1024x640 and a desktop's 1920x1080, in both themes: the live view with its rows, the status

@@ -110,6 +110,17 @@ impl LiveTracker {
 
     /// The steps due by `now_s`, each located on `map`; older detections are let go.
     pub fn advance(&mut self, now_s: f64, map: &Map) -> Vec<Step> {
+        let locate = self.config.locate;
+        self.advance_with(now_s, |heard| map.locate(heard, &locate))
+    }
+
+    /// The steps due by `now_s`, each located by `locate` from what its window heard (a particle filter
+    /// takes them in order, one a step); older detections are let go.
+    pub fn advance_with(
+        &mut self,
+        now_s: f64,
+        mut locate: impl FnMut(&[(BeaconId, f64)]) -> Option<Estimate>,
+    ) -> Vec<Step> {
         let mut steps = Vec::new();
         let step_s = self.config.step_s.max(1e-3);
         // A capture that jumped (a WAV seeked) resumes stepping from now, not from every step it skipped.
@@ -120,7 +131,7 @@ impl LiveTracker {
             let t = self.next_step_s;
             let recent = self.recent.make_contiguous();
             let heard = window_query(recent, t, self.config.window_s, self.config.min_frames);
-            let estimate = map.locate(&heard, &self.config.locate);
+            let estimate = locate(&heard);
             steps.push(Step { t_s: t, heard, estimate });
             self.next_step_s += step_s;
         }

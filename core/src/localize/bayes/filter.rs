@@ -100,6 +100,22 @@ impl ParticleFilter {
         Self { config, particles: Vec::new(), log_weights: Vec::new(), rng: Rng::new(config.seed), history: None }
     }
 
+    pub fn config(&self) -> &FilterConfig {
+        &self.config
+    }
+
+    /// The particles as `(floor, x_m, y_m, weight)`, the weights summing to 1 (none before the start): the
+    /// posterior to draw.
+    pub fn cloud<'m>(&self, map: &'m LightMap) -> Vec<(&'m str, f64, f64, f64)> {
+        let top = self.log_weights.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let weights: Vec<f64> = self.log_weights.iter().map(|w| (w - top).exp()).collect();
+        let total: f64 = weights.iter().sum();
+        if !(total > 0.0 && total.is_finite()) {
+            return Vec::new();
+        }
+        self.particles.iter().zip(&weights).map(|(p, w)| (map.floor_name(p.floor), p.x, p.y, w / total)).collect()
+    }
+
     /// Whether a beacon has been heard yet (the particles drawn).
     pub fn started(&self) -> bool {
         !self.particles.is_empty()
@@ -138,27 +154,22 @@ impl ParticleFilter {
         estimate
     }
 
-    /// The log density of the motion model moving `from` to `to` over `dt` (the position's reflection at a
-    /// wall left out).
-    fn log_transition(&self, map: &LightMap, from: &Particle, to: &Particle, dt: f64) -> f64 {
+    /// The motion model over a step of `dt`, for its density.
+    fn motion(&self, map: &LightMap, dt: f64) -> Motion {
         let r = (-dt / VELOCITY_MEMORY_S).exp();
         let kick = ((1.0 - r * r).sqrt() * self.config.speed_mps / std::f64::consts::SQRT_2).max(1e-6);
         let diffusion = (DIFFUSION_M_PER_SQRT_S * dt.sqrt()).max(1e-6);
-        let normal = |x: f64, s: f64| -0.5 * (x / s).powi(2) - s.ln();
         let floors = map.floor_count();
         let change = 1.0 - (-FLOOR_CHANGE_PER_S * dt).exp();
-        let floor = if from.floor == to.floor {
-            (1.0 - change).ln()
-        } else if floors > 1 {
-            (change / (floors - 1) as f64).ln()
-        } else {
-            f64::NEG_INFINITY
-        };
-        floor
-            + normal(to.vx - r * from.vx, kick)
-            + normal(to.vy - r * from.vy, kick)
-            + normal(to.x - from.x - to.vx * dt, diffusion)
-            + normal(to.y - from.y - to.vy * dt, diffusion)
+        let other_floor = if floors > 1 { (change / (floors - 1) as f64).ln() } else { f64::NEG_INFINITY };
+        Motion {
+            dt,
+            r,
+            inverse_kick: 1.0 / kick,
+            inverse_diffusion: 1.0 / diffusion,
+            same_floor: (1.0 - change).ln(),
+            other_floor,
+        }
     }
 
     /// The smoothed estimate of every step kept (see the module's docs), `None` where the filter had not
@@ -190,14 +201,11 @@ impl ParticleFilter {
         let mut scratch = Vec::new();
         for k in (0..last).rev() {
             let (Some(before), Some(after)) = (&history[k], &history[k + 1]) else { break };
+            let motion = self.motion(map, after.dt_s);
             for state in &mut paths {
                 scratch.clear();
                 scratch.extend(
-                    before
-                        .particles
-                        .iter()
-                        .zip(&before.log_weights)
-                        .map(|(p, w)| w + self.log_transition(map, p, state, after.dt_s)),
+                    before.particles.iter().zip(&before.log_weights).map(|(p, w)| w + motion.log_density(p, state)),
                 );
                 let weights = normalized(&scratch);
                 *state = before.particles[draw(&weights, &mut self.rng)];
@@ -314,6 +322,26 @@ impl ParticleFilter {
         }
         self.particles = chosen;
         self.log_weights.fill(0.0);
+    }
+}
+
+/// The motion model over one step, its constants worked out once.
+struct Motion {
+    dt: f64,
+    r: f64,
+    inverse_kick: f64,
+    inverse_diffusion: f64,
+    same_floor: f64,
+    other_floor: f64,
+}
+
+impl Motion {
+    /// The log density, up to a constant, of moving `from` to `to` (the reflection at a wall left out).
+    fn log_density(&self, from: &Particle, to: &Particle) -> f64 {
+        let floor = if from.floor == to.floor { self.same_floor } else { self.other_floor };
+        let kick = (to.vx - self.r * from.vx).powi(2) + (to.vy - self.r * from.vy).powi(2);
+        let spread = (to.x - from.x - to.vx * self.dt).powi(2) + (to.y - from.y - to.vy * self.dt).powi(2);
+        floor - 0.5 * (kick * self.inverse_kick.powi(2) + spread * self.inverse_diffusion.powi(2))
     }
 }
 

@@ -416,18 +416,19 @@ impl LightMap {
         (0, self.floors[0].x0, self.floors[0].y0)
     }
 
-    pub(crate) fn floor_count(&self) -> usize {
+    pub fn floor_count(&self) -> usize {
         self.floors.len()
     }
 
     /// Floor `i`'s box: `(x0, y0, x1, y1)`, metres, and its height.
-    pub(crate) fn floor_box(&self, i: usize) -> ((f64, f64, f64, f64), f64) {
+    pub fn floor_box(&self, i: usize) -> ((f64, f64, f64, f64), f64) {
         let f = &self.floors[i];
         let (x1, y1) = f.position(f.nx - 1, f.ny - 1, self.spacing_m);
         ((f.x0, f.y0, x1, y1), f.z_m)
     }
 
-    pub(crate) fn floor_name(&self, i: usize) -> &str {
+    /// Floor `i`'s name (as the survey's fingerprints name it).
+    pub fn floor_name(&self, i: usize) -> &str {
         &self.floors[i].name
     }
 }

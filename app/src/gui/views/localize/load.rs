@@ -1,12 +1,16 @@
 //! A survey made ready to locate against, off the UI thread: loaded and checked (a file), indexed, its
 //! floors' plans decoded (those not decoded before), and its fingerprints drawn into an image per floor when
-//! there are too many to draw as dots each frame.
+//! there are too many to draw as dots each frame. For the Bayes method, the survey's light-field models: read
+//! from `S.models.ron` beside its file where they are its own and current, else fit (`core::gp`), then cached
+//! on a grid.
 
 use std::collections::HashSet;
 use std::path::PathBuf;
 use std::sync::Arc;
 
 use egui::{Color32, ColorImage};
+use lumisurvey_core::gp::{FitOptions, ModelsFile, models};
+use lumisurvey_core::localize::bayes::LightMap;
 use lumisurvey_core::survey::{self, Severity, Survey, validate};
 
 use super::tracking::LoadedMap;
@@ -112,4 +116,35 @@ fn dots_image(survey: &Survey, floor: &str) -> Option<DotsImage> {
     // Image rows go down from the top of the floor.
     let extent_m = ((min.0, max.1 - h as f64 * cell), (min.0 + w as f64 * cell, max.1));
     Some(DotsImage { floor: floor.to_owned(), image: ColorImage::new([w, h], pixels), extent_m })
+}
+
+/// The light map of `survey` (saved at `path`, if it is): its saved models where they are its own and
+/// none is stale, else every beacon's model fit here (one length scale per axis, one restart), beacons that
+/// cannot have one skipped.
+pub fn light_map(survey: &Survey, path: Option<&std::path::Path>, cancel: &Cancel) -> Result<LightMap, String> {
+    let saved = path
+        .map(models::models_path)
+        .filter(|p| p.exists())
+        .and_then(|p| models::load(&p).ok())
+        .filter(|m| m.survey == survey.name && m.stale(survey).is_empty() && !m.models.is_empty());
+    let file = match saved {
+        Some(file) => file,
+        None => {
+            let mut file = ModelsFile::new(survey);
+            let options = FitOptions { restarts: 1, ..FitOptions::default() };
+            for beacon in survey.beacons.iter().map(|b| b.id) {
+                if cancel.is_cancelled() {
+                    return Err("cancelled".into());
+                }
+                if let Ok((model, _)) = models::fit_beacon(survey, beacon, &options) {
+                    file.models.push(model);
+                }
+            }
+            if file.models.is_empty() {
+                return Err("no beacon of the survey is heard at enough fingerprints for a light-field model".into());
+            }
+            file
+        }
+    };
+    LightMap::new(survey, &file, lumisurvey_core::localize::bayes::DEFAULT_SPACING_M).map_err(|e| e.to_string())
 }

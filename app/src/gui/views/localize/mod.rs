@@ -5,6 +5,9 @@
 //! ([`tracking`], over `core::localize::track`): the plan shows the estimate with its uncertainty as a circle,
 //! the k nearest fingerprints, a fading trail, and the truth where it is known (a simulated walk's, or a
 //! clicked spot) with the error. Indexing a survey, decoding its plans and tracking a file run as jobs.
+//! The Bayes method follows the capture with a particle filter on the survey's light-field models (read
+//! beside its file, or fit by a job): the plan then shows the estimate's covariance as an ellipse and the
+//! particles as a faint heatmap.
 
 mod load;
 mod panel;
@@ -19,6 +22,8 @@ use std::sync::Arc;
 use egui::Key;
 use lumisurvey_core::audio::{DecoderConfig, RobustDecoder};
 use lumisurvey_core::localize::Method;
+use lumisurvey_core::localize::bayes::LightMap;
+use lumisurvey_core::localize::bayes::filter::{FilterConfig, track as bayes_track};
 use lumisurvey_core::localize::track::{Step, TrackConfig, track};
 use lumisurvey_core::sim::SurveyScene;
 use lumisurvey_core::survey::Survey;
@@ -54,6 +59,10 @@ pub enum LocalizeCommand {
     /// Which step of a file's track to show.
     ShowStep(usize),
     SetMethod(Method),
+    /// The light-field models' posterior (a particle filter), fit first if need be.
+    SetBayes,
+    /// kNN, weighted kNN, GP Bayes in turn.
+    NextMethod,
     SetK(usize),
     /// The true spot, clicked on the plan.
     ClickTruth(f64, f64),
@@ -88,12 +97,10 @@ impl LocalizeAction {
                 Spec::new("Clear the trail", "clear the trail and the errors", LocalizeCommand::ClearTrail)
                     .keys(const { &[plain(Key::C)] })
             }
-            Self::ToggleMethod => Spec::new(
-                "Switch kNN / weighted kNN",
-                "switch between kNN and weighted kNN",
-                LocalizeCommand::SetMethod(Method::Knn),
-            )
-            .keys(const { &[plain(Key::M)] }),
+            Self::ToggleMethod => {
+                Spec::new("Switch method", "switch kNN, weighted kNN, GP Bayes in turn", LocalizeCommand::NextMethod)
+                    .keys(const { &[plain(Key::M)] })
+            }
         }
     }
 }
@@ -124,6 +131,12 @@ pub struct LocalizeView {
     tracking_file: Latest<PathBuf, Result<FileTrack, String>>,
     plot: plot::PlotState,
     walks: u64,
+    /// The Bayes method is chosen: its light map is wanted for the map loaded.
+    bayes: bool,
+    light: Latest<MapKey, Result<Arc<LightMap>, String>>,
+    /// The map the light map in use was made for.
+    light_key: Option<MapKey>,
+    light_problem: Option<String>,
 }
 
 impl Default for LocalizeView {
@@ -140,6 +153,10 @@ impl Default for LocalizeView {
             tracking_file: Latest::default(),
             plot: plot::PlotState::default(),
             walks: 0,
+            bayes: false,
+            light: Latest::default(),
+            light_key: None,
+            light_problem: None,
         }
     }
 }
@@ -203,6 +220,44 @@ impl LocalizeView {
         }
     }
 
+    /// With the Bayes method chosen, starts making the loaded map's light map if it has none, and puts a
+    /// finished one to use.
+    fn load_light(&mut self, cx: &Context<'_>) {
+        let Some(loaded) = self.loaded.as_ref().filter(|_| self.bayes) else { return };
+        let key = loaded.key.clone();
+        if self.light_key.as_ref() == Some(&key) {
+            return;
+        }
+        if self.light.wants(&key) {
+            let survey = Arc::clone(&loaded.map.survey);
+            let path = match &key {
+                MapKey::File(path) => Some(path.clone()),
+                MapKey::Open(_) => self.open.as_ref().and_then(|(_, _, p)| p.clone()),
+            };
+            self.light_problem = None;
+            self.light.start(cx.jobs, "light-field models", key.clone(), move |cancel| {
+                let made = load::light_map(&survey, path.as_deref(), cancel).map(Arc::new);
+                (!cancel.is_cancelled()).then_some(made)
+            });
+        }
+        match self.light.take(&key) {
+            Some(Ok(light)) => {
+                self.tracking.set_bayes(Some(light));
+                self.light_key = Some(key);
+            }
+            Some(Err(e)) => {
+                self.light_problem = Some(e);
+                self.bayes = false;
+            }
+            None => {}
+        }
+    }
+
+    /// Whether the Bayes method is chosen, and whether its light map is being made.
+    pub fn bayes(&self) -> (bool, bool) {
+        (self.bayes, self.light.is_running())
+    }
+
     /// Follows the session's capture: its new detections and its clock (a test feeds them itself).
     pub fn follow(&mut self, found: &[lumisurvey_core::audio::Detection], now_s: f64) {
         let Some(loaded) = &self.loaded else { return };
@@ -239,6 +294,12 @@ impl LocalizeView {
                 }
             }
             LocalizeCommand::SetMethod(method) => self.set_method(method),
+            LocalizeCommand::SetBayes => self.bayes = true,
+            LocalizeCommand::NextMethod => match (self.bayes, self.config().locate.method) {
+                (true, _) => self.set_method(Method::Knn),
+                (false, Method::Knn) => self.set_method(Method::Wknn),
+                (false, Method::Wknn) => self.bayes = true,
+            },
             LocalizeCommand::SetK(k) => {
                 let mut config = self.config();
                 config.locate.k = k.clamp(1, 50);
@@ -253,14 +314,20 @@ impl LocalizeView {
         }
     }
 
-    /// A new method; the toggle action asks for kNN, which means "the other one" when kNN is in use.
+    /// A nearest-match method, leaving Bayes.
     fn set_method(&mut self, method: Method) {
         let mut config = self.config();
-        config.locate.method = match (method, config.locate.method) {
-            (Method::Knn, Method::Knn) => Method::Wknn,
-            (m, _) => m,
-        };
+        config.locate.method = method;
+        if self.bayes {
+            self.leave_bayes();
+        }
         self.reconfigure(config);
+    }
+
+    fn leave_bayes(&mut self) {
+        self.bayes = false;
+        self.light_key = None;
+        self.tracking.set_bayes(None);
     }
 
     fn reconfigure(&mut self, config: TrackConfig) {
@@ -301,6 +368,7 @@ impl LocalizeView {
             return;
         };
         let (map, config, file) = (Arc::clone(&loaded.map.map), self.config(), path.clone());
+        let light = self.tracking.bayes().map(|b| Arc::clone(&b.light));
         self.tracking_file.start(cx.jobs, "track file", path, move |cancel| {
             let result = (|| {
                 // Streamed a block at a time, as the command line's `track` reads it.
@@ -315,7 +383,10 @@ impl LocalizeView {
                     return Err("cancelled".to_owned());
                 }
                 let duration_s = samples as f64 / f64::from(rate);
-                let steps = track(&map, &detections, duration_s, &config);
+                let steps = match &light {
+                    Some(light) => bayes_track(light, &detections, duration_s, &config, &FilterConfig::default()),
+                    None => track(&map, &detections, duration_s, &config),
+                };
                 Ok(FileTrack { path: file.clone(), duration_s, shown: steps.len().saturating_sub(1), steps })
             })();
             (!cancel.is_cancelled()).then_some(result)
@@ -340,6 +411,7 @@ impl View for LocalizeView {
     /// The map is kept current, and the track follows the capture (whether this view shows or not).
     fn logic(&mut self, cx: &mut Context<'_>) {
         self.load_map(cx);
+        self.load_light(cx);
         self.take_file_track(cx);
         if cx.settings.source != SourceKind::Walk && self.tracking.truth().is_some() {
             self.tracking.set_truth(None);
@@ -359,6 +431,9 @@ impl View for LocalizeView {
                     tracking: &self.tracking,
                     file_track: self.file_track.as_ref(),
                     tracking_file: self.tracking_file.is_running(),
+                    bayes: self.bayes,
+                    fitting: self.light.is_running(),
+                    bayes_problem: self.light_problem.as_deref(),
                 };
                 panel::ui(ui, &parts, cx);
             });
@@ -373,9 +448,10 @@ impl View for LocalizeView {
         let ready = self.loaded.is_some();
         states.enable_if(LocalizeAction::Walk, ready);
         states.enable_if(LocalizeAction::TrackFile, ready);
-        let other = match self.tracking.config().locate.method {
-            Method::Knn => "Switch to weighted kNN",
-            Method::Wknn => "Switch to kNN",
+        let other = match (self.bayes, self.tracking.config().locate.method) {
+            (true, _) => "Switch to kNN",
+            (false, Method::Knn) => "Switch to weighted kNN",
+            (false, Method::Wknn) => "Switch to GP Bayes",
         };
         states.set_text(LocalizeAction::ToggleMethod, other);
     }

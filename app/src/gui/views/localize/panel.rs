@@ -26,6 +26,10 @@ pub struct Parts<'a> {
     pub tracking: &'a Tracking,
     pub file_track: Option<&'a FileTrack>,
     pub tracking_file: bool,
+    /// The Bayes method chosen, its models being fit, and why they could not be.
+    pub bayes: bool,
+    pub fitting: bool,
+    pub bayes_problem: Option<&'a str>,
 }
 
 pub fn ui(ui: &mut egui::Ui, parts: &Parts<'_>, cx: &mut Context<'_>) {
@@ -33,7 +37,7 @@ pub fn ui(ui: &mut egui::Ui, parts: &Parts<'_>, cx: &mut Context<'_>) {
     ui.separator();
     source_ui(ui, parts, cx);
     ui.separator();
-    method_ui(ui, parts.tracking, cx);
+    method_ui(ui, parts, cx);
     ui.separator();
     let step = parts.file_track.and_then(|t| t.steps.get(t.shown)).or_else(|| parts.tracking.latest());
     step_ui(ui, step, parts.loaded);
@@ -128,16 +132,41 @@ fn file_track_ui(ui: &mut egui::Ui, t: &FileTrack, cx: &mut Context<'_>) {
     }
 }
 
-fn method_ui(ui: &mut egui::Ui, tracking: &Tracking, cx: &mut Context<'_>) {
+fn method_ui(ui: &mut egui::Ui, parts: &Parts<'_>, cx: &mut Context<'_>) {
     ui.heading("Method");
+    let tracking: &Tracking = parts.tracking;
     let config = tracking.config();
     ui.horizontal(|ui| {
         for (method, text) in [(Method::Knn, "kNN"), (Method::Wknn, "weighted kNN")] {
-            if ui.radio(config.locate.method == method, text).clicked() && config.locate.method != method {
+            let on = !parts.bayes && config.locate.method == method;
+            if ui.radio(on, text).clicked() && !on {
                 cx.out.ask(LocalizeCommand::SetMethod(method));
             }
         }
+        let hover = "the survey's light-field models (a Gaussian process a lamp), what was not heard counting too, \
+                     through a particle filter";
+        if ui.radio(parts.bayes, "GP Bayes").on_hover_text(hover).clicked() && !parts.bayes {
+            cx.out.ask(LocalizeCommand::SetBayes);
+        }
     });
+    if parts.fitting {
+        ui.horizontal(|ui| {
+            ui.spinner();
+            ui.label("fitting the light-field models...");
+        });
+    }
+    if let Some(problem) = parts.bayes_problem {
+        ui.colored_label(ui.visuals().warn_fg_color, format!("GP Bayes: {problem}"));
+    }
+    if let Some(b) = tracking.bayes() {
+        ui.label(format!(
+            "{} modelled, {} particles, each step's own frames every {} s",
+            crate::words::count(b.light.beacons().len(), "beacon", "beacons"),
+            lumisurvey_core::localize::bayes::filter::FilterConfig::default().particles,
+            config.step_s
+        ));
+        return;
+    }
     let mut k = config.locate.k;
     if ui.add(egui::Slider::new(&mut k, 1..=20).text("k, neighbours")).changed() {
         cx.out.ask(LocalizeCommand::SetK(k));
@@ -156,6 +185,12 @@ fn step_ui(ui: &mut egui::Ui, step: Option<&Step>, loaded: Option<&Loaded>) {
             let (x, y, _) = e.position_m;
             ui.label(format!("at {:.1} s: x {x:.2} m, y {y:.2} m, floor {}", step.t_s, e.floor));
             ui.label(format!("uncertainty {:.2} m", e.uncertainty_m));
+            if let Some(el) = e.ellipse {
+                ui.label(format!(
+                    "ellipse {:.2} x {:.2} m at {:.0} deg",
+                    el.semi_major_m, el.semi_minor_m, el.angle_deg
+                ));
+            }
         }
         None => {
             ui.label(format!("at {:.1} s: nothing heard that the map knows", step.t_s));

@@ -1,10 +1,13 @@
 //! The Localize view's floor plot: the plan, the fingerprints (an image when there are many), the lamps, the
 //! estimate with its circle of uncertainty and its k nearest fingerprints, a trail that fades with age, and
 //! the truth (a simulated walk's, with its last seconds of path) or the spot clicked. A click sets the truth.
+//! With the Bayes method the estimate's covariance is drawn as its ellipse, and the filter's particles as a
+//! faint heatmap (where the fingerprints are not already an image).
 
 use std::collections::{HashMap, HashSet};
 
-use egui::{ColorImage, TextureHandle, TextureOptions};
+use egui::{Color32, ColorImage, TextureHandle, TextureOptions};
+use lumisurvey_core::localize::Ellipse;
 use lumisurvey_core::localize::track::Step;
 use lumisurvey_core::survey::Survey;
 
@@ -28,6 +31,8 @@ pub struct PlotState {
     pending_dots: Vec<(String, ColorImage, Extent)>,
     /// The map the view was last fitted to.
     fitted: Option<MapKey>,
+    /// The Bayes method's particles as an image, and the step they are of.
+    posterior: Option<(TextureHandle, Extent, u64)>,
 }
 
 impl std::fmt::Debug for PlotState {
@@ -97,9 +102,10 @@ impl PlotState {
         truth_marks(tracking, step, palette, &mut marks, &mut lines);
         let on_floor = survey.fingerprints.iter().filter(|f| f.floor == floor.as_str());
         let dots_image = self.dots.get(&floor).map(|(t, extent)| Overlay { texture: t.id(), extent_m: *extent });
+        let posterior = self.posterior_overlay(ui.ctx(), tracking, &floor, palette);
         let plot = FloorPlot {
             plan,
-            overlay: dots_image,
+            overlay: dots_image.or(posterior),
             dots: if dots_image.is_some() { Vec::new() } else { on_floor.map(|f| [f.x_m, f.y_m]).collect() },
             dot_colour: palette.dim,
             hollow_dots: Vec::new(),
@@ -116,11 +122,90 @@ impl PlotState {
         }
     }
 
+    /// The filter's particles on `floor` as a faint heatmap, redrawn when a step is taken.
+    fn posterior_overlay(
+        &mut self,
+        ctx: &egui::Context,
+        tracking: &Tracking,
+        floor: &str,
+        palette: Palette,
+    ) -> Option<Overlay> {
+        let Some(b) = tracking.bayes().filter(|b| b.cloud_floor == floor && !b.cloud.is_empty()) else {
+            self.posterior = None;
+            return None;
+        };
+        if self.posterior.as_ref().is_none_or(|p| p.2 != b.cloud_version) {
+            let light = &b.light;
+            let index = (0..light.floor_count()).find(|&i| light.floor_name(i) == floor)?;
+            let ((x0, y0, x1, y1), _) = light.floor_box(index);
+            let (image, extent) = heat_image(&b.cloud, (x0, y0, x1, y1), palette.estimate);
+            match &mut self.posterior {
+                Some((texture, e, version)) => {
+                    texture.set(image, TextureOptions::LINEAR);
+                    (*e, *version) = (extent, b.cloud_version);
+                }
+                None => {
+                    let texture = ctx.load_texture("localize posterior", image, TextureOptions::LINEAR);
+                    self.posterior = Some((texture, extent, b.cloud_version));
+                }
+            }
+        }
+        self.posterior.as_ref().map(|(t, extent, _)| Overlay { texture: t.id(), extent_m: *extent })
+    }
+
     fn plan_of(&self, survey: &Survey, floor: &str) -> Option<Plan> {
         let f = survey.floor(floor)?;
         let (texture, size) = self.plans.get(f.plan.as_deref()?)?;
         Some(Plan { texture: texture.id(), size_px: f.plan_size_px.unwrap_or(*size), transform: f.plan_from_floor })
     }
+}
+
+/// Cells of the posterior's heatmap, metres.
+const HEAT_CELL_M: f64 = 0.1;
+
+/// Weighted points `[x, y, w]` binned on `HEAT_CELL_M` cells over the box `(x0, y0, x1, y1)`, spread over
+/// each cell's neighbours, as `colour` faint where little weight is and stronger where much is.
+fn heat_image(points: &[[f64; 3]], (x0, y0, x1, y1): (f64, f64, f64, f64), colour: Color32) -> (ColorImage, Extent) {
+    let w = (((x1 - x0) / HEAT_CELL_M).ceil() as usize).clamp(1, 2048);
+    let h = (((y1 - y0) / HEAT_CELL_M).ceil() as usize).clamp(1, 2048);
+    let (cw, ch) = ((x1 - x0) / w as f64, (y1 - y0) / h as f64);
+    let mut bins = vec![0.0f64; w * h];
+    for &[x, y, weight] in points {
+        let (c, r) = (((x - x0) / cw).floor(), ((y1 - y) / ch).floor());
+        if c < 0.0 || r < 0.0 || !weight.is_finite() {
+            continue;
+        }
+        let (c, r) = ((c as usize).min(w - 1), (r as usize).min(h - 1));
+        for (dc, dr, share) in [(0, 0, 0.4), (1, 0, 0.15), (-1, 0, 0.15), (0, 1, 0.15), (0, -1, 0.15)] {
+            let (cc, rr) = (c as i64 + dc, r as i64 + dr);
+            if (0..w as i64).contains(&cc) && (0..h as i64).contains(&rr) {
+                bins[rr as usize * w + cc as usize] += share * weight;
+            }
+        }
+    }
+    let top = bins.iter().copied().fold(0.0, f64::max);
+    let pixels = bins
+        .iter()
+        .map(|&b| {
+            let a = if top > 0.0 { (b / top).sqrt() } else { 0.0 };
+            Color32::from_rgba_unmultiplied(colour.r(), colour.g(), colour.b(), (150.0 * a) as u8)
+        })
+        .collect();
+    (ColorImage::new([w, h], pixels), ((x0, y1 - h as f64 * ch), (x0 + w as f64 * cw, y1)))
+}
+
+/// The one-sigma ellipse of a covariance, as a closed path.
+fn ellipse_path(name: &str, at: (f64, f64), e: &Ellipse, colour: Color32) -> Path {
+    let (s, c) = e.angle_deg.to_radians().sin_cos();
+    let (a, b) = (e.semi_major_m.max(0.05), e.semi_minor_m.max(0.05));
+    let points = (0..=48)
+        .map(|i| {
+            let t = f64::from(i) / 48.0 * std::f64::consts::TAU;
+            let (u, v) = (a * t.cos(), b * t.sin());
+            [at.0 + u * c - v * s, at.1 + u * s + v * c]
+        })
+        .collect();
+    Path { name: name.to_owned(), points, colour, width: 1.5 }
 }
 
 /// The rectangle to fit a floor in: its plan, else its fingerprints.
@@ -214,7 +299,10 @@ fn estimate_marks(
             label: None,
         });
     }
-    lines.push(Path::circle("uncertainty", at, e.uncertainty_m.max(0.05), palette.estimate));
+    lines.push(match &e.ellipse {
+        Some(ellipse) => ellipse_path("uncertainty ellipse", at, ellipse, palette.estimate),
+        None => Path::circle("uncertainty", at, e.uncertainty_m.max(0.05), palette.estimate),
+    });
     marks.push(Mark {
         name: "estimate".into(),
         at_m: at,

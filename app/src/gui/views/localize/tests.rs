@@ -37,6 +37,7 @@ fn frame(ui: &mut egui::Ui, a: &mut Alone) {
     let mut out = Outbox::default();
     let mut cx = Context { session: &a.session, settings: &mut a.settings, jobs: &jobs, out: &mut out };
     a.view.load_map(&cx);
+    a.view.load_light(&cx);
     a.view.ui(ui, &mut cx);
     for command in out.take().0 {
         match command {
@@ -155,4 +156,34 @@ fn a_walk_is_started_as_the_sessions_source_and_needs_a_map() {
     let mut states = ActionStates::default();
     view.action_states(&mut states);
     assert!(!states.is_enabled(LocalizeAction::Walk.into()));
+}
+
+#[test]
+fn gp_bayes_fits_the_models_and_follows_the_walk_with_an_ellipse() {
+    let mut h = harness();
+    h.get_by_role_and_label(Role::RadioButton, "GP Bayes").click();
+    h.run_steps(3);
+    assert_eq!(h.state().view.bayes(), (true, false));
+    let b = h.state().view.tracking().bayes().expect("the light map in use");
+    assert_eq!(b.light.beacons().len(), 6);
+    h.get_by_label_contains("6 beacons modelled");
+    let (truth, detections) = walk();
+    h.state_mut().view.tracking.set_truth(Some(truth));
+    play(&mut h, &detections, 30.0);
+    let (median, steps) = h.state().view.tracking().median_error_m().expect("steps located");
+    eprintln!("GP Bayes live: median {median:.2} m over {steps} steps");
+    // The live filter, unsmoothed (the command line's track smooths): measured 0.32 m over 59 steps.
+    assert!(steps >= 50 && median < 1.0, "median {median:.2} m over {steps} steps");
+    let latest = h.state().view.tracking().latest().and_then(|s| s.estimate.clone()).expect("an estimate");
+    assert!(latest.ellipse.is_some());
+    h.get_by_label_contains("ellipse");
+    assert!(!h.state().view.tracking().bayes().unwrap().cloud.is_empty(), "the particles to draw");
+    // The switch goes on round: Bayes, then kNN.
+    let mut states = ActionStates::default();
+    h.state().view.action_states(&mut states);
+    assert_eq!(states.get(LocalizeAction::ToggleMethod.into()).text.as_deref(), Some("Switch to kNN"));
+    h.get_by_role_and_label(Role::RadioButton, "kNN").click();
+    h.run_steps(2);
+    assert_eq!(h.state().view.bayes(), (false, false));
+    assert!(h.state().view.tracking().bayes().is_none());
 }

@@ -1,11 +1,14 @@
 //! What the Localize view follows, apart from its drawing: the map it locates against, the steps taken as
-//! the session's capture comes in (`core::localize::track::LiveTracker`), a fading trail of the last ones, and,
-//! where the truth is known (a simulated walk) or clicked, the error.
+//! the session's capture comes in (`core::localize::track::LiveTracker`; for the Bayes method each step's
+//! own frames through a particle filter on the survey's light-field models), a fading trail of the last
+//! ones, and, where the truth is known (a simulated walk) or clicked, the error.
 
 use std::collections::VecDeque;
 use std::sync::Arc;
 
 use lumisurvey_core::audio::Detection;
+use lumisurvey_core::localize::bayes::LightMap;
+use lumisurvey_core::localize::bayes::filter::{FilterConfig, ParticleFilter};
 use lumisurvey_core::localize::track::{LiveTracker, Step, TrackConfig};
 use lumisurvey_core::localize::{DEFAULT_FLOOR_DBFS, Map};
 use lumisurvey_core::sim::Walk;
@@ -57,6 +60,32 @@ pub struct Tracking {
     clicked: Option<(f64, f64)>,
     /// The capture time the track started at; a capture that starts again (its clock goes back) restarts it.
     last_now_s: f64,
+    /// The Bayes method: the particle filter on the light map, in place of nearest match.
+    bayes: Option<Bayes>,
+}
+
+/// The Bayes method's state: the light map, the filter, and its particles on the latest estimate's floor.
+#[derive(Debug, Clone)]
+pub struct Bayes {
+    pub light: Arc<LightMap>,
+    filter: ParticleFilter,
+    /// `(x_m, y_m, weight)` of the particles on `cloud_floor`, after the latest step; `cloud_version` counts
+    /// the steps, for a drawing to know when to redraw.
+    pub cloud: Vec<[f64; 3]>,
+    pub cloud_floor: String,
+    pub cloud_version: u64,
+}
+
+impl Bayes {
+    fn new(light: Arc<LightMap>) -> Self {
+        Self {
+            light,
+            filter: ParticleFilter::new(FilterConfig::default()),
+            cloud: Vec::new(),
+            cloud_floor: String::new(),
+            cloud_version: 0,
+        }
+    }
 }
 
 impl Tracking {
@@ -68,7 +97,21 @@ impl Tracking {
             errors: VecDeque::new(),
             clicked: None,
             last_now_s: now_s,
+            bayes: None,
         }
+    }
+
+    /// The Bayes method on `light` (a filter started afresh), or back to nearest match (`None`). Bayes weighs
+    /// each step's own frames: the window is the step.
+    pub fn set_bayes(&mut self, light: Option<Arc<LightMap>>) {
+        let mut config = *self.config();
+        config.window_s = if light.is_some() { config.step_s } else { TrackConfig::default().window_s };
+        self.tracker.set_config(config);
+        self.bayes = light.map(Bayes::new);
+    }
+
+    pub fn bayes(&self) -> Option<&Bayes> {
+        self.bayes.as_ref()
     }
 
     pub fn config(&self) -> &TrackConfig {
@@ -78,6 +121,9 @@ impl Tracking {
     /// A new method or k: the next steps use it, and the latest estimate is located again with it now.
     pub fn set_config(&mut self, config: TrackConfig, map: &Map) {
         self.tracker.set_config(config);
+        if self.bayes.is_some() {
+            return;
+        }
         if let Some(last) = self.trail.back_mut() {
             last.estimate = map.locate(&last.heard, &config.locate);
         }
@@ -104,11 +150,26 @@ impl Tracking {
     pub fn advance(&mut self, found: &[Detection], now_s: f64, map: &Map) -> usize {
         if now_s + 1e-9 < self.last_now_s {
             // The capture started again: its clock is new.
+            let light = self.bayes.take().map(|b| b.light);
             *self = Self { truth: self.truth.take(), ..Self::new(*self.config(), now_s) };
+            self.bayes = light.map(Bayes::new);
         }
         self.last_now_s = now_s;
         self.tracker.push(found);
-        let steps = self.tracker.advance(now_s, map);
+        let step_s = self.config().step_s;
+        let steps = match &mut self.bayes {
+            Some(b) => {
+                let (light, filter) = (&b.light, &mut b.filter);
+                self.tracker.advance_with(now_s, |heard| filter.step(light, step_s, heard))
+            }
+            None => self.tracker.advance(now_s, map),
+        };
+        if let (Some(b), Some(e)) = (&mut self.bayes, steps.iter().rev().find_map(|s| s.estimate.as_ref())) {
+            b.cloud =
+                b.filter.cloud(&b.light).into_iter().filter(|c| c.0 == e.floor).map(|c| [c.1, c.2, c.3]).collect();
+            b.cloud_floor.clone_from(&e.floor);
+            b.cloud_version += 1;
+        }
         let taken = steps.len();
         for step in steps {
             if let (Some(truth), Some(e)) = (&self.truth, &step.estimate) {
