@@ -220,6 +220,13 @@ fn the_window_draws_its_panels_and_freezes_into_the_debugger() {
     let bayes = Shot::take(&display, &out.join("screenshot_localize_bayes.png"));
     let changed = localize.rgb.iter().zip(&bayes.rgb).filter(|(a, b)| a != b).count() as f64 / bayes.rgb.len() as f64;
     assert!(changed > 0.01, "M did not change the window ({:.1} % changed)", 100.0 * changed);
+    // F6, then G: the Light-field view fits the demo survey's models and draws the first lamp's light.
+    focus(&["key", "--window", &window, "F6"]);
+    std::thread::sleep(Duration::from_secs(1));
+    focus(&["key", "--window", &window, "g"]);
+    std::thread::sleep(Duration::from_secs(8));
+    let light = Shot::take(&display, &out.join("screenshot_light.png"));
+    assert!(light.colours_in(300, 60, 890, 690) > 100, "no field drawn over the plan?");
 }
 
 /// At a laptop's 1024x640 and a desktop's 1920x1080, in both themes: the live view with its rows, the status

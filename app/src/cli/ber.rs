@@ -42,6 +42,13 @@ pub struct Recording {
     bin_db: f64,
 }
 
+/// [`curve_of`] with the command line's defaults (4000 chips/s, channel 0, 2 dB bins): what the window's
+/// Light-field view plots for a recording it is given.
+pub fn curve_with_defaults(file: &std::path::Path, id: BeaconId) -> anyhow::Result<BerCurve> {
+    let recording = Recording { file: file.to_owned(), id, chip_rate: DEFAULT_CHIP_RATE_HZ, channel: 0, bin_db: 2.0 };
+    curve_of(&recording)
+}
+
 /// The recording decoded, its chips read as bits against the beacon's word, binned by strength.
 pub fn curve_of(args: &Recording) -> anyhow::Result<BerCurve> {
     let BeaconId::Manchester(id) = args.id else {

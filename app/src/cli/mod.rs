@@ -18,6 +18,8 @@ macro_rules! note {
 mod args;
 mod bayes;
 mod ber;
+
+pub use ber::curve_with_defaults as ber_curve;
 mod decode_audio;
 mod devices;
 mod gp;

@@ -18,6 +18,7 @@ use egui::{Key, KeyboardShortcut, Modifiers};
 use crate::gui::command::{AppCommand, Command};
 use crate::gui::session::SessionAction;
 use crate::gui::views::ViewId;
+use crate::gui::views::light::LightAction;
 use crate::gui::views::live::LiveAction;
 use crate::gui::views::localize::LocalizeAction;
 use crate::gui::views::survey::SurveyAction;
@@ -31,6 +32,7 @@ pub enum Action {
     Live(LiveAction),
     Survey(SurveyAction),
     Localize(LocalizeAction),
+    Light(LightAction),
 }
 
 /// The window's own actions.
@@ -135,7 +137,8 @@ impl Action {
         let live = LiveAction::ALL.iter().copied().map(Self::Live);
         let survey = SurveyAction::ALL.iter().copied().map(Self::Survey);
         let localize = LocalizeAction::ALL.iter().copied().map(Self::Localize);
-        window.chain(session).chain(live).chain(survey).chain(localize)
+        let light = LightAction::ALL.iter().copied().map(Self::Light);
+        window.chain(session).chain(live).chain(survey).chain(localize).chain(light)
     }
 
     pub fn spec(self) -> Spec {
@@ -145,6 +148,7 @@ impl Action {
             Self::Live(a) => a.spec(),
             Self::Survey(a) => a.spec(),
             Self::Localize(a) => a.spec(),
+            Self::Light(a) => a.spec(),
         }
     }
 
@@ -155,6 +159,7 @@ impl Action {
             Self::Live(_) => Some(ViewId::Live),
             Self::Survey(_) => Some(ViewId::Survey),
             Self::Localize(_) => Some(ViewId::Localize),
+            Self::Light(_) => Some(ViewId::Light),
         };
         match view {
             Some(view) if key.modifiers.is_none() => Scope::View(view),
@@ -256,6 +261,12 @@ impl From<LiveAction> for Action {
 impl From<LocalizeAction> for Action {
     fn from(a: LocalizeAction) -> Self {
         Self::Localize(a)
+    }
+}
+
+impl From<LightAction> for Action {
+    fn from(a: LightAction) -> Self {
+        Self::Light(a)
     }
 }
 

@@ -4,6 +4,7 @@
 
 use crate::gui::session::SessionCommand;
 use crate::gui::views::ViewId;
+use crate::gui::views::light::LightCommand;
 use crate::gui::views::live::LiveCommand;
 use crate::gui::views::localize::LocalizeCommand;
 use crate::gui::views::survey::SurveyCommand;
@@ -16,6 +17,7 @@ pub enum Command {
     Live(LiveCommand),
     Survey(SurveyCommand),
     Localize(LocalizeCommand),
+    Light(LightCommand),
 }
 
 /// What the window does itself.
@@ -57,5 +59,11 @@ impl From<SurveyCommand> for Command {
 impl From<LocalizeCommand> for Command {
     fn from(c: LocalizeCommand) -> Self {
         Self::Localize(c)
+    }
+}
+
+impl From<LightCommand> for Command {
+    fn from(c: LightCommand) -> Self {
+        Self::Light(c)
     }
 }

@@ -92,7 +92,12 @@ impl LumiApp {
             source_panel: SourcePanel::new(&settings),
             settings,
             session: Session::default(),
-            views: Views { live: LiveView::default(), survey, localize: LocalizeView::default() },
+            views: Views {
+                live: LiveView::default(),
+                survey,
+                localize: LocalizeView::default(),
+                light: views::light::LightView::default(),
+            },
             notice,
             dialog: None,
             show_help: false,
@@ -207,6 +212,9 @@ impl LumiApp {
             Command::Localize(c) => {
                 self.views.localize.apply(c, &mut Context { session: &self.session, settings, jobs: &jobs, out });
             }
+            Command::Light(c) => {
+                self.views.light.apply(c, &mut Context { session: &self.session, settings, jobs: &jobs, out });
+            }
         }
     }
 
@@ -269,6 +277,7 @@ impl LumiApp {
         self.session.logic(&mut self.settings, &mut out);
         let doc = self.views.survey.doc();
         self.views.localize.offer_open_survey(doc.generation, &doc.survey, doc.path.as_deref());
+        self.views.light.offer_open_survey(doc.generation, &doc.survey);
         let jobs = self.spawner();
         for view in self.views.iter_mut() {
             view.logic(&mut Context {

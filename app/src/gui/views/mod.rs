@@ -6,6 +6,7 @@
 //! of [`ViewId`] with an entry in [`ViewId::ALL`], a field of [`Views`], a variant of `Command` and of
 //! `Action`; the compiler then names each match that still misses it.
 
+pub mod light;
 pub mod live;
 pub mod localize;
 pub mod survey;
@@ -26,11 +27,13 @@ pub enum ViewId {
     Survey,
     /// Where the receiver is, against a saved survey.
     Localize,
+    /// Each lamp's light as the survey's models see it.
+    Light,
 }
 
 impl ViewId {
     /// The views in the order of their tabs.
-    pub const ALL: [Self; 3] = [Self::Live, Self::Survey, Self::Localize];
+    pub const ALL: [Self; 4] = [Self::Live, Self::Survey, Self::Localize, Self::Light];
 
     /// The tab's text.
     pub fn tab(self) -> &'static str {
@@ -38,6 +41,7 @@ impl ViewId {
             Self::Live => "Live",
             Self::Survey => "Survey",
             Self::Localize => "Localize",
+            Self::Light => "Light field",
         }
     }
 
@@ -47,6 +51,7 @@ impl ViewId {
             Self::Live => "Live signal",
             Self::Survey => "Survey plan",
             Self::Localize => "Localize",
+            Self::Light => "Light field",
         }
     }
 
@@ -56,6 +61,7 @@ impl ViewId {
             Self::Live => "show the live signal",
             Self::Survey => "show the survey plan",
             Self::Localize => "show where the receiver is, against a survey",
+            Self::Light => "show each lamp's light as the survey's models see it",
         }
     }
 
@@ -65,6 +71,7 @@ impl ViewId {
             Self::Live => const { &[plain(Key::F2)] },
             Self::Survey => const { &[plain(Key::F3)] },
             Self::Localize => const { &[plain(Key::F4)] },
+            Self::Light => const { &[plain(Key::F6)] },
         }
     }
 }
@@ -108,6 +115,7 @@ pub struct Views {
     pub live: live::LiveView,
     pub survey: survey::SurveyView,
     pub localize: localize::LocalizeView,
+    pub light: light::LightView,
 }
 
 impl Views {
@@ -116,19 +124,20 @@ impl Views {
             ViewId::Live => &mut self.live,
             ViewId::Survey => &mut self.survey,
             ViewId::Localize => &mut self.localize,
+            ViewId::Light => &mut self.light,
         }
     }
 
     /// Every view, in the order of [`ViewId::ALL`].
     pub fn iter(&self) -> impl Iterator<Item = &dyn View> {
         // Taken apart whole: a new field is an error here until it is listed.
-        let Self { live, survey, localize } = self;
-        [live as &dyn View, survey, localize].into_iter()
+        let Self { live, survey, localize, light } = self;
+        [live as &dyn View, survey, localize, light].into_iter()
     }
 
     pub fn iter_mut(&mut self) -> impl Iterator<Item = &mut dyn View> {
-        let Self { live, survey, localize } = self;
-        [live as &mut dyn View, survey, localize].into_iter()
+        let Self { live, survey, localize, light } = self;
+        [live as &mut dyn View, survey, localize, light].into_iter()
     }
 }
 
@@ -144,7 +153,12 @@ mod tests {
     fn the_list_of_views_and_their_ids_agree() {
         let dir = std::env::temp_dir().join(format!("lumisurvey-views-{}", std::process::id()));
         let survey = survey::SurveyView::open(&Settings::default(), dir, &mut Outbox::default());
-        let views = Views { live: live::LiveView::default(), survey, localize: localize::LocalizeView::default() };
+        let views = Views {
+            live: live::LiveView::default(),
+            survey,
+            localize: localize::LocalizeView::default(),
+            light: light::LightView::default(),
+        };
         assert_eq!(views.iter().count(), ViewId::ALL.len(), "a view is missing from ViewId::ALL");
         for (i, id) in ViewId::ALL.iter().enumerate() {
             assert!(!ViewId::ALL[i + 1..].contains(id), "{id:?} twice");
