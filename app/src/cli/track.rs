@@ -120,6 +120,14 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         Located::Bayes(map) => {
             let filter =
                 FilterConfig { particles: args.particles as usize, speed_mps: args.speed_mps, seed: args.seed };
+            if !filter::smooths(filter.particles, duration_s, args.step_s) {
+                note!(
+                    "note: {} particles over {} steps are more than a track smooths: filtered only (fewer --particles \
+                     or a longer --step-s to smooth)",
+                    filter.particles,
+                    (duration_s / args.step_s).round()
+                );
+            }
             filter::track(map, &decoded.detections, duration_s, &config, &filter)
         }
     };

@@ -90,6 +90,15 @@ struct Snapshot {
 /// Paths drawn backwards through a recording's particles.
 pub const SMOOTHED_PATHS: usize = 200;
 
+/// The most particle states a track keeps for smoothing (each 40 bytes): an hour at 0.5 s steps of 2000
+/// particles is 14 million. A longer track is filtered, not smoothed ([`smooths`] says which).
+pub const MAX_SMOOTHED_STATES: f64 = 20e6;
+
+/// Whether [`track`] smooths a recording of `duration_s` at `step_s` with `particles`.
+pub fn smooths(particles: usize, duration_s: f64, step_s: f64) -> bool {
+    particles.clamp(10, 1_000_000) as f64 * (duration_s / step_s.max(1e-3)) <= MAX_SMOOTHED_STATES
+}
+
 impl ParticleFilter {
     pub fn new(config: FilterConfig) -> Self {
         let config = FilterConfig {
@@ -360,7 +369,7 @@ fn reflect(x: f64, v: f64, lo: f64, hi: f64) -> (f64, f64) {
 }
 
 /// The track of a recording of `duration_s` whose decoder found `detections`, by the filter and then
-/// smoothed (see the module's docs): a step every `config.step_s`, each weighed by the frames of that step
+/// smoothed (see the module's docs; not above [`MAX_SMOOTHED_STATES`]): a step every `config.step_s`, each weighed by the frames of that step
 /// alone (`config.window_s` is not used), a beacon counting with at least `config.min_frames` good frames
 /// there.
 pub fn track(
@@ -373,7 +382,9 @@ pub fn track(
     let mut sorted = detections.to_vec();
     sorted.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
     let mut particles = ParticleFilter::new(*filter);
-    particles.history = Some(Vec::new());
+    if smooths(filter.particles, duration_s, config.step_s) {
+        particles.history = Some(Vec::new());
+    }
     let mut steps: Vec<Step> = step_times(duration_s, config.step_s)
         .map(|t_s| {
             let heard = window_query(&sorted, t_s, config.step_s, config.min_frames);

@@ -38,7 +38,8 @@
 //!
 //! Each beacon's predictions are cached on the grid, within a window of its readings (three length scales
 //! round them); outside, the model predicts its mean with its whole variance and one value stands for the
-//! rest of the floor. Between nodes, the cached values are interpolated bilinearly.
+//! rest of the floor. A floor with none of a beacon's readings within [`FLOOR_REACH_M`] of its height is all
+//! "far" for it. Between nodes, the cached values are interpolated bilinearly.
 
 pub mod detection;
 pub mod filter;
@@ -511,8 +512,12 @@ fn predict_window(gp: &Gp, floor: &FloorGrid, spacing: f64) -> (BeaconField, Vec
         let last = ((((hi + r - origin) / spacing).ceil() + 1.0).max(0.0) as usize).min(count);
         (first, last.max(first))
     };
-    let (ix0, ix1) = index_range(0, floor.x0, floor.nx);
-    let (iy0, iy1) = index_range(1, floor.y0, floor.ny);
+    let ((ix0, ix1), (iy0, iy1)) = if heard_near_height(gp, floor.z_m) {
+        (index_range(0, floor.x0, floor.nx), index_range(1, floor.y0, floor.ny))
+    } else {
+        // Never heard on this floor: far everywhere on it, whatever a model blind to height would say.
+        ((0, 0), (0, 0))
+    };
     let (nx, ny) = (ix1 - ix0, iy1 - iy0);
     let mut points = Vec::with_capacity(nx * ny * 3);
     for iy in iy0..iy1 {
@@ -524,6 +529,16 @@ fn predict_window(gp: &Gp, floor: &FloorGrid, spacing: f64) -> (BeaconField, Vec
     let mut predictions = vec![Prediction::default(); nx * ny];
     gp.predict_into(&points, &mut predictions);
     (BeaconField { ix0, iy0, nx, ny, nodes: Vec::new(), far: Node::default() }, predictions)
+}
+
+/// Readings more than this far above or below a floor's height are of another floor.
+pub const FLOOR_REACH_M: f64 = 1.5;
+
+/// Whether `gp` has a reading within [`FLOOR_REACH_M`] of height `z_m`. A beacon heard on one floor only has
+/// readings at one height, and a model that leaves that axis out would carry it to every floor.
+fn heard_near_height(gp: &Gp, z_m: f64) -> bool {
+    let inputs = gp.inputs();
+    (0..inputs.len()).any(|i| (inputs.row(i)[2] - z_m).abs() <= FLOOR_REACH_M)
 }
 
 /// What the detection model reads of beacon `b` where the beacons' predictions are `predicted` (`(mean,
@@ -554,7 +569,11 @@ fn fit_detection(survey: &Survey, gps: &[(BeaconId, Gp)]) -> DetectionModel {
         let mut out = vec![Prediction::default(); chosen.len()];
         gp.predict_into(&points, &mut out);
         let sf = gp.hyperparameters().signal_std;
-        out.iter().map(|p| (p.mean, uncertainty(p, sf))).collect()
+        // At a fingerprint of a floor the beacon was never heard on, its far value.
+        out.iter()
+            .zip(&chosen)
+            .map(|(p, f)| if heard_near_height(gp, f.z_m) { (p.mean, uncertainty(p, sf)) } else { (gp.mean(), 1.0) })
+            .collect()
     });
     let mut examples = Vec::with_capacity(chosen.len() * gps.len());
     let mut at = vec![(0.0, 0.0); gps.len()];

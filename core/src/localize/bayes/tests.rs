@@ -168,3 +168,42 @@ fn an_ellipse_is_of_its_covariance() {
     assert!((tilted.semi_major_m - 2.0).abs() < 1e-12 && (tilted.semi_minor_m - 1.0).abs() < 1e-12);
     assert!((tilted.angle_deg - 45.0).abs() < 1e-9, "{}", tilted.angle_deg);
 }
+
+#[test]
+fn the_floor_whose_lamps_are_heard_is_the_most_likely() {
+    // Two floors 3.2 m apart, two lamps on each, every fingerprint hearing its own floor's lamps only.
+    let mut survey = Survey::new("two floors");
+    for id in [1u16, 2, 3, 4] {
+        survey.beacons.push(crate::survey::SurveyBeacon::new(BeaconId::Manchester(id)));
+    }
+    for (floor, z, lamps) in [("ground", 0.8, [(1u16, 1.0), (2, 7.0)]), ("first", 4.0, [(3, 1.0), (4, 7.0)])] {
+        for i in 0..=16 {
+            for j in 0..=4 {
+                let (x, y) = (f64::from(i) * 0.5, f64::from(j) * 0.5);
+                let heard = lamps
+                    .iter()
+                    .map(|&(id, lamp_x)| Heard {
+                        id: BeaconId::Manchester(id),
+                        mean_dbfs: -30.0 - 4.0 * (x - lamp_x).hypot(y - 1.0),
+                        std_db: 0.5,
+                        frames_ok: 50,
+                        frames_bad: 0,
+                    })
+                    .collect();
+                survey.fingerprints.push(Fingerprint::new((x, y, z), floor, heard));
+            }
+        }
+    }
+    let map = LightMap::new(&survey, &models_of(&survey), 0.1).unwrap();
+    assert_eq!(map.floor_names().collect::<Vec<_>>(), ["ground", "first"]);
+    // Beacon 3 heard near its lamp: the first floor, near x = 1 (its level there 2 m from beacon 3's lamp).
+    let posterior = map.posterior(&[(BeaconId::Manchester(3), -38.0), (BeaconId::Manchester(4), -50.0)]).unwrap();
+    let e = &posterior.estimate;
+    assert_eq!(e.floor, "first");
+    assert!((e.position_m.2 - 4.0).abs() < 1e-9);
+    let mass: Vec<f64> = posterior.floors.iter().map(|f| f.probability.iter().map(|&p| f64::from(p)).sum()).collect();
+    assert!(mass[1] > 0.99, "{mass:?}");
+    // On the ground floor, beacon 3 is never heard: its chance there is the least.
+    assert!(map.heard_probability(BeaconId::Manchester(3), 0, 1.0, 1.0).unwrap() < 0.1);
+    assert!(map.heard_probability(BeaconId::Manchester(3), 1, 1.0, 1.0).unwrap() > 0.5);
+}

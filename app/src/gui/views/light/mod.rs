@@ -82,12 +82,18 @@ pub struct LightView {
     ber_job: Latest<(PathBuf, BeaconId), Result<BerCurve, String>>,
     curve: Option<(PathBuf, BeaconId, BerCurve)>,
     problem: Option<String>,
+    /// The view has been drawn: the open survey is copied on every edit from then on.
+    shown: bool,
+    /// Beacons the fit in flight has to fit.
+    fit_total: usize,
 }
 
 impl LightView {
     /// The window offers the open survey every frame; the models are of the generation they were fit on.
+    /// It is copied only once this view has shown (an edit of a large survey costs a copy only if it may be
+    /// fit).
     pub fn offer_open_survey(&mut self, generation: u64, survey: &Survey) {
-        if self.open.as_ref().is_none_or(|(g, _)| *g != generation) {
+        if (self.shown || self.open.is_none()) && self.open.as_ref().is_none_or(|(g, _)| *g != generation) {
             self.open = Some((generation, Arc::new(survey.clone())));
         }
     }
@@ -102,8 +108,7 @@ impl LightView {
 
     /// Beacons fit so far by the job in flight, of how many.
     pub fn progress(&self) -> Option<(usize, usize)> {
-        let total = self.open.as_ref().map_or(0, |(_, s)| s.beacons.len());
-        self.fitting.is_running().then(|| (self.done.load(Ordering::Relaxed), total))
+        self.fitting.is_running().then(|| (self.done.load(Ordering::Relaxed), self.fit_total))
     }
 
     /// The chosen beacon's model.
@@ -154,6 +159,7 @@ impl LightView {
             return;
         };
         self.done = Arc::new(AtomicUsize::new(0));
+        self.fit_total = survey.beacons.len();
         self.problem = None;
         let done = Arc::clone(&self.done);
         self.fitting.start(cx.jobs, "light-field models", generation, move |cancel| {
@@ -277,6 +283,7 @@ impl View for LightView {
     }
 
     fn ui(&mut self, ui: &mut egui::Ui, cx: &mut Context<'_>) {
+        self.shown = true;
         self.take_jobs(Some(ui.ctx()), cx);
         egui::Panel::right("light field").resizable(true).default_size(300.0).size_range(240.0..=400.0).show(
             ui,

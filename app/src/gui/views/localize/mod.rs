@@ -113,6 +113,8 @@ pub struct FileTrack {
     pub steps: Vec<Step>,
     /// The step shown.
     pub shown: usize,
+    /// Tracked by the Bayes method (else by nearest match).
+    pub bayes: bool,
 }
 
 /// The view's state.
@@ -136,6 +138,8 @@ pub struct LocalizeView {
     light: Latest<MapKey, Result<Arc<LightMap>, String>>,
     /// The map the light map in use was made for.
     light_key: Option<MapKey>,
+    /// The last light map made, kept for choosing Bayes again.
+    light_ready: Option<(MapKey, Arc<LightMap>)>,
     light_problem: Option<String>,
 }
 
@@ -156,6 +160,7 @@ impl Default for LocalizeView {
             bayes: false,
             light: Latest::default(),
             light_key: None,
+            light_ready: None,
             light_problem: None,
         }
     }
@@ -220,12 +225,17 @@ impl LocalizeView {
         }
     }
 
-    /// With the Bayes method chosen, starts making the loaded map's light map if it has none, and puts a
-    /// finished one to use.
-    fn load_light(&mut self, cx: &Context<'_>) {
+    /// With the Bayes method chosen, puts the loaded map's light map to use: the one made last if it is of
+    /// this map, else one a job makes. A file tracked by the other method is tracked again.
+    fn load_light(&mut self, cx: &mut Context<'_>) {
         let Some(loaded) = self.loaded.as_ref().filter(|_| self.bayes) else { return };
         let key = loaded.key.clone();
-        if self.light_key.as_ref() == Some(&key) {
+        if self.tracking.bayes().is_some() && self.light_key.as_ref() == Some(&key) {
+            return;
+        }
+        if let Some((_, light)) = self.light_ready.as_ref().filter(|(k, _)| *k == key) {
+            let light = Arc::clone(light);
+            self.use_light(key, light, cx);
             return;
         }
         if self.light.wants(&key) {
@@ -242,14 +252,31 @@ impl LocalizeView {
         }
         match self.light.take(&key) {
             Some(Ok(light)) => {
-                self.tracking.set_bayes(Some(light));
-                self.light_key = Some(key);
+                self.light_ready = Some((key.clone(), Arc::clone(&light)));
+                self.use_light(key, light, cx);
             }
             Some(Err(e)) => {
                 self.light_problem = Some(e);
                 self.bayes = false;
+                // Asked again, it is tried again.
+                self.light.cancel();
             }
             None => {}
+        }
+    }
+
+    fn use_light(&mut self, key: MapKey, light: Arc<LightMap>, cx: &mut Context<'_>) {
+        self.tracking.set_bayes(Some(light));
+        self.light_key = Some(key);
+        self.retrack_if_other_method(cx);
+    }
+
+    /// A file tracked by the method not in use now is tracked again (its steps' windows differ too).
+    fn retrack_if_other_method(&mut self, cx: &mut Context<'_>) {
+        let Some(t) = &self.file_track else { return };
+        if t.bayes != self.tracking.bayes().is_some() {
+            let path = t.path.clone();
+            self.track_file(path, cx);
         }
     }
 
@@ -293,11 +320,11 @@ impl LocalizeView {
                     t.shown = i.min(t.steps.len().saturating_sub(1));
                 }
             }
-            LocalizeCommand::SetMethod(method) => self.set_method(method),
+            LocalizeCommand::SetMethod(method) => self.set_method(method, cx),
             LocalizeCommand::SetBayes => self.bayes = true,
             LocalizeCommand::NextMethod => match (self.bayes, self.config().locate.method) {
-                (true, _) => self.set_method(Method::Knn),
-                (false, Method::Knn) => self.set_method(Method::Wknn),
+                (true, _) => self.set_method(Method::Knn, cx),
+                (false, Method::Knn) => self.set_method(Method::Wknn, cx),
                 (false, Method::Wknn) => self.bayes = true,
             },
             LocalizeCommand::SetK(k) => {
@@ -308,20 +335,28 @@ impl LocalizeView {
             LocalizeCommand::ClickTruth(x, y) => self.tracking.click_truth((x, y)),
             LocalizeCommand::ClearTrail => {
                 let truth = self.tracking.truth().cloned();
-                self.tracking = Tracking::new(self.config(), cx.session.now_s());
+                self.restart_tracking(cx.session.now_s());
                 self.tracking.set_truth(truth);
             }
         }
     }
 
     /// A nearest-match method, leaving Bayes.
-    fn set_method(&mut self, method: Method) {
-        let mut config = self.config();
-        config.locate.method = method;
+    fn set_method(&mut self, method: Method, cx: &mut Context<'_>) {
         if self.bayes {
             self.leave_bayes();
         }
+        let mut config = self.config();
+        config.locate.method = method;
         self.reconfigure(config);
+        self.retrack_if_other_method(cx);
+    }
+
+    /// A new track from `now_s`, by the method in use (a Bayes filter starts afresh).
+    fn restart_tracking(&mut self, now_s: f64) {
+        let light = self.tracking.bayes().map(|b| Arc::clone(&b.light));
+        self.tracking = Tracking::new(self.config(), now_s);
+        self.tracking.set_bayes(light);
     }
 
     fn leave_bayes(&mut self) {
@@ -334,7 +369,8 @@ impl LocalizeView {
         if let Some(loaded) = &self.loaded {
             self.tracking.set_config(config, &loaded.map.map);
         }
-        if let (Some(t), Some(loaded)) = (&mut self.file_track, &self.loaded) {
+        // A file tracked by nearest match is located again; one tracked by Bayes is tracked again instead.
+        if let (Some(t), Some(loaded)) = (self.file_track.as_mut().filter(|t| !t.bayes), &self.loaded) {
             for step in &mut t.steps {
                 step.estimate = loaded.map.map.locate(&step.heard, &config.locate);
             }
@@ -354,7 +390,7 @@ impl LocalizeView {
             return;
         };
         let capture = scene.walk_capture(&walk, WALK_S, self.walks);
-        self.tracking = Tracking::new(self.config(), 0.0);
+        self.restart_tracking(0.0);
         self.tracking.set_truth(Some(Truth { walk }));
         self.file_track = None;
         cx.out.ask(SessionCommand::PlayWalk(Box::new(capture)));
@@ -387,7 +423,8 @@ impl LocalizeView {
                     Some(light) => bayes_track(light, &detections, duration_s, &config, &FilterConfig::default()),
                     None => track(&map, &detections, duration_s, &config),
                 };
-                Ok(FileTrack { path: file.clone(), duration_s, shown: steps.len().saturating_sub(1), steps })
+                let shown = steps.len().saturating_sub(1);
+                Ok(FileTrack { path: file.clone(), duration_s, shown, steps, bayes: light.is_some() })
             })();
             (!cancel.is_cancelled()).then_some(result)
         });

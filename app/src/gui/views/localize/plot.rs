@@ -102,7 +102,9 @@ impl PlotState {
         truth_marks(tracking, step, palette, &mut marks, &mut lines);
         let on_floor = survey.fingerprints.iter().filter(|f| f.floor == floor.as_str());
         let dots_image = self.dots.get(&floor).map(|(t, extent)| Overlay { texture: t.id(), extent_m: *extent });
-        let posterior = self.posterior_overlay(ui.ctx(), tracking, &floor, palette);
+        // The particles' heatmap where the fingerprints are not an image already (one overlay a plot).
+        let posterior =
+            if dots_image.is_none() { self.posterior_overlay(ui.ctx(), tracking, &floor, palette) } else { None };
         let plot = FloorPlot {
             plan,
             overlay: dots_image.or(posterior),

@@ -37,7 +37,7 @@ fn frame(ui: &mut egui::Ui, a: &mut Alone) {
     let mut out = Outbox::default();
     let mut cx = Context { session: &a.session, settings: &mut a.settings, jobs: &jobs, out: &mut out };
     a.view.load_map(&cx);
-    a.view.load_light(&cx);
+    a.view.load_light(&mut cx);
     a.view.ui(ui, &mut cx);
     for command in out.take().0 {
         match command {
@@ -186,4 +186,19 @@ fn gp_bayes_fits_the_models_and_follows_the_walk_with_an_ellipse() {
     h.run_steps(2);
     assert_eq!(h.state().view.bayes(), (false, false));
     assert!(h.state().view.tracking().bayes().is_none());
+    assert_eq!(h.state().view.tracking().config().window_s, 2.0, "nearest match's window again");
+    // Chosen again, the light map made before is used; clearing the trail keeps the method.
+    h.get_by_role_and_label(Role::RadioButton, "GP Bayes").click();
+    h.run_steps(3);
+    assert!(h.state().view.tracking().bayes().is_some());
+    let mut out = Outbox::default();
+    let jobs = Spawner::inline();
+    let a = h.state_mut();
+    a.view.apply(
+        LocalizeCommand::ClearTrail,
+        &mut Context { session: &a.session, settings: &mut a.settings, jobs: &jobs, out: &mut out },
+    );
+    h.run_steps(2);
+    assert!(h.state().view.tracking().bayes().is_some(), "the filter starts afresh, still Bayes");
+    assert_eq!(h.state().view.tracking().config().window_s, 0.5);
 }
