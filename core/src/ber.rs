@@ -245,6 +245,56 @@ impl BerCurve {
     }
 }
 
+/// Errors of counting a recording's bit errors ([`curve_of_wav`]).
+#[derive(Debug, thiserror::Error)]
+pub enum BerError {
+    #[error(transparent)]
+    Wav(#[from] crate::audio::wav::WavError),
+    #[error(transparent)]
+    Decoder(#[from] crate::audio::DecodeError),
+    #[error("--id {0}: bit error rates are counted for Manchester beacons (0x0000 to 0xffff)")]
+    NotManchester(BeaconId),
+    #[error("{path} decoded no good frame of {id}: nothing places its bits")]
+    NoFrame { path: String, id: BeaconId },
+    #[error(
+        "{0} was heard only under a stronger beacon: its bits are not counted (the first stage's chips are the stronger's)"
+    )]
+    OnlyUnder(BeaconId),
+}
+
+/// The bit error rate of `id` against strength in the WAV file at `path` (channel `channel`), decoded at
+/// `chip_rate_hz` a block at a time with the decoder's chips traced, in `bin_db` bins: what `lumisurvey
+/// ber` prints and the window's Light-field view plots.
+pub fn curve_of_wav(
+    path: &std::path::Path,
+    id: BeaconId,
+    chip_rate_hz: f64,
+    channel: usize,
+    bin_db: f64,
+) -> Result<BerCurve, BerError> {
+    let BeaconId::Manchester(word) = id else { return Err(BerError::NotManchester(id)) };
+    let mut reader = crate::audio::wav::WavReader::open(path, channel)?;
+    let fs = f64::from(reader.info().sample_rate_hz);
+    let config = crate::audio::DecoderConfig { chip_rate_hz, ..crate::audio::DecoderConfig::new(fs) }.check()?;
+    let mut decoder = crate::audio::RobustDecoder::new(&config);
+    let (mut detections, mut chips, mut block) = (Vec::new(), Vec::new(), Vec::with_capacity(1 << 16));
+    loop {
+        block.clear();
+        if reader.read_into(&mut block, 1 << 16)? == 0 {
+            break;
+        }
+        decoder.push_traced(&block, &mut detections, &mut chips);
+    }
+    let own: Vec<&Detection> = detections.iter().filter(|d| d.crc_ok && d.id == id).collect();
+    if own.is_empty() {
+        return Err(BerError::NoFrame { path: path.display().to_string(), id });
+    }
+    if own.iter().all(|d| d.under > 0) {
+        return Err(BerError::OnlyUnder(id));
+    }
+    Ok(BerCurve::of(&sub_packages(&chips, &detections, word, fs), bin_db))
+}
+
 /// The chip SNR (dB) at which a frame error rate curve crosses `target`, by log-linear interpolation between
 /// the first pair of points that straddles it; `None` if none does. Points are `(snr_db, fer)` in rising SNR.
 pub fn snr_at_rate(curve: &[(f64, f64)], target: f64) -> Option<f64> {

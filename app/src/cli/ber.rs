@@ -3,15 +3,11 @@
 
 use std::path::PathBuf;
 
-use anyhow::bail;
 use clap::Args as ClapArgs;
-use lumisurvey_core::audio::wav::WavReader;
-use lumisurvey_core::audio::{DEFAULT_CANCELLATIONS, RobustDecoder};
-use lumisurvey_core::ber::{BerCurve, SUB_PACKAGE_BITS, sub_packages};
-use lumisurvey_core::frame::{BeaconId, DEFAULT_CHIP_RATE_HZ, DEFAULT_PATTERN_BITS, Mode};
+use lumisurvey_core::ber::{BerCurve, SUB_PACKAGE_BITS};
+use lumisurvey_core::frame::{BeaconId, DEFAULT_CHIP_RATE_HZ};
 
 use super::args::number;
-use super::report::{ChipRates, DecodeOptions};
 
 #[derive(Debug, ClapArgs)]
 pub struct Args {
@@ -42,50 +38,9 @@ pub struct Recording {
     bin_db: f64,
 }
 
-/// [`curve_of`] with the command line's defaults (4000 chips/s, channel 0, 2 dB bins): what the window's
-/// Light-field view plots for a recording it is given.
-pub fn curve_with_defaults(file: &std::path::Path, id: BeaconId) -> anyhow::Result<BerCurve> {
-    let recording = Recording { file: file.to_owned(), id, chip_rate: DEFAULT_CHIP_RATE_HZ, channel: 0, bin_db: 2.0 };
-    curve_of(&recording)
-}
-
 /// The recording decoded, its chips read as bits against the beacon's word, binned by strength.
 pub fn curve_of(args: &Recording) -> anyhow::Result<BerCurve> {
-    let BeaconId::Manchester(id) = args.id else {
-        bail!("--id {}: bit error rates are counted for Manchester beacons (0x0000 to 0xffff)", args.id);
-    };
-    let options = DecodeOptions {
-        chip_rate: ChipRates::Given(vec![args.chip_rate]),
-        mode: Mode::Manchester,
-        pattern_bits: DEFAULT_PATTERN_BITS,
-        channel: args.channel,
-        invert: false,
-        cancel: DEFAULT_CANCELLATIONS as u8,
-        tones: false,
-    };
-    let mut reader = WavReader::open(&args.file, options.channel())?;
-    let fs = f64::from(reader.info().sample_rate_hz);
-    let config = options.decoder_config(fs).check()?;
-    let mut decoder = RobustDecoder::new(&config);
-    let (mut detections, mut chips, mut block) = (Vec::new(), Vec::new(), Vec::with_capacity(1 << 16));
-    loop {
-        block.clear();
-        if reader.read_into(&mut block, 1 << 16)? == 0 {
-            break;
-        }
-        decoder.push_traced(&block, &mut detections, &mut chips);
-    }
-    let own: Vec<_> = detections.iter().filter(|d| d.crc_ok && d.id == args.id).collect();
-    if own.is_empty() {
-        bail!("{} decoded no good frame of {}: nothing places its bits", args.file.display(), args.id);
-    }
-    if own.iter().all(|d| d.under > 0) {
-        bail!(
-            "{} was heard only under a stronger beacon: its bits are not counted (the first stage's chips are the stronger's)",
-            args.id
-        );
-    }
-    Ok(BerCurve::of(&sub_packages(&chips, &detections, id, fs), args.bin_db))
+    Ok(lumisurvey_core::ber::curve_of_wav(&args.file, args.id, args.chip_rate, usize::from(args.channel), args.bin_db)?)
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {

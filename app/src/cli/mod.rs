@@ -19,7 +19,6 @@ mod args;
 mod bayes;
 mod ber;
 
-pub use ber::curve_with_defaults as ber_curve;
 mod decode_audio;
 mod devices;
 mod gp;

@@ -122,7 +122,9 @@ pub fn field_image(gp: &Gp, extent_m: Extent, height_m: f64, layer: Layer, cance
 }
 
 /// The bit error rate of `id` against strength in the recording at `path` (a WAV of that beacon, the
-/// strongest if there are more), as `lumisurvey ber` counts it.
+/// strongest if there are more), as `lumisurvey ber` counts it with its defaults (the default chip rate,
+/// channel 0, 2 dB bins).
 pub fn ber(path: &std::path::Path, id: BeaconId) -> Result<BerCurve, String> {
-    crate::cli::ber_curve(path, id).map_err(|e| format!("{e:#}"))
+    lumisurvey_core::ber::curve_of_wav(path, id, lumisurvey_core::frame::DEFAULT_CHIP_RATE_HZ, 0, 2.0)
+        .map_err(|e| e.to_string())
 }
