@@ -79,8 +79,8 @@ pub enum BayesError {
     NoModels,
     #[error("the survey has no fingerprints with a position")]
     NoFingerprints,
-    #[error("the model of {beacon}: {source}")]
-    Model { beacon: String, source: GpError },
+    #[error("the model of {beacon}: {cause}")]
+    Model { beacon: String, cause: GpError },
 }
 
 /// Cached values of one beacon at one grid node.
@@ -221,7 +221,7 @@ impl LightMap {
             .map(|m| {
                 m.gp()
                     .map(|gp| (m.beacon, gp))
-                    .map_err(|source| BayesError::Model { beacon: m.beacon.to_string(), source })
+                    .map_err(|cause| BayesError::Model { beacon: m.beacon.to_string(), cause })
             })
             .collect::<Result<_, _>>()?;
         let spacing_m = if spacing_m.is_finite() && spacing_m > 0.0 { spacing_m } else { DEFAULT_SPACING_M };
