@@ -56,9 +56,9 @@ test: lint
 	$(CARGO) test --workspace
 
 # The frame error rate sweeps: docs/fer_sweep.{csv,png,txt}, docs/fer_at_20db.csv and, for a weaker beacon
-# under a stronger one, docs/sic_sweep.{csv,png,txt}.
+# under a stronger one, docs/sic_sweep.{csv,png,txt}; and the share of simulated photos decoded, docs/photo_grid.{csv,txt}.
 sweep: deps
-	$(CARGO) test --release -p lumisurvey-tests --test sweep -- --ignored --nocapture --test-threads 1
+	$(CARGO) test --release -p lumisurvey-tests --test sweep --test photo_grid -- --ignored --nocapture --test-threads 1
 
 # The demo survey the app opens first and its floor plan: surveys/demo.ron, assets/demo_floor.png.
 demo: deps

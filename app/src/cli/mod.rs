@@ -20,6 +20,7 @@ mod bayes;
 mod ber;
 
 mod decode_audio;
+mod decode_image;
 mod devices;
 mod gp;
 mod listen;
@@ -28,6 +29,7 @@ mod plot;
 mod progress;
 mod report;
 mod simulate;
+mod simulate_image;
 mod survey;
 mod survey_build;
 mod track;
@@ -92,6 +94,8 @@ enum Command {
     Simulate(simulate::Simulate),
     /// Decode the beacons in a WAV recording of the photodiode.
     DecodeAudio(decode_audio::Args),
+    /// Decode the beacons in rolling-shutter photos (PNG or JPEG), every step of the paper's Table I kept.
+    DecodeImage(decode_image::Args),
     /// Capture from a sound card input and decode, as decode-audio does for a file.
     Listen(listen::Args),
     /// List the input devices.
@@ -125,6 +129,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> ExitC
     let result = match cli.command {
         Some(Command::Simulate(cmd)) => simulate::run(cmd),
         Some(Command::DecodeAudio(args)) => decode_audio::run(&args),
+        Some(Command::DecodeImage(args)) => decode_image::run(&args),
         Some(Command::Listen(args)) => listen::run(&args),
         Some(Command::Devices) => devices::run(),
         Some(Command::Survey(cmd)) => survey::run(cmd),

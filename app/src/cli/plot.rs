@@ -72,7 +72,7 @@ pub fn run(cmd: PlotCommand) -> anyhow::Result<()> {
     }
 }
 
-fn register_font() -> anyhow::Result<()> {
+pub(super) fn register_font() -> anyhow::Result<()> {
     plotters::style::register_font(
         "sans-serif",
         plotters::style::FontStyle::Normal,
@@ -82,12 +82,12 @@ fn register_font() -> anyhow::Result<()> {
 }
 
 /// A plotters failure as an error naming the figure.
-fn drawing<E: std::fmt::Debug>(path: &Path) -> impl Fn(E) -> anyhow::Error + '_ {
+pub(super) fn drawing<E: std::fmt::Debug>(path: &Path) -> impl Fn(E) -> anyhow::Error + '_ {
     move |e| anyhow::anyhow!("cannot draw {} ({e:?})", path.display())
 }
 
 /// Draws into `path` through a temporary file renamed into place, so a failed drawing leaves nothing half.
-fn draw_png(
+pub(super) fn draw_png(
     path: &Path,
     size: (u32, u32),
     draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> anyhow::Result<()>,
@@ -195,10 +195,10 @@ fn strength(args: &StrengthArgs) -> anyhow::Result<()> {
 }
 
 /// Fig. 8's and Fig. 9's kind of chart: the plane of `x` and `y`, with its axes described.
-type XyChart<'a, 'b> = ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+pub(super) type XyChart<'a, 'b> = ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// A titled chart over `x` and `y` with its axes described, as Figs. 8 and 9 draw theirs.
-fn xy_chart<'a, 'b>(
+pub(super) fn xy_chart<'a, 'b>(
     root: &'a DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>,
     title: &str,
     (x, y): (std::ops::Range<f64>, std::ops::Range<f64>),
@@ -218,7 +218,7 @@ fn xy_chart<'a, 'b>(
 }
 
 /// The series' legend, in the upper right.
-fn legend<'a, 'b: 'a>(chart: &mut XyChart<'a, 'b>, path: &Path) -> anyhow::Result<()> {
+pub(super) fn legend<'a, 'b: 'a>(chart: &mut XyChart<'a, 'b>, path: &Path) -> anyhow::Result<()> {
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::UpperRight)

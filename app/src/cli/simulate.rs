@@ -2,6 +2,7 @@
 //! `lumisurvey simulate survey`: a surveyed room with lamps on its ceiling, and query points; by default each
 //! point recorded (every lamp summed at the photodiode) and decoded, `--ideal` by the per-lamp model.
 //! `lumisurvey simulate walk`: a WAV of a receiver walking through that room, and where it was.
+//! `lumisurvey simulate image` (in `simulate_image.rs`): a rolling-shutter photo of beacons.
 //! `lumisurvey simulate light-field`: the paper's scan of one lamp's light (a photodiode carried through a box
 //! in front of it), as a survey of one beacon.
 
@@ -28,6 +29,8 @@ pub enum Simulate {
     Walk(WalkArgs),
     /// Readings of one lamp's light through a box in front of it (the paper's Section VI scan), as a survey.
     LightField(LightFieldArgs),
+    /// A rolling-shutter photo of beacons: a lit wall, or lamps seen directly.
+    Image(super::simulate_image::ImageArgs),
 }
 
 #[derive(Debug, Args)]
@@ -195,6 +198,7 @@ pub fn run(cmd: Simulate) -> anyhow::Result<()> {
         Simulate::Survey(args) => survey(&args),
         Simulate::Walk(args) => walk(&args),
         Simulate::LightField(args) => light_field(&args),
+        Simulate::Image(args) => super::simulate_image::image(&args),
     }
 }
 
@@ -206,7 +210,7 @@ fn light_field(args: &LightFieldArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn default_id(mode: Mode) -> BeaconId {
+pub(super) fn default_id(mode: Mode) -> BeaconId {
     let written = match mode {
         Mode::Manchester => "0x1234",
         Mode::NrzPattern => "p:0f3a9c55",

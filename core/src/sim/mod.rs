@@ -1,5 +1,5 @@
 //! The physical simulator: beacons' chip streams, the optical channel, the photodiode and amplifier, the
-//! sound card, noise and other lamps. Deterministic from a seed: every test, benchmark and demo that needs a
+//! sound card, noise and other lamps, and a rolling-shutter camera's photos ([`PhotoScene`]). Deterministic from a seed: every test, benchmark and demo that needs a
 //! signal makes it here.
 //!
 //! The signal chain of one capture, in full-scale units of the ADC (1.0 = full scale):
@@ -17,6 +17,7 @@
 //! The chip SNR that [`AudioScenario::snr_db`] sets is the matched filter's: `(a/2)^2 Ns / sigma^2`, with
 //! `Ns = Fs / Fc` samples a chip and `sigma^2` the white noise's variance a sample.
 
+mod camera;
 mod light_field;
 mod live;
 mod optics;
@@ -24,6 +25,7 @@ mod rng;
 mod soundcard;
 mod survey;
 
+pub use camera::{PhotoLamp, PhotoScene};
 pub use light_field::{LightFieldScan, SCANNED_BEACON, light_field_readings, light_field_survey};
 pub use live::{LiveScene, SWING_AT_1M_DBFS};
 pub use optics::{Led, Photodiode, Pose, Vec3, channel_gain, received_swing_v, shot_noise_rms_v};

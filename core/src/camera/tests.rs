@@ -1,0 +1,227 @@
+//! The camera decoder against the simulator's photos, fixed seeds, stated tolerances.
+
+use crate::frame::{BeaconId, Mode};
+use crate::sim::{Beacon, PhotoLamp, PhotoScene};
+
+use super::*;
+
+fn manchester(id: u16) -> Beacon {
+    Beacon::new(BeaconId::Manchester(id))
+}
+
+fn config(row_time_s: f64) -> CameraConfig {
+    CameraConfig { row_time_s: Some(row_time_s), ..CameraConfig::default() }
+}
+
+#[test]
+fn a_lit_wall_decodes_to_its_id() {
+    let scene = PhotoScene::new(640, 960, vec![PhotoLamp::wall(manchester(0x1234))], 1);
+    let image = scene.render();
+    let trace = decode(&image, &config(scene.row_time_s)).unwrap();
+    let found: Vec<BeaconId> = trace.beacons().map(|(_, b)| b.id).collect();
+    assert_eq!(
+        found,
+        vec![BeaconId::Manchester(0x1234)],
+        "{:?}",
+        trace.regions.iter().map(|r| &r.failure).collect::<Vec<_>>()
+    );
+    let region = trace.main_region().unwrap();
+    assert_eq!(region.axis, StripeAxis::Rows);
+    // 4000 chips/s at 20 us a row: 12.5 rows a chip, within the search's step.
+    let width = region.stripe_width_rows().unwrap();
+    assert!((width - 12.5).abs() < 0.1, "stripe width {width}");
+}
+
+#[test]
+fn the_paper_decoder_reads_a_clean_wall() {
+    // The paper reads a whole number of rows a chip: 4000 chips/s at 25 us a row is 10.
+    let mut scene = PhotoScene::new(640, 960, vec![PhotoLamp::wall(manchester(0xbeef))], 2);
+    scene.row_time_s = 25e-6;
+    let image = scene.render();
+    let trace = decode_paper(&image, &config(scene.row_time_s)).unwrap();
+    let found: Vec<BeaconId> = trace.beacons().map(|(_, b)| b.id).collect();
+    assert_eq!(found, vec![BeaconId::Manchester(0xbeef)]);
+}
+
+fn ids(trace: &PhotoTrace) -> Vec<BeaconId> {
+    let mut found: Vec<BeaconId> = trace.beacons().map(|(_, b)| b.id).collect();
+    found.sort();
+    found
+}
+
+#[test]
+fn a_portrait_photo_has_its_stripes_along_the_columns() {
+    let mut scene = PhotoScene::new(960, 640, vec![PhotoLamp::wall(manchester(0x3c4d))], 3);
+    scene.stripes = StripeAxis::Columns;
+    let trace = decode(&scene.render(), &config(scene.row_time_s)).unwrap();
+    assert_eq!(ids(&trace), vec![BeaconId::Manchester(0x3c4d)]);
+    assert_eq!(trace.main_region().unwrap().axis, StripeAxis::Columns);
+}
+
+#[test]
+fn three_lamps_in_one_photo_are_each_decoded() {
+    // Discs of 400 rows at 30 us a row: 8.3 rows a chip, 48 chips across a disc's middle; 54 are needed, so
+    // the lamps run at 8000 chips/s (4.2 rows a chip).
+    let tones: Vec<PhotoLamp> = [0x1111u16, 0x2222, 0x3333]
+        .iter()
+        .enumerate()
+        .map(|(k, &id)| {
+            let mut b = manchester(id);
+            b.chip_rate_hz = 8000.0;
+            b.clock_ppm = [-12_000.0, 3_000.0, 15_000.0][k];
+            PhotoLamp::disc(b, ((k as f64 + 0.5) / 3.0, 0.5), 200.0)
+        })
+        .collect();
+    let mut scene = PhotoScene::new(1500, 560, tones, 4);
+    scene.row_time_s = 30e-6;
+    scene.exposure_s = 60e-6;
+    let cfg = CameraConfig { chip_rate_hz: 8000.0, ..config(scene.row_time_s) };
+    let trace = decode(&scene.render(), &cfg).unwrap();
+    assert_eq!(
+        ids(&trace),
+        vec![BeaconId::Manchester(0x1111), BeaconId::Manchester(0x2222), BeaconId::Manchester(0x3333)]
+    );
+}
+
+#[test]
+fn tones_are_measured_within_half_a_percent_and_named_after_the_nearest() {
+    let freqs = [2000u32, 3000, 4000];
+    let lamps: Vec<PhotoLamp> = freqs
+        .iter()
+        .enumerate()
+        .map(|(k, &f)| PhotoLamp::disc(Beacon::new(BeaconId::Tone(f)), ((k as f64 + 0.5) / 3.0, 0.5), 150.0))
+        .collect();
+    let mut scene = PhotoScene::new(1200, 400, lamps, 5);
+    scene.row_time_s = 21.03e-6;
+    let cfg = CameraConfig { mode: Mode::Tone, ..config(scene.row_time_s) };
+    let trace = decode(&scene.render(), &cfg).unwrap();
+    let mut measured: Vec<f64> = trace.beacons().filter_map(|(_, b)| b.frequency_hz).collect();
+    measured.sort_by(f64::total_cmp);
+    assert_eq!(measured.len(), 3, "{:?}", trace.regions.iter().map(|r| &r.failure).collect::<Vec<_>>());
+    for (m, &f) in measured.iter().zip(&freqs) {
+        assert!((m / f64::from(f) - 1.0).abs() < 0.005, "measured {m} Hz for {f} Hz");
+    }
+    let snapped = CameraConfig { tones_hz: vec![2000.0, 2500.0, 3000.0, 3500.0, 4000.0], ..cfg };
+    let trace = decode(&scene.render(), &snapped).unwrap();
+    assert_eq!(ids(&trace), vec![BeaconId::Tone(2000), BeaconId::Tone(3000), BeaconId::Tone(4000)]);
+}
+
+#[test]
+fn without_a_row_time_the_stripes_tell_it() {
+    let mut b = manchester(0x5a5a);
+    b.clock_ppm = 0.0;
+    let mut scene = PhotoScene::new(640, 1200, vec![PhotoLamp::wall(b)], 6);
+    scene.row_time_s = 17.5e-6;
+    let trace = decode(&scene.render(), &CameraConfig::default()).unwrap();
+    assert_eq!(ids(&trace), vec![BeaconId::Manchester(0x5a5a)]);
+    let estimate = trace.main_region().unwrap().row_time_estimate_s.unwrap();
+    assert!((estimate / 17.5e-6 - 1.0).abs() < 0.01, "row time {} us", estimate * 1e6);
+}
+
+#[test]
+fn patterns_pass_the_repetition_check() {
+    let pattern: BeaconId = "p:0f3a9c55".parse().unwrap();
+    let mut scene = PhotoScene::new(400, 1600, vec![PhotoLamp::wall(Beacon::new(pattern))], 7);
+    scene.row_time_s = 10e-6;
+    // 32 chips a period at 8000 chips/s and 10 us: 12.5 rows a chip, 3 periods in 1200 of its 1600 rows.
+    let cfg = CameraConfig { mode: Mode::NrzPattern, chip_rate_hz: 8000.0, ..config(10e-6) };
+    let mut b = Beacon::new(pattern);
+    b.chip_rate_hz = 8000.0;
+    scene.lamps = vec![PhotoLamp::wall(b)];
+    let trace = decode(&scene.render(), &cfg).unwrap();
+    assert_eq!(ids(&trace), vec![pattern]);
+}
+
+#[test]
+fn jpeg_an_overlay_and_blur_do_not_stop_it() {
+    let mut scene = PhotoScene::new(800, 1000, vec![PhotoLamp::wall(manchester(0x0bad))], 8);
+    scene.jpeg_quality = Some(60);
+    scene.overlay = true;
+    scene.blur_px = 2.0;
+    scene.noise = 4.0;
+    let trace = decode(&scene.render(), &config(scene.row_time_s)).unwrap();
+    assert_eq!(ids(&trace), vec![BeaconId::Manchester(0x0bad)]);
+}
+
+#[test]
+fn photos_without_stripes_find_no_beacon_and_noise_never_names_one() {
+    // A lamp that does not blink, a dark frame, and frames of noise of every kind: no ID.
+    let mut steady = manchester(0x1234);
+    steady.depth = 0.0;
+    let scene = PhotoScene::new(640, 480, vec![PhotoLamp::wall(steady)], 9);
+    assert!(decode(&scene.render(), &config(20e-6)).unwrap().beacons().next().is_none());
+    let dark = PhotoScene::new(640, 480, Vec::new(), 10);
+    assert!(decode(&dark.render(), &config(20e-6)).unwrap().beacons().next().is_none());
+    let mut rng = crate::sim::Rng::new(11);
+    for _ in 0..40 {
+        let (w, h) = (64 + (rng.uniform() * 400.0) as u32, 64 + (rng.uniform() * 400.0) as u32);
+        let scale = rng.range(1.0, 255.0);
+        let pixels: Vec<u8> = (0..w * h).map(|_| (rng.uniform() * scale) as u8).collect();
+        let image = image::GrayImage::from_raw(w, h, pixels).unwrap();
+        for mode in [Mode::Manchester, Mode::NrzPattern] {
+            let cfg = CameraConfig { mode, ..CameraConfig::default() };
+            assert!(decode(&image, &cfg).unwrap().beacons().next().is_none());
+            assert!(decode_paper(&image, &cfg).unwrap().beacons().next().is_none());
+        }
+    }
+}
+
+#[test]
+fn bad_files_are_refused_with_a_reason() {
+    use photo::decode_bytes;
+    assert!(matches!(decode_bytes(b"", "x"), Err(CameraError::Empty { .. })));
+    assert!(matches!(decode_bytes(b"not a picture at all", "x"), Err(CameraError::Format { .. })));
+    // A PNG whose header claims 100000 x 100000 pixels is refused before any pixel is decoded.
+    match decode_bytes(&png_claiming(100_000, 100_000), "huge.png") {
+        Err(CameraError::TooLarge { width: 100_000, .. }) => {}
+        other => panic!("expected a refusal for size, got {other:?}"),
+    }
+    // Truncated: a PNG is refused; a JPEG may decode with its missing part gray, but never panics.
+    let scene = PhotoScene::new(64, 64, vec![PhotoLamp::wall(manchester(0x1234))], 12);
+    let (mut png, mut jpeg) = (Vec::new(), Vec::new());
+    scene.render().write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).unwrap();
+    scene.render().write_to(&mut std::io::Cursor::new(&mut jpeg), image::ImageFormat::Jpeg).unwrap();
+    for cut in [10, 40, png.len() / 2, png.len() - 20] {
+        assert!(decode_bytes(&png[..cut], "cut.png").is_err(), "a PNG cut at {cut} bytes");
+    }
+    for cut in [10, 40, jpeg.len() / 2] {
+        let _ = decode_bytes(&jpeg[..cut], "cut.jpg");
+    }
+    // One pixel and a 16-bit photo decode (to nothing, and to gray).
+    let one = image::GrayImage::new(1, 1);
+    let mut bytes = Vec::new();
+    one.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png).unwrap();
+    let photo = decode_bytes(&bytes, "one.png").unwrap();
+    assert!(decode(&photo.image, &CameraConfig::default()).unwrap().regions.is_empty());
+    let deep =
+        image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(32, 32, |x, _| image::Luma([(x * 2000) as u16]));
+    let mut bytes = Vec::new();
+    image::DynamicImage::ImageLuma16(deep)
+        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .unwrap();
+    let photo = decode_bytes(&bytes, "deep.png").unwrap();
+    assert_eq!(photo.image.get_pixel(31, 0).0[0], (62_000.0_f64 / 65535.0 * 255.0).round() as u8);
+}
+
+/// The bytes of a PNG whose header claims `width x height` gray pixels and which holds none.
+fn png_claiming(width: u32, height: u32) -> Vec<u8> {
+    fn crc32(bytes: &[u8]) -> u32 {
+        !bytes.iter().fold(!0u32, |c, &b| {
+            (0..8).fold(c ^ u32::from(b), |c, _| if c & 1 != 0 { (c >> 1) ^ 0xedb8_8320 } else { c >> 1 })
+        })
+    }
+    let mut chunk = b"IHDR".to_vec();
+    chunk.extend_from_slice(&width.to_be_bytes());
+    chunk.extend_from_slice(&height.to_be_bytes());
+    chunk.extend_from_slice(&[8, 0, 0, 0, 0]);
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    png.extend_from_slice(&13u32.to_be_bytes());
+    png.extend_from_slice(&chunk);
+    png.extend_from_slice(&crc32(&chunk).to_be_bytes());
+    for name in [b"IDAT", b"IEND"] {
+        png.extend_from_slice(&[0, 0, 0, 0]);
+        png.extend_from_slice(name);
+        png.extend_from_slice(&crc32(name).to_be_bytes());
+    }
+    png
+}
