@@ -233,3 +233,53 @@ fn the_gyroflow_frame_is_a_1000_hz_tone_and_horshack_bands_measure_right() {
         }
     }
 }
+
+/// The Luxapose test rig (`rooms/test_rig.py`, DATA.md) as a survey: five tone lamps, metres.
+const TEST_RIG: &str = r#"(
+    version: 2,
+    name: "Luxapose test rig",
+    created: "2014-02-27T00:00:00Z",
+    modified: "2014-02-27T00:00:00Z",
+    beacons: [
+        (id: "f:2000", mode: tone, rate_hz: Some(2000.0), position_m: Some((-0.3556, 0.3683, 2.46))),
+        (id: "f:2500", mode: tone, rate_hz: Some(2500.0), position_m: Some((0.3556, 0.3683, 2.46))),
+        (id: "f:3000", mode: tone, rate_hz: Some(3000.0), position_m: Some((0.3556, -0.3683, 2.46))),
+        (id: "f:3500", mode: tone, rate_hz: Some(3500.0), position_m: Some((-0.3556, -0.3683, 2.46))),
+        (id: "f:4000", mode: tone, rate_hz: Some(4000.0), position_m: Some((0.0, 0.0, 2.46))),
+    ],
+)"#;
+
+#[test]
+fn locate_photo_places_the_luxapose_camera_under_the_rig() {
+    let Some(dir) = shared_data("luxapose_lab11") else { return };
+    let scratch = scratch_dir("locate-photo");
+    let survey = scratch.join("rig.ron");
+    std::fs::write(&survey, TEST_RIG).unwrap();
+    let survey = survey.to_str().unwrap();
+    let photo = dir.join("x_0_y_1.27.jpg");
+    let out = json_of(&["locate-photo", photo.to_str().unwrap(), "--survey", survey, "--json"]);
+    assert_eq!(out["lamps"].as_array().unwrap().len(), 5, "{out}");
+    let p: Vec<f64> = out["position_m"].as_array().expect("a position").iter().map(|v| v.as_f64().unwrap()).collect();
+    // The file's name says x 0, y 1.27, in unstated units (DATA.md); the lamps 2.46 m up appear ~1690 px
+    // apart at 5620 px, so the camera is about 2.4 m below them and, the centre lamp near the photo's centre,
+    // nearly under it: within 0.1 m of (0, 0.0127) on the floor plane (1.27 cm).
+    assert!(p[0].abs() < 0.1 && (p[1] - 0.0127).abs() < 0.1, "camera at {p:?}");
+    assert!((0.0..0.3).contains(&p[2]), "camera height {}", p[2]);
+    assert!(out["rms_px"].as_f64().unwrap() < 20.0, "{out}");
+    // With only two of the lamps in the survey it says it cannot.
+    let two = TEST_RIG
+        .lines()
+        .filter(|l| !l.contains("f:3000") && !l.contains("f:3500") && !l.contains("f:4000"))
+        .collect::<Vec<_>>()
+        .join("\n");
+    std::fs::write(scratch.join("two.ron"), two).unwrap();
+    let out = json_of(&[
+        "locate-photo",
+        photo.to_str().unwrap(),
+        "--survey",
+        scratch.join("two.ron").to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(out["position_m"], Value::Null);
+    assert!(out["note"].as_str().unwrap().contains("at least 3"), "{out}");
+}

@@ -25,6 +25,7 @@ mod devices;
 mod gp;
 mod listen;
 mod localize;
+mod locate_photo;
 mod plot;
 mod progress;
 mod report;
@@ -96,6 +97,8 @@ enum Command {
     DecodeAudio(decode_audio::Args),
     /// Decode the beacons in rolling-shutter photos (PNG or JPEG), every step of the paper's Table I kept.
     DecodeImage(decode_image::Args),
+    /// Where a camera was, from the lamps one photo shows, named by a survey's beacons.
+    LocatePhoto(locate_photo::Args),
     /// Capture from a sound card input and decode, as decode-audio does for a file.
     Listen(listen::Args),
     /// List the input devices.
@@ -130,6 +133,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> ExitC
         Some(Command::Simulate(cmd)) => simulate::run(cmd),
         Some(Command::DecodeAudio(args)) => decode_audio::run(&args),
         Some(Command::DecodeImage(args)) => decode_image::run(&args),
+        Some(Command::LocatePhoto(args)) => locate_photo::run(&args),
         Some(Command::Listen(args)) => listen::run(&args),
         Some(Command::Devices) => devices::run(),
         Some(Command::Survey(cmd)) => survey::run(cmd),

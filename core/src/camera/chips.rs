@@ -89,13 +89,17 @@ pub fn read_chips(curve: &CurveTrace, span: (usize, usize), width: f64, search: 
     if b <= a + 1 || width.is_nan() || width <= 0.5 {
         return StripeTrace { width_rows: width, ..StripeTrace::default() };
     }
+    // Each sample's signed margin, once: how far above the threshold in units of the local swing.
+    let signed: Vec<f32> = (0..curve.len())
+        .map(|i| (curve.normalized[i] - curve.l_thr[i]) / (curve.l_max[i] - curve.l_min[i]).max(1e-3))
+        .collect();
     let steps = (search / WIDTH_STEP).ceil() as i32;
     let mut best = (f64::NEG_INFINITY, width, a as f64);
     for s in -steps..=steps {
         let p = width * (1.0 + f64::from(s) * WIDTH_STEP);
         for k in 0..PHASES {
             let start = a as f64 + p * k as f64 / PHASES as f64;
-            let score = mean_margin(curve, start, p, b);
+            let score = mean_margin(&signed, start, p, b);
             if score > best.0 {
                 best = (score, p, start);
             }
@@ -106,37 +110,26 @@ pub fn read_chips(curve: &CurveTrace, span: (usize, usize), width: f64, search: 
     let mut chips = Vec::new();
     let mut margins = Vec::new();
     let mut k = 0usize;
-    loop {
-        let centre = start + (k as f64 + 0.5) * p;
-        if start + (k as f64 + 1.0) * p > b as f64 {
-            break;
-        }
-        let (bit, margin) = chip_at(curve, centre);
-        chips.push(bit);
-        margins.push(margin);
+    while start + (k as f64 + 1.0) * p <= b as f64 {
+        let m = interpolate(&signed, start + (k as f64 + 0.5) * p);
+        chips.push(u8::from(m > 0.0));
+        margins.push(m.abs());
         k += 1;
     }
     StripeTrace { width_rows: p, start_row: start, chips, margins, width_estimated: false }
 }
 
-fn mean_margin(curve: &CurveTrace, start: f64, p: f64, end: usize) -> f64 {
+/// The mean margin of the chips of width `p` from `start` up to `end`.
+fn mean_margin(signed: &[f32], start: f64, p: f64, end: usize) -> f64 {
     let mut sum = 0.0;
     let mut n = 0usize;
-    let mut k = 0.0;
-    while start + (k + 1.0) * p <= end as f64 {
-        sum += f64::from(chip_at(curve, start + (k + 0.5) * p).1);
+    let mut centre = start + 0.5 * p;
+    while centre + 0.5 * p <= end as f64 {
+        sum += f64::from(interpolate(signed, centre).abs());
         n += 1;
-        k += 1.0;
+        centre += p;
     }
     if n == 0 { f64::NEG_INFINITY } else { sum / n as f64 }
-}
-
-/// The chip read at `centre` and its margin in units of the local swing.
-fn chip_at(curve: &CurveTrace, centre: f64) -> (u8, f32) {
-    let v = interpolate(&curve.normalized, centre);
-    let t = interpolate(&curve.l_thr, centre);
-    let swing = (interpolate(&curve.l_max, centre) - interpolate(&curve.l_min, centre)).max(1e-3);
-    (u8::from(v > t), ((v - t) / swing).abs())
 }
 
 /// The stripe width estimated from the binary curve's runs, for a code whose runs are 1 to `max_run` chips

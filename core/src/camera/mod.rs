@@ -16,7 +16,8 @@
 //!   time is known; each chip read at its centre; Manchester frames found by sync, Manchester pairs and CRC,
 //!   patterns by FRAME.md's repetition check, tones by the period of their stripes.
 //!
-//! [`photo`] reads files (size limits, EXIF) and [`profiles`] maps a camera to its row time. [`images`]
+//! [`photo`] reads files (size limits, EXIF) and [`profiles`] maps a camera to its row time. [`pose`] places
+//! the camera from three or more lamps it names. [`images`]
 //! draws the intermediates as images for the window and `decode-image --debug-dir`.
 
 mod chips;
@@ -24,6 +25,7 @@ mod curve;
 pub mod images;
 mod paper;
 pub mod photo;
+pub mod pose;
 pub mod profiles;
 mod reduce;
 mod regions;
@@ -471,32 +473,46 @@ fn region_curve(
     let r = region.rect;
     let b = strips.block;
     let (mut curve, weight): (Vec<f32>, Vec<f32>) = match axis {
-        StripeAxis::Rows => (r.y..r.y + r.h)
-            .map(|y| {
-                let by = y / b;
-                let (mut sum, mut count) = (0u64, 0usize);
+        StripeAxis::Rows => {
+            let (mut sums, mut counts) = (vec![0u32; r.h], vec![0usize; r.h]);
+            for y in r.y..r.y + r.h {
+                let row = (y / b - region.by0) * region.bw;
+                let lit = &region.lit[row..row + region.bw];
+                let (sum, count) = (&mut sums[y - r.y], &mut counts[y - r.y]);
                 for bx in across.clone() {
-                    if region.is_lit(bx, by) {
-                        sum += u64::from(strips.row_sum(y, bx));
-                        count += strips.block_width(bx);
+                    if lit[bx - region.bx0] {
+                        *sum += u32::from(strips.row_sum(y, bx));
+                        *count += strips.block_width(bx);
                     }
                 }
-                (if count > 0 { sum as f32 / count as f32 } else { f32::NAN }, count as f32)
-            })
-            .unzip(),
-        StripeAxis::Columns => (r.x..r.x + r.w)
-            .map(|x| {
-                let bx = x / b;
-                let (mut sum, mut count) = (0u64, 0usize);
-                for by in across.clone() {
-                    if region.is_lit(bx, by) {
-                        sum += u64::from(strips.col_sum(by, x));
-                        count += strips.block_height(by);
+            }
+            (
+                sums.iter().zip(&counts).map(|(&s, &c)| if c > 0 { s as f32 / c as f32 } else { f32::NAN }).collect(),
+                counts.iter().map(|&c| c as f32).collect(),
+            )
+        }
+        StripeAxis::Columns => {
+            // Block row by block row, each lit block's columns added whole.
+            let (mut sums, mut counts) = (vec![0u32; r.w], vec![0usize; r.w]);
+            for by in across.clone() {
+                let height = strips.block_height(by);
+                let cols = strips.col_sums(by);
+                for bx in region.bx0..region.bx0 + region.bw {
+                    if !region.is_lit(bx, by) {
+                        continue;
+                    }
+                    let (x0, x1) = (bx * b, (bx * b + b).min(strips.width));
+                    for x in x0..x1 {
+                        sums[x - r.x] += u32::from(cols[x]);
+                        counts[x - r.x] += height;
                     }
                 }
-                (if count > 0 { sum as f32 / count as f32 } else { f32::NAN }, count as f32)
-            })
-            .unzip(),
+            }
+            (
+                sums.iter().zip(&counts).map(|(&s, &c)| if c > 0 { s as f32 / c as f32 } else { f32::NAN }).collect(),
+                counts.iter().map(|&c| c as f32).collect(),
+            )
+        }
     };
     // Samples with no lit pixels (a round lamp's corners) take the level of the sample before.
     let mut last = curve.iter().copied().find(|v| v.is_finite()).unwrap_or(0.0);
@@ -591,6 +607,8 @@ pub struct PhotoDecode {
     pub row_time_source: RowTimeSource,
     pub exposure_s: Option<f64>,
     pub exif: photo::ExifInfo,
+    /// The camera profile that matched, if one did.
+    pub profile: Option<profiles::CameraProfile>,
 }
 
 /// Decodes a photo: the row time as given, else from a camera profile of its EXIF and size, else (OOK
@@ -598,9 +616,10 @@ pub struct PhotoDecode {
 pub fn decode_photo(photo: &photo::Photo, config: &CameraConfig, decoder: Decoder) -> Result<PhotoDecode, CameraError> {
     let mut config = config.clone();
     let mut source = RowTimeSource::Given;
+    let profiles = profiles::built_in();
+    let profile = profiles::find(&profiles, &photo.exif, photo.image.width(), photo.image.height()).cloned();
     if config.row_time_s.is_none() {
-        let profiles = profiles::built_in();
-        match profiles::find(&profiles, &photo.exif, photo.image.width(), photo.image.height()) {
+        match &profile {
             Some(p) => {
                 config.row_time_s = Some(p.row_time_s);
                 source = RowTimeSource::Profile(format!("{} {}", p.make, p.model));
@@ -626,5 +645,6 @@ pub fn decode_photo(photo: &photo::Photo, config: &CameraConfig, decoder: Decode
         row_time_source: source,
         exposure_s: config.exposure_s,
         exif: photo.exif.clone(),
+        profile,
     })
 }

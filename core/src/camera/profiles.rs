@@ -14,23 +14,41 @@ pub struct CameraProfile {
     pub long_side: u32,
     pub short_side: u32,
     pub row_time_s: f64,
+    /// The focal length in pixels of the full image, where known (for `locate-photo`).
+    pub focal_px: Option<f64>,
     /// Where the figure comes from.
     pub source: String,
 }
 
 /// Profiles measured by others, with their sources.
 pub fn built_in() -> Vec<CameraProfile> {
-    let profile = |make: &str, model: &str, long: u32, short: u32, row_time_s: f64, source: &str| CameraProfile {
-        make: make.into(),
-        model: model.into(),
-        long_side: long,
-        short_side: short,
-        row_time_s,
-        source: source.into(),
-    };
+    let profile =
+        |make: &str, model: &str, (long, short): (u32, u32), row_time_s: f64, focal_px, source: &str| CameraProfile {
+            make: make.into(),
+            model: model.into(),
+            long_side: long,
+            short_side: short,
+            row_time_s,
+            focal_px,
+            source: source.into(),
+        };
     vec![
-        profile("Nokia", "Lumia 1020", 7712, 4352, 1.0 / 47_540.0, "Luxapose (lab11/vlc-localization), 47.54 kHz rows"),
-        profile("Nikon", "J1", 1920, 1080, 15.730e-3 / 1080.0, "gyroflow/rollingshutter, 15.730 ms readout at 1080p"),
+        profile(
+            "Nokia",
+            "Lumia 1020",
+            (7712, 4352),
+            1.0 / 47_540.0,
+            Some(5620.0),
+            "Luxapose (lab11/vlc-localization): 47.54 kHz rows, 5620 px focal length",
+        ),
+        profile(
+            "Nikon",
+            "J1",
+            (1920, 1080),
+            15.730e-3 / 1080.0,
+            None,
+            "gyroflow/rollingshutter: 15.730 ms readout at 1080p",
+        ),
     ]
 }
 

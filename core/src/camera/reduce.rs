@@ -21,6 +21,15 @@ pub struct Strips {
     cols: Vec<u16>,
 }
 
+/// The sum of eight gray levels, four lanes at a time in one word.
+fn sum8(bytes: &[u8]) -> u16 {
+    let mut word = [0u8; 8];
+    word.copy_from_slice(bytes);
+    let x = u64::from_le_bytes(word);
+    let pairs = (x & 0x00ff_00ff_00ff_00ff) + ((x >> 8) & 0x00ff_00ff_00ff_00ff);
+    (pairs.wrapping_mul(0x0001_0001_0001_0001) >> 48) as u16
+}
+
 /// The block size for an image: 8 pixels up to about 4 megapixels' long side, 16 above, so that the
 /// block grid stays near 500 blocks a side.
 pub fn block_size(width: usize, height: usize) -> usize {
@@ -38,8 +47,12 @@ impl Strips {
         let mut cols = vec![0u16; blocks_y * width];
         for (y, row) in pixels.chunks_exact(width.max(1)).enumerate().take(height) {
             let row_sums = &mut rows[y * blocks_x..(y + 1) * blocks_x];
-            for (slot, chunk) in row_sums.iter_mut().zip(row.chunks(block)) {
-                *slot = chunk.iter().map(|&p| u16::from(p)).sum();
+            let whole = width / block;
+            for (slot, chunk) in row_sums.iter_mut().zip(row.chunks_exact(block)) {
+                *slot = chunk.chunks_exact(8).map(sum8).sum();
+            }
+            if whole < blocks_x {
+                row_sums[whole] = row[whole * block..].iter().map(|&p| u16::from(p)).sum();
             }
             let by = y / block;
             let col_sums = &mut cols[by * width..(by + 1) * width];
@@ -84,8 +97,41 @@ impl Strips {
         self.rows[y * self.blocks_x + bx]
     }
 
+    /// Every column's sum over row block `by`.
+    pub fn col_sums(&self, by: usize) -> &[u16] {
+        &self.cols[by * self.width..(by + 1) * self.width]
+    }
+
     /// Column `x`'s sum over row block `by`.
     pub fn col_sum(&self, by: usize, x: usize) -> u16 {
         self.cols[by * self.width + x]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_sums_are_those_of_the_pixels() {
+        // Sizes that leave partial blocks, and both block sizes.
+        for (w, h) in [(37usize, 21usize), (4100, 3)] {
+            let pixels: Vec<u8> = (0..w * h).map(|i| ((i * 7919 + i / 13) % 256) as u8).collect();
+            let s = Strips::new(&pixels, w, h);
+            for y in 0..h {
+                for bx in 0..s.blocks_x {
+                    let naive: u16 =
+                        (bx * s.block..(bx * s.block + s.block).min(w)).map(|x| u16::from(pixels[y * w + x])).sum();
+                    assert_eq!(s.row_sum(y, bx), naive, "row {y}, block {bx}");
+                }
+            }
+            for by in 0..s.blocks_y {
+                for x in 0..w {
+                    let naive: u16 =
+                        (by * s.block..(by * s.block + s.block).min(h)).map(|y| u16::from(pixels[y * w + x])).sum();
+                    assert_eq!(s.col_sum(by, x), naive, "block row {by}, column {x}");
+                }
+            }
+        }
     }
 }

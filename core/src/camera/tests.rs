@@ -225,3 +225,42 @@ fn png_claiming(width: u32, height: u32) -> Vec<u8> {
     }
     png
 }
+
+#[test]
+fn a_photo_of_four_tone_lamps_places_the_camera() {
+    // A camera facing the ceiling 2.2 m below it at (0.4, -0.3), its photo's top towards +y (so image x
+    // is world x and image y is world y, facing up): where it sees each lamp follows.
+    let (w, h, f) = (1600u32, 1200u32, 1400.0);
+    let camera = [0.4, -0.3, 0.3];
+    let lamps =
+        [(2000u32, [-0.2, 0.2, 2.5]), (2500, [0.9, 0.1, 2.5]), (3000, [0.5, -0.8, 2.5]), (3500, [-0.1, -0.6, 2.5])];
+    let discs: Vec<PhotoLamp> = lamps
+        .iter()
+        .map(|&(hz, p)| {
+            let depth = p[2] - camera[2];
+            let u = f64::from(w) / 2.0 + f * (p[0] - camera[0]) / depth;
+            let v = f64::from(h) / 2.0 + f * (p[1] - camera[1]) / depth;
+            PhotoLamp::disc(Beacon::new(BeaconId::Tone(hz)), (u / f64::from(w), v / f64::from(h)), 100.0)
+        })
+        .collect();
+    let mut scene = PhotoScene::new(w, h, discs, 13);
+    scene.row_time_s = 21e-6;
+    scene.vignetting = 0.0;
+    let image = scene.render();
+    let cfg = CameraConfig { mode: Mode::Tone, tones_hz: vec![2000.0, 2500.0, 3000.0, 3500.0], ..config(21e-6) };
+    let trace = decode(&image, &cfg).unwrap();
+    let seen: Vec<pose::SeenLamp> = trace
+        .beacons()
+        .filter_map(|(region, beacon)| {
+            let world = lamps.iter().find(|(hz, _)| BeaconId::Tone(*hz) == beacon.id)?.1;
+            Some(pose::SeenLamp { world_m: world, pixel: pose::lamp_centre(&image, region.rect) })
+        })
+        .collect();
+    assert_eq!(seen.len(), 4);
+    let found = pose::solve(&seen, f, [f64::from(w) / 2.0, f64::from(h) / 2.0]).unwrap();
+    let err = ((0..3).map(|k| (found.position_m[k] - camera[k]).powi(2)).sum::<f64>()).sqrt();
+    // A pixel is 1.6 mm at 2.2 m through 1400 px, but lamps spanning a metre overhead leave a small shift
+    // and a small tilt of the camera nearly alike (Luxapose reports decimetres): 5 cm.
+    assert!(err < 0.05, "camera at {camera:?} placed at {:?}", found.position_m);
+    assert!(found.tilt_deg < 2.0 && !found.mirrored, "tilt {}", found.tilt_deg);
+}
