@@ -205,6 +205,7 @@ fn photo_json(file: &Path, decoded: &PhotoDecode) -> Value {
         "row_time_us": decoded.row_time_s.map(|t| round(t * 1e6, 4)),
         "row_time_source": decoded.row_time_source.as_str(),
         "exposure_us": decoded.exposure_s.map(|e| round(e * 1e6, 2)),
+        "smear_rows": decoded.exposure_s.zip(decoded.row_time_s).map(|(e, t)| round(e / t, 2)),
         "camera": decoded.exif.model.clone(),
         "regions": trace.regions.len(),
         "beacons": beacons,

@@ -289,12 +289,14 @@ fn smear_rows(config: &CameraConfig) -> Option<f64> {
 
 /// One region: its stripe axis, its curve from the lit blocks, and what the curve spells.
 fn decode_region(strips: &Strips, region: &Region, config: &CameraConfig) -> RegionTrace {
-    let (rows, row_weight) = region_curve(strips, region, StripeAxis::Rows, region.bx0..region.bx0 + region.bw);
-    let (cols, col_weight) = region_curve(strips, region, StripeAxis::Columns, region.by0..region.by0 + region.bh);
+    let row_sums = AxisSums::new(strips, region, StripeAxis::Rows);
+    let col_sums = AxisSums::new(strips, region, StripeAxis::Columns);
+    let (rows, row_weight) = row_sums.curve();
+    let (cols, col_weight) = col_sums.curve();
     let axis = if striping(&cols) > striping(&rows) { StripeAxis::Columns } else { StripeAxis::Rows };
-    let (raw, weight, start) = match axis {
-        StripeAxis::Rows => (rows, row_weight, region.rect.y),
-        StripeAxis::Columns => (cols, col_weight, region.rect.x),
+    let (raw, weight, start, sums) = match axis {
+        StripeAxis::Rows => (rows, row_weight, region.rect.y, row_sums),
+        StripeAxis::Columns => (cols, col_weight, region.rect.x, col_sums),
     };
     let expected = match config.mode {
         Mode::Tone => None,
@@ -319,7 +321,7 @@ fn decode_region(strips: &Strips, region: &Region, config: &CameraConfig) -> Reg
         trace.failure = Some("no stripes".into());
         return trace;
     }
-    let coherence = coherence(strips, region, axis, span, window);
+    let coherence = coherence(&sums.half_curves(), span, window);
     if coherence < MIN_COHERENCE {
         trace.failure = Some(format!(
             "the pattern differs across the region (correlation {coherence:.2} between its halves): not stripes"
@@ -431,13 +433,7 @@ pub fn snap_tone(measured_hz: f64, tones_hz: &[f64]) -> BeaconId {
 /// How alike the two halves of a region (across its stripe axis) vary along it over `span`: the
 /// correlation of their detail (each less its moving mean over `window`). A rolling shutter's stripe is one
 /// level all along a sensor row, so the halves of a lamp agree; text, edges and textures do not.
-fn coherence(strips: &Strips, region: &Region, axis: StripeAxis, span: (usize, usize), window: usize) -> f64 {
-    let (lo, n) = match axis {
-        StripeAxis::Rows => (region.bx0, region.bw),
-        StripeAxis::Columns => (region.by0, region.bh),
-    };
-    let (first, _) = region_curve(strips, region, axis, lo..lo + n / 2);
-    let (second, _) = region_curve(strips, region, axis, lo + n / 2..lo + n);
+fn coherence([first, second]: &[Vec<f32>; 2], span: (usize, usize), window: usize) -> f64 {
     let detail = |x: &[f32]| -> Vec<f64> {
         let x = &x[span.0..span.1];
         let half = (window / 2).max(1);
@@ -452,7 +448,7 @@ fn coherence(strips: &Strips, region: &Region, axis: StripeAxis, span: (usize, u
             })
             .collect()
     };
-    let (a, b) = (detail(&first), detail(&second));
+    let (a, b) = (detail(first), detail(second));
     let (mut ab, mut aa, mut bb) = (0.0, 0.0, 0.0);
     for (x, y) in a.iter().zip(&b) {
         ab += x * y;
@@ -462,68 +458,117 @@ fn coherence(strips: &Strips, region: &Region, axis: StripeAxis, span: (usize, u
     if aa <= 0.0 || bb <= 0.0 { 0.0 } else { ab / (aa * bb).sqrt() }
 }
 
-/// The region's curve along `axis`: each row's (or column's) mean over the region's lit blocks, and how
-/// many pixels went into it.
-fn region_curve(
-    strips: &Strips,
-    region: &Region,
-    axis: StripeAxis,
-    across: std::ops::Range<usize>,
-) -> (Vec<f32>, Vec<f32>) {
-    let r = region.rect;
-    let b = strips.block;
-    let (mut curve, weight): (Vec<f32>, Vec<f32>) = match axis {
-        StripeAxis::Rows => {
-            let (mut sums, mut counts) = (vec![0u32; r.h], vec![0usize; r.h]);
-            for y in r.y..r.y + r.h {
-                let row = (y / b - region.by0) * region.bw;
-                let lit = &region.lit[row..row + region.bw];
-                let (sum, count) = (&mut sums[y - r.y], &mut counts[y - r.y]);
-                for bx in across.clone() {
-                    if lit[bx - region.bx0] {
-                        *sum += u32::from(strips.row_sum(y, bx));
-                        *count += strips.block_width(bx);
-                    }
-                }
-            }
-            (
-                sums.iter().zip(&counts).map(|(&s, &c)| if c > 0 { s as f32 / c as f32 } else { f32::NAN }).collect(),
-                counts.iter().map(|&c| c as f32).collect(),
-            )
-        }
-        StripeAxis::Columns => {
-            // Block row by block row, each lit block's columns added whole.
-            let (mut sums, mut counts) = (vec![0u32; r.w], vec![0usize; r.w]);
-            for by in across.clone() {
-                let height = strips.block_height(by);
-                let cols = strips.col_sums(by);
-                for bx in region.bx0..region.bx0 + region.bw {
-                    if !region.is_lit(bx, by) {
-                        continue;
-                    }
-                    let (x0, x1) = (bx * b, (bx * b + b).min(strips.width));
-                    for x in x0..x1 {
-                        sums[x - r.x] += u32::from(cols[x]);
-                        counts[x - r.x] += height;
-                    }
-                }
-            }
-            (
-                sums.iter().zip(&counts).map(|(&s, &c)| if c > 0 { s as f32 / c as f32 } else { f32::NAN }).collect(),
-                counts.iter().map(|&c| c as f32).collect(),
-            )
-        }
-    };
-    // Samples with no lit pixels (a round lamp's corners) take the level of the sample before.
-    let mut last = curve.iter().copied().find(|v| v.is_finite()).unwrap_or(0.0);
-    for v in &mut curve {
+/// A region's sums along one axis (each row's, or each column's, over the lit blocks), kept for each half
+/// of the region across that axis: the two halves' curves tell stripes from texture ([`coherence`]), and
+/// together they are the region's curve.
+#[derive(Debug)]
+struct AxisSums {
+    halves: [(Vec<u32>, Vec<u32>); 2],
+}
+
+impl AxisSums {
+    fn new(strips: &Strips, region: &Region, axis: StripeAxis) -> Self {
+        let (lo, n) = match axis {
+            StripeAxis::Rows => (region.bx0, region.bw),
+            StripeAxis::Columns => (region.by0, region.bh),
+        };
+        let first = region_sums(strips, region, axis, lo..lo + n / 2);
+        let second = region_sums(strips, region, axis, lo + n / 2..lo + n);
+        Self { halves: [first, second] }
+    }
+
+    /// The mean level of each row (or column) and how many pixels went into it.
+    fn curve(&self) -> (Vec<f32>, Vec<f32>) {
+        let [(s0, c0), (s1, c1)] = &self.halves;
+        let sums: Vec<u32> = s0.iter().zip(s1).map(|(a, b)| a + b).collect();
+        let counts: Vec<u32> = c0.iter().zip(c1).map(|(a, b)| a + b).collect();
+        (means(&sums, &counts), counts.iter().map(|&c| c as f32).collect())
+    }
+
+    fn half_curves(&self) -> [Vec<f32>; 2] {
+        [means(&self.halves[0].0, &self.halves[0].1), means(&self.halves[1].0, &self.halves[1].1)]
+    }
+}
+
+/// Sums over counts; a sample with no pixels (a round lamp's corners) takes the level of the one before.
+fn means(sums: &[u32], counts: &[u32]) -> Vec<f32> {
+    let mut out: Vec<f32> =
+        sums.iter().zip(counts).map(|(&s, &c)| if c > 0 { s as f32 / c as f32 } else { f32::NAN }).collect();
+    let mut last = out.iter().copied().find(|v| v.is_finite()).unwrap_or(0.0);
+    for v in &mut out {
         if v.is_finite() {
             last = *v;
         } else {
             *v = last;
         }
     }
-    (curve, weight)
+    out
+}
+
+/// Each row's (or column's) sum over the region's lit blocks among `across` (block columns for rows, block
+/// rows for columns), and how many pixels went into it: runs of lit blocks summed as slices.
+fn region_sums(
+    strips: &Strips,
+    region: &Region,
+    axis: StripeAxis,
+    across: std::ops::Range<usize>,
+) -> (Vec<u32>, Vec<u32>) {
+    let r = region.rect;
+    let b = strips.block;
+    match axis {
+        StripeAxis::Rows => {
+            let (mut sums, mut counts) = (vec![0u32; r.h], vec![0u32; r.h]);
+            let runs: Vec<Vec<(usize, usize)>> = (region.by0..region.by0 + region.bh)
+                .map(|by| lit_runs(across.clone(), |bx| region.is_lit(bx, by)))
+                .collect();
+            for y in r.y..r.y + r.h {
+                let (sum, count) = (&mut sums[y - r.y], &mut counts[y - r.y]);
+                for &(s, e) in &runs[y / b - region.by0] {
+                    *sum += strips.row_sums(y)[s..e].iter().map(|&v| u32::from(v)).sum::<u32>();
+                    *count += ((e * b).min(strips.width) - s * b) as u32;
+                }
+            }
+            (sums, counts)
+        }
+        StripeAxis::Columns => {
+            let (mut sums, mut counts) = (vec![0u32; r.w], vec![0u32; r.w]);
+            for by in across.clone() {
+                let height = strips.block_height(by) as u32;
+                let cols = strips.col_sums(by);
+                let runs = lit_runs(region.bx0..region.bx0 + region.bw, |bx| region.is_lit(bx, by));
+                for (s, e) in runs {
+                    let (x0, x1) = (s * b, (e * b).min(strips.width));
+                    for ((sum, count), &v) in
+                        sums[x0 - r.x..x1 - r.x].iter_mut().zip(&mut counts[x0 - r.x..x1 - r.x]).zip(&cols[x0..x1])
+                    {
+                        *sum += u32::from(v);
+                        *count += height;
+                    }
+                }
+            }
+            (sums, counts)
+        }
+    }
+}
+
+/// The runs of consecutive `k` in `range` for which `lit(k)`, as half-open ranges.
+fn lit_runs(range: std::ops::Range<usize>, lit: impl Fn(usize) -> bool) -> Vec<(usize, usize)> {
+    let mut runs = Vec::new();
+    let mut start = None;
+    for k in range.clone() {
+        match (lit(k), start) {
+            (true, None) => start = Some(k),
+            (false, Some(s)) => {
+                runs.push((s, k));
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(s) = start {
+        runs.push((s, range.end));
+    }
+    runs
 }
 
 /// How striped a curve is: the RMS of its detail (the curve less its moving mean over an eighth of its

@@ -97,6 +97,11 @@ impl Strips {
         self.rows[y * self.blocks_x + bx]
     }
 
+    /// Row `y`'s sums over every column block.
+    pub fn row_sums(&self, y: usize) -> &[u16] {
+        &self.rows[y * self.blocks_x..(y + 1) * self.blocks_x]
+    }
+
     /// Every column's sum over row block `by`.
     pub fn col_sums(&self, by: usize) -> &[u16] {
         &self.cols[by * self.width..(by + 1) * self.width]
