@@ -282,17 +282,7 @@ pub fn dominant_period(x: &[f32], span: (usize, usize)) -> Option<f64> {
     if max_lag < 4 {
         return None;
     }
-    let half = (n / 6).max(1);
-    let mut prefix = vec![0.0f64; n + 1];
-    for (i, &v) in x.iter().enumerate() {
-        prefix[i + 1] = prefix[i] + f64::from(v);
-    }
-    let d: Vec<f64> = (0..n)
-        .map(|i| {
-            let (a, b) = (i.saturating_sub(half), (i + half + 1).min(n));
-            f64::from(x[i]) - (prefix[b] - prefix[a]) / (b - a) as f64
-        })
-        .collect();
+    let d = super::curve::detail(x, (n / 6).max(1));
     let r0: f64 = d.iter().map(|v| v * v).sum::<f64>() / n as f64;
     if r0 <= 0.0 {
         return None;

@@ -261,3 +261,19 @@ pub(super) fn interpolate(x: &[f32], at: f64) -> f32 {
     let f = (at - i as f64) as f32;
     x[i] + f * (x[i + 1] - x[i])
 }
+
+/// The detail of a curve: each sample less the mean of the samples within `half` of it (fewer at the ends),
+/// by one prefix sum. What is left once the lamp's slow profile is taken away.
+pub(super) fn detail(x: &[f32], half: usize) -> Vec<f64> {
+    let n = x.len();
+    let mut prefix = vec![0.0f64; n + 1];
+    for (i, &v) in x.iter().enumerate() {
+        prefix[i + 1] = prefix[i] + f64::from(v);
+    }
+    (0..n)
+        .map(|i| {
+            let (a, b) = (i.saturating_sub(half), (i + half + 1).min(n));
+            f64::from(x[i]) - (prefix[b] - prefix[a]) / (b - a) as f64
+        })
+        .collect()
+}

@@ -434,21 +434,8 @@ pub fn snap_tone(measured_hz: f64, tones_hz: &[f64]) -> BeaconId {
 /// correlation of their detail (each less its moving mean over `window`). A rolling shutter's stripe is one
 /// level all along a sensor row, so the halves of a lamp agree; text, edges and textures do not.
 fn coherence([first, second]: &[Vec<f32>; 2], span: (usize, usize), window: usize) -> f64 {
-    let detail = |x: &[f32]| -> Vec<f64> {
-        let x = &x[span.0..span.1];
-        let half = (window / 2).max(1);
-        let mut prefix = vec![0.0f64; x.len() + 1];
-        for (i, &v) in x.iter().enumerate() {
-            prefix[i + 1] = prefix[i] + f64::from(v);
-        }
-        (0..x.len())
-            .map(|i| {
-                let (a, b) = (i.saturating_sub(half), (i + half + 1).min(x.len()));
-                f64::from(x[i]) - (prefix[b] - prefix[a]) / (b - a) as f64
-            })
-            .collect()
-    };
-    let (a, b) = (detail(first), detail(second));
+    let half = (window / 2).max(1);
+    let (a, b) = (curve::detail(&first[span.0..span.1], half), curve::detail(&second[span.0..span.1], half));
     let (mut ab, mut aa, mut bb) = (0.0, 0.0, 0.0);
     for (x, y) in a.iter().zip(&b) {
         ab += x * y;
@@ -579,17 +566,8 @@ fn striping(curve: &[f32]) -> f64 {
         return 0.0;
     }
     let half = (n / 16).clamp(2, 200);
-    let mut prefix = vec![0.0f64; n + 1];
-    for (i, &v) in curve.iter().enumerate() {
-        prefix[i + 1] = prefix[i] + f64::from(v);
-    }
-    let mut detail = 0.0;
-    for (i, &v) in curve.iter().enumerate() {
-        let (a, b) = (i.saturating_sub(half), (i + half + 1).min(n));
-        let mean = (prefix[b] - prefix[a]) / (b - a) as f64;
-        detail += (f64::from(v) - mean).powi(2);
-    }
-    let level = prefix[n] / n as f64;
+    let detail: f64 = curve::detail(curve, half).iter().map(|d| d * d).sum();
+    let level = curve.iter().map(|&v| f64::from(v)).sum::<f64>() / n as f64;
     (detail / n as f64).sqrt() / level.max(1.0)
 }
 
