@@ -64,7 +64,8 @@ sweep: deps
 demo: deps
 	$(CARGO) test -p lumisurvey-tests --test demo -- --ignored write_the_demo
 
-# The README's screenshots: the window under Xvfb, live, frozen and surveying, into docs/.
+# The README's screenshots: the window under Xvfb (live, frozen, surveying, localizing, the light field,
+# a photo decoded), into docs/.
 screenshots: deps
 	$(CARGO) build -p lumisurvey
 	LUMISURVEY_UPDATE_DOCS=1 $(CARGO) test -p lumisurvey-tests --test window

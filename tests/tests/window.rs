@@ -296,6 +296,57 @@ fn the_window_fits_a_small_and_a_large_screen_in_both_themes() {
     }
 }
 
+/// `--photo`: the Photos view opens on a simulated photo of two lamps, decoded, every step drawn: the photo
+/// with its regions, the region enlarged and the intermediates in the top band, the curve under them, the
+/// chips under it; at 1280x800 and at a laptop's 1024x640.
+#[test]
+fn the_photo_view_draws_a_photo_through_every_step() {
+    for tool in ["Xvfb", "xwd", "convert", "xdotool"] {
+        need(tool);
+    }
+    let home = scratch_dir("window-photos");
+    let photo = home.join("two lamps.jpg");
+    let made = Command::new(binary())
+        .args(["simulate", "image", "-o"])
+        .arg(&photo)
+        .args(["--id", "0x1a2b,0x3c4d", "--radius-px", "430", "--seed", "3", "--clock-ppm", "5000,-8000"])
+        .output()
+        .expect("simulate image runs");
+    assert!(made.status.success(), "{}", String::from_utf8_lossy(&made.stderr));
+    let out = out_dir();
+    for (w, h) in [(1280, 800), (1024, 640)] {
+        let (_xvfb, display) = start_xvfb_sized(&format!("{w}x{h}x24"));
+        let _app = start_app_with(&display, &home, "app.log", &["--photo", &photo.display().to_string()]);
+        let window = wait_for_window(&display, Duration::from_secs(30));
+        let (ws, hs) = (w.to_string(), h.to_string());
+        let (corner_x, corner_y) = ((w - 1).to_string(), (h - 1).to_string());
+        for args in [
+            &["windowmove", &window, "0", "0"][..],
+            &["windowsize", &window, &ws, &hs],
+            &["mousemove", &corner_x, &corner_y],
+        ] {
+            let status = Command::new("xdotool").args(args).env("DISPLAY", &display).status().expect("xdotool");
+            assert!(status.success(), "xdotool {args:?} failed");
+        }
+        std::thread::sleep(Duration::from_secs(6));
+        let name =
+            if w == 1280 { "screenshot_photos.png".to_owned() } else { format!("screenshot_{w}x{h}_dark_photos.png") };
+        let shot = Shot::take(&display, &out.join(name));
+        let app_log = std::fs::read_to_string(home.join("app.log")).unwrap_or_default();
+        // The middle of the window, left of the side panel: the photo band, the curve, the chips.
+        let (left, right) = if w == 1280 { (300, 850) } else { (10, 720) };
+        let bands = [("photo band", (left, 35, right, 220)), ("curve", (left, 330, right, 440))];
+        for (part, (x0, y0, x1, y1)) in bands {
+            let ink = shot.ink_in(x0, y0, x1, y1);
+            assert!(ink > 0.02, "{w}x{h}: the {part} looks empty ({:.1} % ink)\n{app_log}", 100.0 * ink);
+        }
+        // The stripes of the photo: many grays in the photo band.
+        assert!(shot.colours_in(left, 35, right, 220) > 60, "{w}x{h}: no photo drawn?\n{app_log}");
+        // The side panel names both lamps.
+        assert!(shot.ink_in(w - 250, 300, w - 20, 380) > 0.01, "{w}x{h}: no regions listed");
+    }
+}
+
 /// Starts the binary on `display` with its home in `home` (its journal of an unsaved survey goes to
 /// `home/data/lumisurvey/`), its log to `log`.
 fn start_app(display: &str, home: &Path, log: &str) -> Killed {

@@ -68,6 +68,9 @@ struct WindowArgs {
     /// The window's colours (kept for the next start).
     #[arg(long, value_enum, value_name = "THEME")]
     theme: Option<ThemeArg>,
+    /// Open the window on the Photos view with these photos (PNG, JPEG; several fill its table).
+    #[arg(long = "photo", value_name = "FILE", num_args = 1..)]
+    photos: Vec<std::path::PathBuf>,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -154,7 +157,14 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> ExitC
                 ThemeArg::Light => Theme::Light,
                 ThemeArg::System => Theme::System,
             });
-            crate::gui::run(Overrides { source, wav: cli.window.wav, window_s: cli.window.window, theme })
+            let window = cli.window;
+            crate::gui::run(Overrides {
+                source,
+                wav: window.wav,
+                window_s: window.window,
+                theme,
+                photos: window.photos,
+            })
         }
     };
     match result {

@@ -21,6 +21,7 @@ use crate::gui::views::ViewId;
 use crate::gui::views::light::LightAction;
 use crate::gui::views::live::LiveAction;
 use crate::gui::views::localize::LocalizeAction;
+use crate::gui::views::photos::PhotoAction;
 use crate::gui::views::survey::SurveyAction;
 
 /// Every action, by owner. A new view's actions are a variant here (the compiler then asks for it in
@@ -33,6 +34,7 @@ pub enum Action {
     Survey(SurveyAction),
     Localize(LocalizeAction),
     Light(LightAction),
+    Photos(PhotoAction),
 }
 
 /// The window's own actions.
@@ -138,7 +140,8 @@ impl Action {
         let survey = SurveyAction::ALL.iter().copied().map(Self::Survey);
         let localize = LocalizeAction::ALL.iter().copied().map(Self::Localize);
         let light = LightAction::ALL.iter().copied().map(Self::Light);
-        window.chain(session).chain(live).chain(survey).chain(localize).chain(light)
+        let photos = PhotoAction::ALL.iter().copied().map(Self::Photos);
+        window.chain(session).chain(live).chain(survey).chain(localize).chain(light).chain(photos)
     }
 
     pub fn spec(self) -> Spec {
@@ -149,6 +152,7 @@ impl Action {
             Self::Survey(a) => a.spec(),
             Self::Localize(a) => a.spec(),
             Self::Light(a) => a.spec(),
+            Self::Photos(a) => a.spec(),
         }
     }
 
@@ -160,6 +164,7 @@ impl Action {
             Self::Survey(_) => Some(ViewId::Survey),
             Self::Localize(_) => Some(ViewId::Localize),
             Self::Light(_) => Some(ViewId::Light),
+            Self::Photos(_) => Some(ViewId::Photos),
         };
         match view {
             Some(view) if key.modifiers.is_none() => Scope::View(view),
@@ -267,6 +272,12 @@ impl From<LocalizeAction> for Action {
 impl From<LightAction> for Action {
     fn from(a: LightAction) -> Self {
         Self::Light(a)
+    }
+}
+
+impl From<PhotoAction> for Action {
+    fn from(a: PhotoAction) -> Self {
+        Self::Photos(a)
     }
 }
 

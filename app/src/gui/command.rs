@@ -7,6 +7,7 @@ use crate::gui::views::ViewId;
 use crate::gui::views::light::LightCommand;
 use crate::gui::views::live::LiveCommand;
 use crate::gui::views::localize::LocalizeCommand;
+use crate::gui::views::photos::PhotoCommand;
 use crate::gui::views::survey::SurveyCommand;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -18,6 +19,7 @@ pub enum Command {
     Survey(SurveyCommand),
     Localize(LocalizeCommand),
     Light(LightCommand),
+    Photos(PhotoCommand),
 }
 
 /// What the window does itself.
@@ -65,5 +67,11 @@ impl From<LocalizeCommand> for Command {
 impl From<LightCommand> for Command {
     fn from(c: LightCommand) -> Self {
         Self::Light(c)
+    }
+}
+
+impl From<PhotoCommand> for Command {
+    fn from(c: PhotoCommand) -> Self {
+        Self::Photos(c)
     }
 }

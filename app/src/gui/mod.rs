@@ -97,6 +97,7 @@ impl LumiApp {
                 survey,
                 localize: LocalizeView::default(),
                 light: views::light::LightView::default(),
+                photos: views::photos::PhotoView::default(),
             },
             notice,
             dialog: None,
@@ -129,6 +130,14 @@ impl LumiApp {
         let mut app = Self::new(settings);
         app.set_repaint_context(cc.egui_ctx.clone());
         app.apply(SessionCommand::Start);
+        match overrides.photos.len() {
+            0 => {}
+            1 => app.apply(views::photos::PhotoCommand::Open(overrides.photos[0].clone())),
+            _ => app.apply(views::photos::PhotoCommand::OpenMany(overrides.photos)),
+        }
+        if app.views.photos.has_photo() {
+            app.apply(AppCommand::ShowView(ViewId::Photos));
+        }
         app
     }
 
@@ -214,6 +223,9 @@ impl LumiApp {
             }
             Command::Light(c) => {
                 self.views.light.apply(c, &mut Context { session: &self.session, settings, jobs: &jobs, out });
+            }
+            Command::Photos(c) => {
+                self.views.photos.apply(c, &mut Context { session: &self.session, settings, jobs: &jobs, out });
             }
         }
     }
@@ -310,7 +322,7 @@ impl LumiApp {
                 out.ask(command);
             }
         }
-        dropped::ask(&ui.ctx().input(|i| i.raw.dropped_files.clone()), &mut out);
+        dropped::ask(&ui.ctx().input(|i| i.raw.dropped_files.clone()), self.settings.view, &mut out);
         self.panels_ui(ui, &states, &mut out);
         let jobs = self.spawner();
         let shown = self.settings.view;
@@ -406,6 +418,8 @@ pub struct Overrides {
     pub wav: Option<PathBuf>,
     pub window_s: Option<f64>,
     pub theme: Option<Theme>,
+    /// Photos to open in the Photos view.
+    pub photos: Vec<PathBuf>,
 }
 
 /// The window's icon, built into the binary: `assets/icon/lumisurvey.svg` drawn at 128 px (`make install`

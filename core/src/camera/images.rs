@@ -67,8 +67,21 @@ pub fn normalized(image: &GrayImage) -> GrayImage {
 /// Step 7: the binarized image rebuilt from the decoded stripes: each region's chips (or, where no chips
 /// were read, its binary curve) painted across the region, white for a bright stripe; black elsewhere.
 pub fn reconstructed(trace: &PhotoTrace) -> GrayImage {
-    let (w, h) = (trace.width, trace.height);
+    reconstructed_at(trace, trace.width, trace.height)
+}
+
+/// [`reconstructed`] drawn `w x h` pixels (the window's preview of a large photo): each pixel shows the
+/// photo's pixel under its centre.
+pub fn reconstructed_at(trace: &PhotoTrace, w: usize, h: usize) -> GrayImage {
+    if w == 0 || h == 0 {
+        return GrayImage::default();
+    }
     let mut out = vec![0u8; w * h];
+    let (sx, sy) = (trace.width as f64 / w as f64, trace.height as f64 / h as f64);
+    // The preview's pixels whose centres fall in photo pixels `a..b` along one axis.
+    let covered = |a: usize, b: usize, s: f64, n: usize| {
+        ((a as f64 / s - 0.5).ceil().max(0.0) as usize)..((b as f64 / s - 0.5).ceil().max(0.0) as usize).min(n)
+    };
     for region in &trace.regions {
         let r = region.rect;
         let value_at = |i: usize| -> u8 {
@@ -82,13 +95,15 @@ pub fn reconstructed(trace: &PhotoTrace) -> GrayImage {
             }
             if (region.span.0..region.span.1).contains(&i) { 255 * region.curve.binary[i] } else { 64 }
         };
-        for y in r.y..(r.y + r.h).min(h) {
-            for x in r.x..(r.x + r.w).min(w) {
+        for py in covered(r.y, r.y + r.h, sy, h) {
+            let y = ((py as f64 + 0.5) * sy) as usize;
+            for px in covered(r.x, r.x + r.w, sx, w) {
+                let x = ((px as f64 + 0.5) * sx) as usize;
                 let i = match region.axis {
-                    StripeAxis::Rows => y - region.curve.start,
-                    StripeAxis::Columns => x - region.curve.start,
+                    StripeAxis::Rows => y.saturating_sub(region.curve.start),
+                    StripeAxis::Columns => x.saturating_sub(region.curve.start),
                 };
-                out[y * w + x] = value_at(i);
+                out[py * w + px] = value_at(i);
             }
         }
     }

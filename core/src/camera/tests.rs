@@ -264,3 +264,22 @@ fn a_photo_of_four_tone_lamps_places_the_camera() {
     assert!(err < 0.05, "camera at {camera:?} placed at {:?}", found.position_m);
     assert!(found.tilt_deg < 2.0 && !found.mirrored, "tilt {}", found.tilt_deg);
 }
+
+#[test]
+fn the_binary_image_drawn_small_shows_the_chips_under_each_pixel() {
+    let scene = PhotoScene::new(640, 960, vec![PhotoLamp::wall(manchester(0x1234))], 1);
+    let trace = decode(&scene.render(), &config(scene.row_time_s)).unwrap();
+    let full = images::reconstructed(&trace);
+    assert_eq!(full, images::reconstructed_at(&trace, 640, 960), "at full size the two agree");
+    // A quarter of the size: each small pixel is the full image's pixel under its centre.
+    let small = images::reconstructed_at(&trace, 160, 240);
+    assert_eq!(small.dimensions(), (160, 240));
+    let mismatched = (0..240u32)
+        .flat_map(|y| (0..160u32).map(move |x| (x, y)))
+        .filter(|&(x, y)| small.get_pixel(x, y) != full.get_pixel(4 * x + 2, 4 * y + 2))
+        .count();
+    assert_eq!(mismatched, 0);
+    let white = small.pixels().filter(|p| p.0[0] == 255).count() as f64 / small.len() as f64;
+    assert!((0.3..0.7).contains(&white), "Manchester chips are half bright: {white}");
+    assert_eq!(images::reconstructed_at(&trace, 0, 5).len(), 0, "an empty size draws nothing");
+}

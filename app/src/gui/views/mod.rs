@@ -9,6 +9,7 @@
 pub mod light;
 pub mod live;
 pub mod localize;
+pub mod photos;
 pub mod survey;
 
 use egui::{Key, KeyboardShortcut};
@@ -29,11 +30,13 @@ pub enum ViewId {
     Localize,
     /// Each lamp's light as the survey's models see it.
     Light,
+    /// Rolling-shutter photos through the camera decoder.
+    Photos,
 }
 
 impl ViewId {
     /// The views in the order of their tabs.
-    pub const ALL: [Self; 4] = [Self::Live, Self::Survey, Self::Localize, Self::Light];
+    pub const ALL: [Self; 5] = [Self::Live, Self::Survey, Self::Localize, Self::Light, Self::Photos];
 
     /// The tab's text.
     pub fn tab(self) -> &'static str {
@@ -42,6 +45,7 @@ impl ViewId {
             Self::Survey => "Survey",
             Self::Localize => "Localize",
             Self::Light => "Light field",
+            Self::Photos => "Photos",
         }
     }
 
@@ -52,6 +56,7 @@ impl ViewId {
             Self::Survey => "Survey plan",
             Self::Localize => "Localize",
             Self::Light => "Light field",
+            Self::Photos => "Rolling-shutter photos",
         }
     }
 
@@ -62,6 +67,7 @@ impl ViewId {
             Self::Survey => "show the survey plan",
             Self::Localize => "show where the receiver is, against a survey",
             Self::Light => "show each lamp's light as the survey's models see it",
+            Self::Photos => "decode rolling-shutter photos, every step drawn",
         }
     }
 
@@ -72,6 +78,7 @@ impl ViewId {
             Self::Survey => const { &[plain(Key::F3)] },
             Self::Localize => const { &[plain(Key::F4)] },
             Self::Light => const { &[plain(Key::F6)] },
+            Self::Photos => const { &[plain(Key::F7)] },
         }
     }
 }
@@ -116,6 +123,7 @@ pub struct Views {
     pub survey: survey::SurveyView,
     pub localize: localize::LocalizeView,
     pub light: light::LightView,
+    pub photos: photos::PhotoView,
 }
 
 impl Views {
@@ -125,19 +133,20 @@ impl Views {
             ViewId::Survey => &mut self.survey,
             ViewId::Localize => &mut self.localize,
             ViewId::Light => &mut self.light,
+            ViewId::Photos => &mut self.photos,
         }
     }
 
     /// Every view, in the order of [`ViewId::ALL`].
     pub fn iter(&self) -> impl Iterator<Item = &dyn View> {
         // Taken apart whole: a new field is an error here until it is listed.
-        let Self { live, survey, localize, light } = self;
-        [live as &dyn View, survey, localize, light].into_iter()
+        let Self { live, survey, localize, light, photos } = self;
+        [live as &dyn View, survey, localize, light, photos].into_iter()
     }
 
     pub fn iter_mut(&mut self) -> impl Iterator<Item = &mut dyn View> {
-        let Self { live, survey, localize, light } = self;
-        [live as &mut dyn View, survey, localize, light].into_iter()
+        let Self { live, survey, localize, light, photos } = self;
+        [live as &mut dyn View, survey, localize, light, photos].into_iter()
     }
 }
 
@@ -158,6 +167,7 @@ mod tests {
             survey,
             localize: localize::LocalizeView::default(),
             light: light::LightView::default(),
+            photos: photos::PhotoView::default(),
         };
         assert_eq!(views.iter().count(), ViewId::ALL.len(), "a view is missing from ViewId::ALL");
         for (i, id) in ViewId::ALL.iter().enumerate() {

@@ -65,7 +65,12 @@ fn frame(ui: &mut egui::Ui, a: &mut Alone) {
                 );
                 a.asked.extend(out.take().0);
             }
-            Command::App(_) | Command::Session(_) | Command::Survey(_) | Command::Localize(_) | Command::Light(_) => {
+            Command::App(_)
+            | Command::Session(_)
+            | Command::Survey(_)
+            | Command::Localize(_)
+            | Command::Light(_)
+            | Command::Photos(_) => {
                 a.asked.push(command);
             }
         }

@@ -101,7 +101,12 @@ fn frame(ui: &mut egui::Ui, a: &mut Alone) {
                 a.asked.extend(asked);
                 a.said.extend(notice);
             }
-            Command::App(_) | Command::Session(_) | Command::Live(_) | Command::Localize(_) | Command::Light(_) => {
+            Command::App(_)
+            | Command::Session(_)
+            | Command::Live(_)
+            | Command::Localize(_)
+            | Command::Light(_)
+            | Command::Photos(_) => {
                 a.asked.push(command);
             }
         }
