@@ -129,6 +129,16 @@ fn debug_dir_holds_every_intermediate() {
         .filter(|e| e.file_name().to_string_lossy().contains("partial"))
         .collect();
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+    // Two photos of one name from two folders: the second's files say so, neither overwrites the other.
+    let other = dir.join("b");
+    std::fs::create_dir_all(&other).unwrap();
+    let second = other.join("p.png");
+    ok(&["simulate", "image", "-o", second.to_str().unwrap(), "--width", "640", "--height", "800", "--seed", "6"]);
+    let both = dir.join("both");
+    ok(&["decode-image", png, second.to_str().unwrap(), "--row-time-us", "20", "--debug-dir", both.to_str().unwrap()]);
+    let first = std::fs::read(both.join("p_binary.png")).unwrap();
+    let again = std::fs::read(both.join("p-2_binary.png")).unwrap();
+    assert_ne!(first, again, "two photos, two binary images");
 }
 
 #[test]
@@ -231,6 +241,59 @@ fn the_gyroflow_frame_is_a_1000_hz_tone_and_horshack_bands_measure_right() {
             let half = photo["stripe_width_rows"].as_f64().unwrap();
             assert!((2.0 * half / band - 1.0).abs() < 0.05, "{file}: band {} px", 2.0 * half);
         }
+    }
+}
+
+/// A camera calibrated from its photo of a 2000 Hz lamp: the row time kept in a cameras file under the
+/// make and model of the photo's EXIF, and used for that camera's next photo, of a Manchester beacon.
+#[test]
+fn calibrate_camera_keeps_a_row_time_that_the_next_photo_uses() {
+    let dir = scratch_dir("photo-calibrate");
+    let path = |name: &str| dir.join(name).to_str().unwrap().to_owned();
+    let (tone, frame, cameras) = (path("tone.jpg"), path("frame.jpg"), path("cameras.ron"));
+    let camera = ["--camera-make", "ACME", "--camera-model", "Phone 7", "--row-time-us", "21.5"];
+    ok(&[&["simulate", "image", "-o", &tone, "--id", "f:2000", "--seed", "8"][..], &camera].concat());
+    let measured = json_of(&["calibrate-camera", &tone, "--tone", "2000", "--cameras", &cameras, "--json"]);
+    assert_eq!((measured["make"].as_str(), measured["model"].as_str()), (Some("ACME"), Some("Phone 7")));
+    let row_time = measured["row_time_us"].as_f64().unwrap();
+    assert!((row_time / 21.5 - 1.0).abs() < 0.002, "row time {row_time} us against 21.5");
+    assert!(measured["periods"].as_f64().unwrap() >= 40.0, "{measured}");
+    ok(&[&["simulate", "image", "-o", &frame, "--id", "0x1234", "--seed", "9"][..], &camera].concat());
+    let photo = json_of(&["decode-image", &frame, "--cameras", &cameras, "--json"]);
+    assert_eq!(photo["row_time_source"], "profile", "{photo}");
+    assert_eq!(photo["camera"], "Phone 7", "EXIF's model: {photo}");
+    assert!((photo["row_time_us"].as_f64().unwrap() / 21.5 - 1.0).abs() < 0.002);
+    assert_eq!(photo["exposure_us"].as_f64(), Some(62.5), "the exposure from EXIF");
+    assert_eq!(ids(&photo), ["0x1234"]);
+    // Calibrated again, the camera's profile is replaced, not repeated.
+    ok(&["calibrate-camera", &tone, "--tone", "2000", "--cameras", &cameras]);
+    let kept = std::fs::read_to_string(&cameras).unwrap();
+    assert_eq!(kept.matches("Phone 7").count(), 1, "{kept}");
+
+    // A photo of a Manchester beacon is no calibration; nor is one whose EXIF names no camera.
+    let out = run(&["calibrate-camera", &frame, "--tone", "2000", "--cameras", &cameras]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("no tone's stripes"), "{}", text(&out.stderr));
+    let bare = path("bare.png");
+    ok(&["simulate", "image", "-o", &bare, "--id", "f:2000"]);
+    let out = run(&["calibrate-camera", &bare, "--tone", "2000", "--cameras", &cameras]);
+    assert!(text(&out.stderr).contains("give --make and --model"), "{}", text(&out.stderr));
+    ok(&["calibrate-camera", &bare, "--tone", "2000", "--cameras", &cameras, "--make", "ACME", "--model", "Cam 2"]);
+    // A broken cameras file: decoding goes on without it, saying so; calibrating leaves it as it was.
+    let broken = path("broken.ron");
+    std::fs::write(&broken, "not a list").unwrap();
+    let out = ok(&["decode-image", &frame, "--cameras", &broken]);
+    assert!(text(&out.stderr).contains("not a cameras file"), "{}", text(&out.stderr));
+    let out = run(&["calibrate-camera", &tone, "--tone", "2000", "--cameras", &broken]);
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(std::fs::read_to_string(&broken).unwrap(), "not a list");
+    if let Some(dir) = shared_data("gyroflow_rollingshutter") {
+        // The Nikon's 1000 Hz frame: 15.730 ms over 1080 rows is 14.565 us a row (DATA.md).
+        let frame = dir.join("frame_example.png");
+        let args = ["calibrate-camera", frame.to_str().unwrap(), "--tone", "1000", "--make", "Nikon", "--model", "J1"];
+        let measured = json_of(&[&args[..], &["--dry-run", "--json"]].concat());
+        let row_time = measured["row_time_us"].as_f64().unwrap();
+        assert!((row_time / 14.565 - 1.0).abs() < 0.01, "row time {row_time} us against 14.565");
     }
 }
 

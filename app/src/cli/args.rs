@@ -1,8 +1,18 @@
 //! The one value parser every numeric option of every subcommand goes through: a finite number within a
 //! stated range, refused by clap with that range before any command runs. Whole numbers use clap's own
-//! ranged parsers (`value_parser!(u32).range(..)`), which say their range the same way.
+//! ranged parsers (`value_parser!(u32).range(..)`), which say their range the same way. Beside it, the
+//! options several subcommands share.
 
 use lumisurvey_core::text::Compact;
+
+/// `--decoder`, of `decode-audio` and `decode-image` alike.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DecoderKind {
+    /// The production decoder.
+    Robust,
+    /// The paper's algorithm exactly, as a baseline.
+    Paper,
+}
 
 /// A parser for a finite `f64` from `min` to `max`, both included.
 pub fn number(min: f64, max: f64) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync + 'static {

@@ -2,20 +2,13 @@
 
 use std::path::PathBuf;
 
-use clap::{Args as ClapArgs, ValueEnum};
+use clap::Args as ClapArgs;
 use lumisurvey_core::audio::PaperDecoder;
 use lumisurvey_core::audio::wav::WavReader;
 use lumisurvey_core::frame::Mode;
 
+use super::args::DecoderKind;
 use super::report::{DecodeOptions, ReportOptions, decode_wav, print_report};
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum DecoderKind {
-    /// The production decoder.
-    Robust,
-    /// The paper's algorithm, exactly: the baseline.
-    Paper,
-}
 
 #[derive(Debug, ClapArgs)]
 pub struct Args {

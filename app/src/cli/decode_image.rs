@@ -5,7 +5,8 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use clap::{Args as ClapArgs, ValueEnum};
+use clap::Args as ClapArgs;
+use lumisurvey_core::camera::profiles::CameraProfile;
 use lumisurvey_core::camera::{self, CameraConfig, DEFAULT_ALPHA, Decoder, PhotoDecode, RegionTrace, images, photo};
 use lumisurvey_core::frame::{
     BeaconId, CHIP_RATE_RANGE_HZ, DEFAULT_CHIP_RATE_HZ, DEFAULT_PATTERN_BITS, Mode, TONE_RANGE_HZ,
@@ -13,16 +14,9 @@ use lumisurvey_core::frame::{
 use plotters::prelude::*;
 use serde_json::{Value, json};
 
-use super::args::number;
+use super::args::{DecoderKind, number};
 use super::plot::{draw_png, drawing, legend, register_font, xy_chart};
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum DecoderKind {
-    /// The production decoder: each lit region on its own, along its own stripe axis.
-    Robust,
-    /// The paper's Table I exactly: the whole image, stripes across the rows.
-    Paper,
-}
+use crate::files::write_with;
 
 #[derive(Debug, ClapArgs)]
 pub struct Args {
@@ -56,6 +50,9 @@ pub struct Args {
     /// One JSON object a photo (a list for several) on standard output.
     #[arg(long)]
     json: bool,
+    /// Camera profiles to use before the built-in ones (default: those `calibrate-camera` kept).
+    #[arg(long, value_name = "FILE")]
+    cameras: Option<PathBuf>,
     /// Write each photo's intermediates here: blurred, normalized and binary images, the curve with its
     /// envelopes and threshold as a plot, and the curves as CSV.
     #[arg(long, value_name = "DIR")]
@@ -95,8 +92,11 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let mut objects = Vec::new();
     let mut failed = 0usize;
     let several = args.files.len() > 1;
-    for file in &args.files {
-        let result = decode_file(file, &config, decoder, args.debug_dir.as_deref());
+    let stems = debug_stems(&args.files);
+    let cameras = crate::cameras::load_or_warn(&args.cameras.clone().unwrap_or_else(crate::cameras::default_path));
+    for (file, stem) in args.files.iter().zip(&stems) {
+        let debug = args.debug_dir.as_deref().map(|dir| (dir, stem.as_str()));
+        let result = decode_file(file, &config, decoder, &cameras, debug);
         match result {
             Ok(decoded) => {
                 if args.json {
@@ -131,12 +131,13 @@ fn decode_file(
     file: &Path,
     config: &CameraConfig,
     decoder: Decoder,
-    debug: Option<&Path>,
+    cameras: &[CameraProfile],
+    debug: Option<(&Path, &str)>,
 ) -> anyhow::Result<PhotoDecode> {
     let photo = photo::load(file)?;
-    let decoded = camera::decode_photo(&photo, config, decoder)?;
-    if let Some(dir) = debug {
-        write_debug(dir, file, &photo.image, &decoded)
+    let decoded = camera::decode_photo(&photo, config, decoder, cameras)?;
+    if let Some((dir, stem)) = debug {
+        write_debug(dir, stem, &photo.image, &decoded)
             .with_context(|| format!("writing the intermediates of {}", file.display()))?;
     }
     Ok(decoded)
@@ -222,9 +223,27 @@ fn round(v: f64, digits: i32) -> f64 {
     (v * k).round() / k
 }
 
-/// Every intermediate of one photo into `dir`, each file written whole or not at all.
-fn write_debug(dir: &Path, file: &Path, image: &image::GrayImage, decoded: &PhotoDecode) -> anyhow::Result<()> {
-    let stem = file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "photo".into());
+/// The name each photo's intermediates start with: its file's stem, with `-2`, `-3`... after a stem met
+/// before (`a/x.jpg` and `b/x.png` would otherwise overwrite each other's).
+fn debug_stems(files: &[PathBuf]) -> Vec<String> {
+    let mut seen = std::collections::HashSet::new();
+    files
+        .iter()
+        .map(|file| {
+            let stem = file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "photo".into());
+            let mut name = stem.clone();
+            let mut n = 1;
+            while !seen.insert(name.clone()) {
+                n += 1;
+                name = format!("{stem}-{n}");
+            }
+            name
+        })
+        .collect()
+}
+
+/// Every intermediate of one photo into `dir`, named from `stem`, each file written whole or not at all.
+fn write_debug(dir: &Path, stem: &str, image: &image::GrayImage, decoded: &PhotoDecode) -> anyhow::Result<()> {
     let trace = &decoded.trace;
     let sigma = trace.main_region().map_or(1.0, |r| r.curve.sigma);
     let pngs = [
@@ -234,13 +253,10 @@ fn write_debug(dir: &Path, file: &Path, image: &image::GrayImage, decoded: &Phot
     ];
     for (what, picture) in pngs {
         let path = dir.join(format!("{stem}_{what}.png"));
-        write_whole(&path, |out| {
-            picture.write_to(&mut std::io::BufWriter::new(out), image::ImageFormat::Png).map_err(anyhow::Error::from)
-        })?;
+        write_with(&path, |out| Ok(picture.write_with_encoder(image::codecs::png::PngEncoder::new(out))?))?;
     }
     let csv = dir.join(format!("{stem}_curve.csv"));
-    write_whole(&csv, |out| {
-        let mut out = std::io::BufWriter::new(out);
+    write_with(&csv, |out| {
         writeln!(out, "region,sample,position,raw,blurred,normalized,l_max,l_min,l_thr,binary")?;
         for (k, region) in trace.regions.iter().enumerate() {
             let c = &region.curve;
@@ -259,28 +275,12 @@ fn write_debug(dir: &Path, file: &Path, image: &image::GrayImage, decoded: &Phot
                 )?;
             }
         }
-        out.flush()?;
         Ok(())
     })?;
     if let Some(region) = trace.main_region() {
-        curve_plot(&dir.join(format!("{stem}_curve.png")), &stem, region)?;
+        curve_plot(&dir.join(format!("{stem}_curve.png")), stem, region)?;
     }
     Ok(())
-}
-
-/// Writes `path` through a temporary file renamed into place.
-fn write_whole(path: &Path, write: impl FnOnce(std::fs::File) -> anyhow::Result<()>) -> anyhow::Result<()> {
-    let mut name = path.file_name().map(std::ffi::OsStr::to_os_string).unwrap_or_default();
-    name.push(".partial");
-    let partial = path.with_file_name(name);
-    let result = std::fs::File::create(&partial)
-        .map_err(anyhow::Error::from)
-        .and_then(write)
-        .and_then(|()| std::fs::rename(&partial, path).map_err(anyhow::Error::from));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&partial);
-    }
-    result.with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// The curve of Table I's steps 3 to 5 with its envelopes and threshold, the binary curve under them.

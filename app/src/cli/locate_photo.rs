@@ -54,7 +54,8 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         ..CameraConfig::default()
     };
     let photo = photo::load(&args.file)?;
-    let decoded = camera::decode_photo(&photo, &config, Decoder::Robust)?;
+    let cameras = crate::cameras::load_or_warn(&crate::cameras::default_path());
+    let decoded = camera::decode_photo(&photo, &config, Decoder::Robust, &cameras)?;
     let (w, h) = (photo.image.width(), photo.image.height());
     let focal = args
         .focal_px

@@ -18,6 +18,7 @@ macro_rules! note {
 mod args;
 mod bayes;
 mod ber;
+mod calibrate_camera;
 
 mod decode_audio;
 mod decode_image;
@@ -102,6 +103,8 @@ enum Command {
     DecodeImage(decode_image::Args),
     /// Where a camera was, from the lamps one photo shows, named by a survey's beacons.
     LocatePhoto(locate_photo::Args),
+    /// A camera's row time from its photo of a lamp at a known tone, kept for its later photos.
+    CalibrateCamera(calibrate_camera::Args),
     /// Capture from a sound card input and decode, as decode-audio does for a file.
     Listen(listen::Args),
     /// List the input devices.
@@ -137,6 +140,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> ExitC
         Some(Command::DecodeAudio(args)) => decode_audio::run(&args),
         Some(Command::DecodeImage(args)) => decode_image::run(&args),
         Some(Command::LocatePhoto(args)) => locate_photo::run(&args),
+        Some(Command::CalibrateCamera(args)) => calibrate_camera::run(&args),
         Some(Command::Listen(args)) => listen::run(&args),
         Some(Command::Devices) => devices::run(),
         Some(Command::Survey(cmd)) => survey::run(cmd),

@@ -95,21 +95,13 @@ pub(super) fn draw_png(
     if path.extension().is_none_or(|e| !e.eq_ignore_ascii_case("png")) {
         bail!("the figure is written as PNG: name it .png: {}", path.display());
     }
-    let mut name = path.file_name().map(std::ffi::OsStr::to_os_string).unwrap_or_default();
-    name.push(".partial.png");
-    let partial = path.with_file_name(name);
-    let result = (|| {
-        let root = BitMapBackend::new(&partial, size).into_drawing_area();
+    crate::files::replace_with(path, ".partial.png", |partial| {
+        let root = BitMapBackend::new(partial, size).into_drawing_area();
         root.fill(&WHITE).map_err(drawing(path))?;
         draw(&root)?;
         root.present().map_err(drawing(path))?;
-        drop(root);
-        std::fs::rename(&partial, path).with_context(|| format!("cannot write {}", path.display()))
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&partial);
-    }
-    result?;
+        Ok(())
+    })?;
     note!("wrote {}", path.display());
     Ok(())
 }

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, bail};
+use anyhow::bail;
 use clap::{Args, ValueEnum};
 use lumisurvey_core::camera::StripeAxis;
 use lumisurvey_core::frame::{BeaconId, CHIP_RATE_RANGE_HZ, DEFAULT_CHIP_RATE_HZ, Mode};
@@ -42,6 +42,12 @@ pub struct ImageArgs {
     /// Exposure time, microseconds (1/16000 s by default).
     #[arg(long, value_name = "US", default_value_t = 62.5, value_parser = number(1.0, 1e6))]
     exposure_us: f64,
+    /// The camera's make written in the photo's EXIF (with its model and the exposure), as a phone writes it.
+    #[arg(long, value_name = "MAKE")]
+    camera_make: Option<String>,
+    /// The camera's model written in the photo's EXIF.
+    #[arg(long, value_name = "MODEL")]
+    camera_model: Option<String>,
     /// Chips a second of manchester and nrz-pattern beacons.
     #[arg(long, value_name = "HZ", default_value_t = DEFAULT_CHIP_RATE_HZ, value_parser = number(CHIP_RATE_RANGE_HZ.0, CHIP_RATE_RANGE_HZ.1))]
     chip_rate: f64,
@@ -155,7 +161,14 @@ pub fn image(args: &ImageArgs) -> anyhow::Result<()> {
     // A JPEG file is compressed once, by the writer below.
     scene.jpeg_quality = if jpeg { None } else { args.jpeg_quality };
     let photo = scene.render();
-    write_photo(&args.output, &photo, jpeg.then(|| args.jpeg_quality.unwrap_or(90)))?;
+    let exif = (args.camera_make.is_some() || args.camera_model.is_some()).then(|| {
+        lumisurvey_core::camera::photo::exif_bytes(&lumisurvey_core::camera::photo::ExifInfo {
+            make: args.camera_make.clone(),
+            model: args.camera_model.clone(),
+            exposure_s: Some(scene.exposure_s),
+        })
+    });
+    write_photo(&args.output, &photo, jpeg.then(|| args.jpeg_quality.unwrap_or(90)), exif.unwrap_or_default())?;
     note!("wrote {}", args.output.display());
     Ok(())
 }
@@ -183,22 +196,27 @@ fn beacons(args: &ImageArgs) -> anyhow::Result<Vec<Beacon>> {
         .collect())
 }
 
-/// Writes the photo through a temporary file renamed into place.
-fn write_photo(path: &std::path::Path, photo: &image::GrayImage, jpeg_quality: Option<u8>) -> anyhow::Result<()> {
-    let mut name = path.file_name().map(std::ffi::OsStr::to_os_string).unwrap_or_default();
-    name.push(".partial");
-    let partial = path.with_file_name(name);
-    let result = (|| -> anyhow::Result<()> {
-        let file = std::io::BufWriter::new(std::fs::File::create(&partial)?);
+/// Writes the photo (with `exif`, when not empty) through a temporary file renamed into place.
+fn write_photo(
+    path: &std::path::Path,
+    photo: &image::GrayImage,
+    jpeg_quality: Option<u8>,
+    exif: Vec<u8>,
+) -> anyhow::Result<()> {
+    use image::ImageEncoder as _;
+    crate::files::write_with(path, |out| {
         match jpeg_quality {
-            Some(q) => photo.write_with_encoder(image::codecs::jpeg::JpegEncoder::new_with_quality(file, q))?,
-            None => photo.write_with_encoder(image::codecs::png::PngEncoder::new(file))?,
+            Some(q) => {
+                let mut encoder = image::codecs::jpeg::JpegEncoder::new_with_quality(out, q);
+                encoder.set_exif_metadata(exif)?;
+                photo.write_with_encoder(encoder)?;
+            }
+            None => {
+                let mut encoder = image::codecs::png::PngEncoder::new(out);
+                encoder.set_exif_metadata(exif)?;
+                photo.write_with_encoder(encoder)?;
+            }
         }
-        std::fs::rename(&partial, path)?;
         Ok(())
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&partial);
-    }
-    result.with_context(|| format!("cannot write {}", path.display()))
+    })
 }

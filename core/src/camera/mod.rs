@@ -53,6 +53,9 @@ pub const DEFAULT_ALPHA: f64 = 0.7;
 pub const MIN_TONE_PERIODS: usize = 4;
 /// A tone is named after the nearest of the known tones within this share of its frequency (FRAME.md).
 pub const TONE_SNAP: f64 = 0.03;
+/// The longest exposure taken, seconds: EXIF's longest that [`photo::read_exif`] reads. (Stripes are gone
+/// long before: an exposure of many chips averages them away, and the region then finds no beacon.)
+pub const MAX_EXPOSURE_S: f64 = 60.0;
 /// The least correlation between the halves of a region for its pattern to be stripes.
 const MIN_COHERENCE: f64 = 0.5;
 /// The dark gap inside a lamp that region finding fills when no stripe width is known, pixels (a 1000 Hz
@@ -149,9 +152,9 @@ impl CameraConfig {
             return bad(format!("row time {} us is outside 0.1 to 1000 us", tr * 1e6));
         }
         if let Some(e) = self.exposure_s
-            && !(e > 0.0 && e <= 1.0)
+            && !(e > 0.0 && e <= MAX_EXPOSURE_S)
         {
-            return bad(format!("exposure {e} s is not between 0 and 1 s"));
+            return bad(format!("exposure {e} s is not between 0 and {MAX_EXPOSURE_S} s"));
         }
         if !(0.0..=1.0).contains(&self.alpha) {
             return bad(format!("alpha {} is outside 0 to 1", self.alpha));
@@ -634,13 +637,18 @@ pub struct PhotoDecode {
     pub profile: Option<profiles::CameraProfile>,
 }
 
-/// Decodes a photo: the row time as given, else from a camera profile of its EXIF and size, else (OOK
-/// beacons) estimated from its stripes; the exposure as given, else from EXIF.
-pub fn decode_photo(photo: &photo::Photo, config: &CameraConfig, decoder: Decoder) -> Result<PhotoDecode, CameraError> {
+/// Decodes a photo: the row time as given, else from a camera profile of its EXIF and size (`cameras`, a
+/// user's own, before the built-in ones), else (OOK beacons) estimated from its stripes; the exposure as
+/// given, else from EXIF.
+pub fn decode_photo(
+    photo: &photo::Photo,
+    config: &CameraConfig,
+    decoder: Decoder,
+    cameras: &[profiles::CameraProfile],
+) -> Result<PhotoDecode, CameraError> {
     let mut config = config.clone();
     let mut source = RowTimeSource::Given;
-    let profiles = profiles::built_in();
-    let profile = profiles::find(&profiles, &photo.exif, photo.image.width(), photo.image.height()).cloned();
+    let profile = profiles::find_in(cameras, &photo.exif, photo.image.width(), photo.image.height()).cloned();
     if config.row_time_s.is_none() {
         match &profile {
             Some(p) => {

@@ -103,10 +103,80 @@ pub fn read_exif(bytes: &[u8]) -> ExifInfo {
         }
     };
     let exposure_s = exif.get_field(exif::Tag::ExposureTime, exif::In::PRIMARY).and_then(|f| match &f.value {
-        exif::Value::Rational(v) => {
-            v.first().filter(|r| r.denom != 0).map(exif::Rational::to_f64).filter(|&e| e > 0.0 && e <= 60.0)
-        }
+        exif::Value::Rational(v) => v
+            .first()
+            .filter(|r| r.denom != 0)
+            .map(exif::Rational::to_f64)
+            .filter(|&e| e > 0.0 && e <= super::MAX_EXPOSURE_S),
         _ => None,
     });
     ExifInfo { make: text(exif::Tag::Make), model: text(exif::Tag::Model), exposure_s }
+}
+
+/// EXIF (a TIFF structure, as an encoder's `set_exif_metadata` takes it) saying `info`'s camera and
+/// exposure: the simulator's photos carry them as a phone's do.
+pub fn exif_bytes(info: &ExifInfo) -> Vec<u8> {
+    use exif::{Field, In, Rational, Tag, Value};
+    let ascii = |tag, text: &Option<String>| {
+        text.as_ref().map(|t| Field { tag, ifd_num: In::PRIMARY, value: Value::Ascii(vec![t.as_bytes().to_vec()]) })
+    };
+    let exposure = info.exposure_s.filter(|e| e.is_finite() && *e > 0.0).map(|e| {
+        // 1/N s as cameras write short exposures; microseconds otherwise.
+        let r = if e < 1.0 && (1.0 / e).fract().abs() < 1e-9 {
+            Rational { num: 1, denom: (1.0 / e).round() as u32 }
+        } else {
+            Rational { num: (e * 1e6).round().min(f64::from(u32::MAX)) as u32, denom: 1_000_000 }
+        };
+        Field { tag: Tag::ExposureTime, ifd_num: In::PRIMARY, value: Value::Rational(vec![r]) }
+    });
+    let fields: Vec<Field> =
+        [ascii(Tag::Make, &info.make), ascii(Tag::Model, &info.model), exposure].into_iter().flatten().collect();
+    if fields.is_empty() {
+        return Vec::new();
+    }
+    let mut writer = exif::experimental::Writer::new();
+    for f in &fields {
+        writer.push_field(f);
+    }
+    let mut out = Cursor::new(Vec::new());
+    match writer.write(&mut out, false) {
+        Ok(()) => out.into_inner(),
+        Err(_) => Vec::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exif_written_reads_back_from_png_and_jpeg() {
+        use image::ImageEncoder;
+        let info =
+            ExifInfo { make: Some("Nokia".into()), model: Some("Lumia 1020".into()), exposure_s: Some(1.0 / 16000.0) };
+        let image = GrayImage::from_pixel(8, 8, image::Luma([90]));
+        let mut png = Vec::new();
+        let mut encoder = image::codecs::png::PngEncoder::new(&mut png);
+        encoder.set_exif_metadata(exif_bytes(&info)).unwrap();
+        encoder.write_image(image.as_raw(), 8, 8, image::ExtendedColorType::L8).unwrap();
+        assert_eq!(read_exif(&png), info);
+        let mut jpeg = Vec::new();
+        let mut encoder = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 90);
+        encoder.set_exif_metadata(exif_bytes(&info)).unwrap();
+        encoder.write_image(image.as_raw(), 8, 8, image::ExtendedColorType::L8).unwrap();
+        assert_eq!(read_exif(&jpeg), info);
+        // A long exposure, in microseconds.
+        let long = ExifInfo { exposure_s: Some(2.5), ..ExifInfo::default() };
+        assert_eq!(read_exif_of_png(&long).exposure_s, Some(2.5));
+        assert!(exif_bytes(&ExifInfo::default()).is_empty());
+    }
+
+    fn read_exif_of_png(info: &ExifInfo) -> ExifInfo {
+        use image::ImageEncoder;
+        let mut png = Vec::new();
+        let mut encoder = image::codecs::png::PngEncoder::new(&mut png);
+        encoder.set_exif_metadata(exif_bytes(info)).unwrap();
+        encoder.write_image(&[0u8; 4], 2, 2, image::ExtendedColorType::L8).unwrap();
+        read_exif(&png)
+    }
 }

@@ -283,3 +283,14 @@ fn the_binary_image_drawn_small_shows_the_chips_under_each_pixel() {
     assert!((0.3..0.7).contains(&white), "Manchester chips are half bright: {white}");
     assert_eq!(images::reconstructed_at(&trace, 0, 5).len(), 0, "an empty size draws nothing");
 }
+
+#[test]
+fn a_calibration_photo_of_a_known_tone_gives_the_row_time() {
+    let mut scene = PhotoScene::new(1280, 720, vec![PhotoLamp::wall(Beacon::new(BeaconId::Tone(2500)))], 11);
+    scene.row_time_s = 23.0e-6;
+    let measured = profiles::calibrate_photo(&scene.render(), 2500.0).unwrap().expect("a tone's stripes");
+    assert!((measured.row_time_s / 23.0e-6 - 1.0).abs() < 0.003, "{measured:?}");
+    // Manchester stripes are no calibration: their widths are one to three chips, not one period.
+    let scene = PhotoScene::new(1280, 720, vec![PhotoLamp::wall(manchester(0x1234))], 12);
+    assert_eq!(profiles::calibrate_photo(&scene.render(), 2500.0).unwrap(), None);
+}

@@ -68,7 +68,8 @@ pub fn decode(
     }
     let config = key.1.config();
     let started = Instant::now();
-    let decode = camera::decode_photo(&photo, &config, key.1.decoder).map_err(|e| e.to_string())?;
+    let cameras = crate::cameras::load(&crate::cameras::default_path()).unwrap_or_default();
+    let decode = camera::decode_photo(&photo, &config, key.1.decoder, &cameras).map_err(|e| e.to_string())?;
     let millis = started.elapsed().as_secs_f64() * 1e3;
     let (w, h) = preview_size(&photo.image, PREVIEW_SIDE);
     let binary = gray(&images::reconstructed_at(&decode.trace, w, h));
@@ -146,13 +147,14 @@ pub struct Summary {
 /// Decodes `files` in turn, each row added to `rows` as it is done. `None` when cancelled.
 pub fn table(files: &[PathBuf], settings: &PhotoSettings, rows: &Mutex<Vec<Row>>, cancel: &Cancel) -> Option<()> {
     let config = settings.config();
+    let cameras = crate::cameras::load(&crate::cameras::default_path()).unwrap_or_default();
     for path in files {
         if cancel.is_cancelled() {
             return None;
         }
         let outcome = photo::load(path).map_err(|e| e.to_string()).and_then(|p| {
             let started = Instant::now();
-            let d = camera::decode_photo(&p, &config, settings.decoder).map_err(|e| e.to_string())?;
+            let d = camera::decode_photo(&p, &config, settings.decoder, &cameras).map_err(|e| e.to_string())?;
             Ok(Summary {
                 width: d.trace.width,
                 height: d.trace.height,
