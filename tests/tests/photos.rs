@@ -244,6 +244,56 @@ fn the_gyroflow_frame_is_a_1000_hz_tone_and_horshack_bands_measure_right() {
     }
 }
 
+/// Six frames of a 30 fps video of a lamp too small for a whole frame: alone each names nothing; with
+/// `--assemble` the frame is pieced together from their windows and every photo holding a part names it.
+#[test]
+fn assemble_names_a_lamp_no_one_photo_holds_a_frame_of() {
+    let dir = scratch_dir("photo-assemble");
+    let mut files = Vec::new();
+    for k in 0..6 {
+        let file = dir.join(format!("frame{k}.png")).to_str().unwrap().to_owned();
+        let time = format!("{}", 0.002 + f64::from(k) / 30.0);
+        ok(&[
+            "simulate",
+            "image",
+            "-o",
+            &file,
+            "--id",
+            "0x3c4d",
+            "--lamp",
+            "disc",
+            "--radius-px",
+            "170",
+            "--width",
+            "640",
+            "--height",
+            "480",
+            "--time-s",
+            &time,
+            "--seed",
+            &format!("{}", 40 + k),
+        ]);
+        files.push(file);
+    }
+    let files: Vec<&str> = files.iter().map(String::as_str).collect();
+    let alone = json_of(&[&["decode-image"][..], &files, &["--row-time-us", "20", "--json"]].concat());
+    assert!(alone.as_array().unwrap().iter().all(|p| ids(p).is_empty()), "{alone}");
+    let together = json_of(&[&["decode-image"][..], &files, &["--row-time-us", "20", "--assemble", "--json"]].concat());
+    let photos = together.as_array().unwrap();
+    let naming: Vec<&Value> = photos.iter().filter(|p| ids(p) == ["0x3c4d"]).collect();
+    assert!(naming.len() >= 3, "{together}");
+    let beacon = &naming[0]["beacons"][0];
+    assert_eq!(beacon["crc_ok"], true);
+    assert!(beacon["assembled_from"].as_array().unwrap().len() >= 3, "{beacon}");
+    let text_out = ok(&[&["decode-image"][..], &files, &["--row-time-us", "20", "--assemble"]].concat());
+    assert!(text(&text_out.stdout).contains("assembled: 0x3c4d from"), "{}", text(&text_out.stdout));
+    // Two frames are not enough, and say so; tones are not assembled.
+    let two = ok(&[&["decode-image"][..], &files[..2], &["--row-time-us", "20", "--assemble"]].concat());
+    assert!(text(&two.stdout).contains("assembled: no frame"));
+    let out = run(&[&["decode-image"][..], &files[..2], &["--mode", "tone", "--assemble"]].concat());
+    assert_eq!(out.status.code(), Some(1));
+}
+
 /// A camera calibrated from its photo of a 2000 Hz lamp: the row time kept in a cameras file under the
 /// make and model of the photo's EXIF, and used for that camera's next photo, of a Manchester beacon.
 #[test]

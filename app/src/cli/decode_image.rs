@@ -50,6 +50,10 @@ pub struct Args {
     /// One JSON object a photo (a list for several) on standard output.
     #[arg(long)]
     json: bool,
+    /// The photos are of the same lamps, one after another (or a video's frames): a Manchester frame that
+    /// no one photo holds whole is assembled from the windows of it they each hold.
+    #[arg(long)]
+    assemble: bool,
     /// Camera profiles to use before the built-in ones (default: those `calibrate-camera` kept).
     #[arg(long, value_name = "FILE")]
     cameras: Option<PathBuf>,
@@ -89,7 +93,12 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot make {}", dir.display()))?;
         register_font()?;
     }
+    if args.assemble && config.mode != Mode::Manchester {
+        anyhow::bail!("--assemble reads manchester frames, not {} beacons", config.mode);
+    }
     let mut objects = Vec::new();
+    // With --assemble, every photo's trace (an empty one for a photo that could not be read).
+    let mut traces = Vec::new();
     let mut failed = 0usize;
     let several = args.files.len() > 1;
     let stems = debug_stems(&args.files);
@@ -97,6 +106,9 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     for (file, stem) in args.files.iter().zip(&stems) {
         let debug = args.debug_dir.as_deref().map(|dir| (dir, stem.as_str()));
         let result = decode_file(file, &config, decoder, &cameras, debug);
+        if args.assemble {
+            traces.push(result.as_ref().map_or_else(|_| empty_trace(decoder), |d| d.trace.clone()));
+        }
         match result {
             Ok(decoded) => {
                 if args.json {
@@ -117,12 +129,65 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             Err(e) => return Err(e),
         }
     }
+    if args.assemble {
+        report_assembled(&args.files, &traces, args.json.then_some(&mut objects))?;
+    }
     if args.json {
         let value = if several { Value::Array(objects) } else { objects.pop().unwrap_or(Value::Null) };
         say!("{value}");
     }
     if failed > 0 {
         anyhow::bail!("{failed} of {} photos could not be read", args.files.len());
+    }
+    Ok(())
+}
+
+fn empty_trace(decoder: Decoder) -> camera::PhotoTrace {
+    camera::PhotoTrace { width: 0, height: 0, decoder, smear_rows: None, regions: Vec::new() }
+}
+
+/// The frames assembled across the photos: a line each, or (JSON) a beacon in each photo that holds a
+/// part of it, `assembled_from` naming them all.
+fn report_assembled(
+    files: &[PathBuf],
+    traces: &[camera::PhotoTrace],
+    objects: Option<&mut Vec<Value>>,
+) -> anyhow::Result<()> {
+    let found = camera::assemble(traces);
+    let names = |a: &camera::Assembled| -> Vec<String> {
+        a.parts.iter().map(|&(p, _)| files[p].display().to_string()).collect()
+    };
+    match objects {
+        None => {
+            for a in &found {
+                say!("assembled: {} from {}", a.id, names(a).join(", "));
+            }
+            if found.is_empty() {
+                say!("assembled: no frame");
+            }
+        }
+        Some(objects) => {
+            for a in &found {
+                for &(p, r) in &a.parts {
+                    let region = &traces[p].regions[r];
+                    let confidence = region.stripes.as_ref().map_or(0.0, |s| s.confidence(0, s.chips.len()));
+                    let rect = region.rect;
+                    let beacon = json!({
+                        "id": beacon_id(a.id),
+                        "crc_ok": true,
+                        "region": [rect.x, rect.y, rect.w, rect.h],
+                        "frequency_hz": null,
+                        "confidence": round(confidence, 3),
+                        "stripe_axis": region.axis.as_str(),
+                        "stripe_width_rows": region.stripe_width_rows().map(|w| round(w, 3)),
+                        "assembled_from": names(a),
+                    });
+                    if let Some(list) = objects.get_mut(p).and_then(|o| o["beacons"].as_array_mut()) {
+                        list.push(beacon);
+                    }
+                }
+            }
+        }
     }
     Ok(())
 }

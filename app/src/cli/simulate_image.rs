@@ -42,6 +42,10 @@ pub struct ImageArgs {
     /// Exposure time, microseconds (1/16000 s by default).
     #[arg(long, value_name = "US", default_value_t = 62.5, value_parser = number(1.0, 1e6))]
     exposure_us: f64,
+    /// When the photo's first row is exposed, seconds after the beacons started (frame k of a 30 fps
+    /// video: k / 30); by default a time drawn from --seed.
+    #[arg(long, value_name = "S", value_parser = number(0.0, 1e5))]
+    time_s: Option<f64>,
     /// The camera's make written in the photo's EXIF (with its model and the exposure), as a phone writes it.
     #[arg(long, value_name = "MAKE")]
     camera_make: Option<String>,
@@ -158,6 +162,7 @@ pub fn image(args: &ImageArgs) -> anyhow::Result<()> {
     scene.blur_px = args.blur_px;
     scene.noise = args.noise;
     scene.overlay = args.overlay;
+    scene.start_s = args.time_s;
     // A JPEG file is compressed once, by the writer below.
     scene.jpeg_quality = if jpeg { None } else { args.jpeg_quality };
     let photo = scene.render();
@@ -190,7 +195,9 @@ fn beacons(args: &ImageArgs) -> anyhow::Result<Vec<Beacon>> {
             beacon.chip_rate_hz = args.chip_rate;
             beacon.clock_ppm = args.clock_ppm[k.min(args.clock_ppm.len() - 1)];
             beacon.depth = args.depth;
-            beacon.start_chip = (args.seed.wrapping_mul(31).wrapping_add(k as u64 * 17) % 54) as f64 + 0.37;
+            // With --time-s the time sets the phase: frames of one video, each its own seed, stay in step.
+            let seed = if args.time_s.is_some() { 0 } else { args.seed };
+            beacon.start_chip = (seed.wrapping_mul(31).wrapping_add(k as u64 * 17) % 54) as f64 + 0.37;
             beacon
         })
         .collect())

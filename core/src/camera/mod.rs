@@ -20,6 +20,7 @@
 //! the camera from three or more lamps it names. [`images`]
 //! draws the intermediates as images for the window and `decode-image --debug-dir`.
 
+mod assemble;
 mod chips;
 mod curve;
 pub mod images;
@@ -32,6 +33,7 @@ mod regions;
 #[cfg(test)]
 mod tests;
 
+pub use assemble::{Assembled, MIN_OVERLAP, assemble};
 pub use chips::{StripeTrace, WIDTH_SEARCH, estimate_width, find_manchester, find_pattern, paper_chips, tone_period};
 pub use curve::{CurveTrace, EXTREMUM_DELTA, envelope, extrema, gaussian_blur, normalize};
 pub use paper::decode_paper;

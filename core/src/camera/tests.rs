@@ -294,3 +294,66 @@ fn a_calibration_photo_of_a_known_tone_gives_the_row_time() {
     let scene = PhotoScene::new(1280, 720, vec![PhotoLamp::wall(manchester(0x1234))], 12);
     assert_eq!(profiles::calibrate_photo(&scene.render(), 2500.0).unwrap(), None);
 }
+
+/// Video frames, 30 a second, of a lamp too small for a frame: each reads about 25 chips, each starts 25.3
+/// chips after the one before (1/30 s at 4000 chips/s is 133.3 chips, 25.3 past two frames of 54).
+fn video_frames(id: u16, frames: usize, seed: u64) -> Vec<PhotoTrace> {
+    video(id, frames, 30.0, 170.0, seed)
+}
+
+fn video(id: u16, frames: usize, fps: f64, radius_px: f64, seed: u64) -> Vec<PhotoTrace> {
+    (0..frames)
+        .map(|k| {
+            let lamp = PhotoLamp::disc(manchester(id), (0.5, 0.5), radius_px);
+            let mut scene = PhotoScene::new(640, 480, vec![lamp], seed + k as u64);
+            scene.start_s = Some(0.002 + k as f64 / fps);
+            decode(&scene.render(), &config(scene.row_time_s)).unwrap()
+        })
+        .collect()
+}
+
+#[test]
+fn a_frame_no_photo_holds_is_assembled_from_video_frames() {
+    let traces = video_frames(0x3c4d, 6, 40);
+    assert!(traces.iter().all(|t| t.beacons().next().is_none()), "no one frame holds a whole frame");
+    let chips: Vec<usize> = traces.iter().map(|t| t.regions[0].stripes.as_ref().map_or(0, |s| s.chips.len())).collect();
+    assert!(chips.iter().all(|&n| (15..54).contains(&n)), "chips a photo: {chips:?}");
+    let found = assemble(&traces);
+    assert_eq!(found.len(), 1, "{found:?}");
+    assert_eq!(found[0].id, BeaconId::Manchester(0x3c4d));
+    assert_eq!(found[0].chips, crate::frame::manchester_frame_chips(0x3c4d).to_vec());
+    assert!(found[0].parts.len() >= 3);
+    // Two frames do not cover the circle: nothing is named.
+    assert!(assemble(&traces[..2]).is_empty());
+    // Frames of two lamps at one place name neither wrongly.
+    let mut mixed = video_frames(0x1111, 2, 50);
+    mixed.extend(video_frames(0x2222, 2, 60));
+    assert!(
+        assemble(&mixed).iter().all(|a| [BeaconId::Manchester(0x1111), BeaconId::Manchester(0x2222)].contains(&a.id))
+    );
+}
+
+/// Eight frames of videos of random IDs at four frame rates and three lamp sizes, fixed seeds: never a
+/// wrong ID; named wherever the frames' windows can cover the 54 chips. At 25 fps a frame is 160 chips,
+/// 2 short of three whole frames, so eight frames see one window slid by 14 chips: never enough. At 24
+/// and 30 fps the smallest lamp's windows (about 16 chips) leave gaps between them.
+#[test]
+fn assembled_frames_are_never_wrong() {
+    let mut rng = crate::sim::Rng::new(77);
+    let (mut named, mut total) = (0usize, 0usize);
+    for (k, fps) in [24.0, 25.0, 30.0, 60.0].into_iter().enumerate() {
+        for (j, radius) in [130.0, 170.0, 200.0].into_iter().enumerate() {
+            let id = (rng.next_u64() & 0xffff) as u16;
+            let traces = video(id, 8, fps, radius, 100 + 10 * (3 * k + j) as u64);
+            let found = assemble(&traces);
+            for a in &found {
+                assert_eq!(a.id, BeaconId::Manchester(id), "{fps} fps, radius {radius}: a wrong ID");
+            }
+            let coverable = fps == 60.0 || (fps != 25.0 && radius > 130.0);
+            assert_eq!(found.len(), usize::from(coverable), "{fps} fps, radius {radius}");
+            named += found.len();
+            total += 1;
+        }
+    }
+    assert_eq!((named, total), (7, 12));
+}

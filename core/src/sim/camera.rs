@@ -67,6 +67,9 @@ pub struct PhotoScene {
     pub jpeg_quality: Option<u8>,
     /// A clock-like overlay burnt into a corner, as some cameras print the time.
     pub overlay: bool,
+    /// When the first row's exposure starts, seconds after the beacons started (a video's frame `k` at
+    /// `k / fps`); `None`: a time drawn from the seed.
+    pub start_s: Option<f64>,
     pub seed: u64,
 }
 
@@ -87,6 +90,7 @@ impl PhotoScene {
             noise: 2.0,
             jpeg_quality: None,
             overlay: false,
+            start_s: None,
             seed,
         }
     }
@@ -104,7 +108,8 @@ impl PhotoScene {
         let (w, h) = (self.width as usize, self.height as usize);
         let mut rng = Rng::new(self.seed);
         // Each lamp's level at each sensor row, from the exposure window's share of "on".
-        let t0 = rng.range(0.0, 0.05);
+        let drawn = rng.range(0.0, 0.05);
+        let t0 = self.start_s.unwrap_or(drawn);
         let levels: Vec<Vec<f64>> = self.lamps.iter().map(|lamp| self.row_levels(&lamp.beacon, t0)).collect();
         let texture = Texture::new(&mut rng.fork(1), w.max(h) as f64);
         let (cx, cy) = (w as f64 / 2.0, h as f64 / 2.0);
