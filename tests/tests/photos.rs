@@ -292,6 +292,7 @@ fn assemble_names_a_lamp_no_one_photo_holds_a_frame_of() {
     assert!(text(&two.stdout).contains("assembled: no frame"));
     let out = run(&[&["decode-image"][..], &files[..2], &["--mode", "tone", "--assemble"]].concat());
     assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("--assemble reads manchester frames"), "{}", text(&out.stderr));
 }
 
 /// A camera calibrated from its photo of a 2000 Hz lamp: the row time kept in a cameras file under the

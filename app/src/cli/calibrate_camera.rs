@@ -69,6 +69,21 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             measured.periods
         ),
     };
+    if !(0.1..=1000.0).contains(&(camera.row_time_s * 1e6)) {
+        anyhow::bail!(
+            "{}: {:.4} us a row is no camera's (0.1 to 1000 us): is the lamp at {} Hz?",
+            args.file.display(),
+            camera.row_time_s * 1e6,
+            args.tone
+        );
+    }
+    if !camera.matches(&photo.exif, w, h) {
+        note!(
+            "warning: this photo's EXIF does not name {} {}: the profile serves only photos whose EXIF does",
+            camera.make,
+            camera.model
+        );
+    }
     let path = args.cameras.clone().unwrap_or_else(crate::cameras::default_path);
     if !args.dry_run {
         crate::cameras::save(&path, camera.clone())?;
@@ -80,7 +95,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
                 "make": camera.make, "model": camera.model, "width": w, "height": h,
                 "row_time_us": (camera.row_time_s * 1e9).round() / 1e3,
                 "period_rows": (measured.period_rows * 1e3).round() / 1e3,
-                "periods": measured.periods.floor(),
+                "periods": measured.periods.round(),
                 "cameras": if args.dry_run { serde_json::Value::Null } else { json!(path.display().to_string()) },
             })
         );

@@ -5,9 +5,12 @@
 //! sequence, at a rotation set by when the photo was taken, which is not known to the chip (a phone's
 //! frame period is not that exact). The windows are laid on the circle at every rotation where each agrees
 //! with those laid before, over at least [`MIN_OVERLAP`] chips where one can be (else anywhere it does
-//! not disagree); each way that covers the whole circle is read as one photo's chips are (sync, 24
-//! Manchester pairs, CRC). The lamp is named only when every way that reads as a frame names the same ID:
-//! windows that do not fix their places name none rather than a wrong one.
+//! not disagree), and also with each left out in turn; each way found that covers the whole circle is read
+//! as one photo's chips are (sync, 24 Manchester pairs, CRC). The lamp is named only when every way found
+//! that reads as a frame names the same ID, every window of the lamp agrees with that frame somewhere
+//! (none is left over that contradicts it), and no photo named another ID there: windows that do not fix
+//! their places name none rather than a wrong one. The search is bounded ([`MAX_STEPS`]); one cut short
+//! names nothing.
 //!
 //! The same lamp is the region at the same place in each photo (their rectangles overlap by half), as a
 //! handheld camera or a video holds it from one photo to the next.
@@ -26,8 +29,9 @@ const MIN_MARGIN: f32 = 0.08;
 const MAX_WINDOWS: usize = 8;
 /// The least chips a window holds to be used.
 const MIN_WINDOW: usize = 10;
-/// The most windows laid in one search (each a step): enough for eight windows laid freely twice over.
-const MAX_STEPS: usize = 200_000;
+/// The most steps (a window laid, or left out) of one search: a few hundred suffice where the windows meet
+/// by [`MIN_OVERLAP`]; windows laid freely at many rotations each use up the rest, and then nothing is named.
+pub const MAX_STEPS: usize = 20_000;
 /// The share of the smaller rectangle two regions must share to be one lamp.
 const SAME_LAMP: f64 = 0.5;
 
@@ -47,6 +51,8 @@ type Window = Vec<Option<u8>>;
 /// The lamps no one photo of `traces` names but several do together. Only regions that named nothing
 /// and read fewer chips than a frame take part.
 pub fn assemble(traces: &[PhotoTrace]) -> Vec<Assembled> {
+    // Where a photo named a lamp by itself: an assembly there must agree with it.
+    let named: Vec<(Rect, BeaconId)> = traces.iter().flat_map(|t| t.beacons().map(|(r, b)| (r.rect, b.id))).collect();
     let mut parts: Vec<((usize, usize), Rect, Window)> = Vec::new();
     for (p, trace) in traces.iter().enumerate() {
         for (r, region) in trace.regions.iter().enumerate() {
@@ -74,7 +80,10 @@ pub fn assemble(traces: &[PhotoTrace]) -> Vec<Assembled> {
         members.sort_by_key(|m| std::cmp::Reverse(m.2.len()));
         members.truncate(MAX_WINDOWS);
         let windows: Vec<&Window> = members.iter().map(|m| &m.2).collect();
-        if let Some((id, chips)) = read_circle(&windows) {
+        let contradicted = |id: BeaconId| {
+            named.iter().any(|&(rect, other)| other != id && members.iter().any(|m| overlap(m.1, rect) >= SAME_LAMP))
+        };
+        if let Some((id, chips)) = read_circle(&windows).filter(|(id, _)| !contradicted(BeaconId::Manchester(*id))) {
             let mut parts: Vec<(usize, usize)> = members.iter().map(|m| m.0).collect();
             parts.sort_unstable();
             found.push(Assembled { id: BeaconId::Manchester(id), parts, chips });
@@ -138,8 +147,14 @@ fn read_circle(windows: &[&Window]) -> Option<(u16, Vec<u8>)> {
             }
         }
     });
-    // A search cut short may have missed another reading: no name rather than a doubtful one.
-    if ambiguous || budget == 0 { None } else { named }
+    // A search cut short may have missed another reading: no name rather than a doubtful one. Nor when a
+    // window agrees with the frame nowhere: it holds a misread chip that may have forced the arrangement.
+    if ambiguous || budget == 0 {
+        return None;
+    }
+    let (id, chips) = named?;
+    let circle: Vec<Option<u8>> = chips.iter().map(|&c| Some(c)).collect();
+    windows.iter().all(|w| (0..n).any(|r| shared(&circle, w, r).is_some())).then_some((id, chips))
 }
 
 /// Lays the window of `rest` that shares the most chips with the circle, at each rotation where it fits

@@ -325,12 +325,16 @@ fn a_frame_no_photo_holds_is_assembled_from_video_frames() {
     assert!(found[0].parts.len() >= 3);
     // Two frames do not cover the circle: nothing is named.
     assert!(assemble(&traces[..2]).is_empty());
-    // Frames of two lamps at one place name neither wrongly.
+    // Two frames each of two lamps at one place: neither lamp's frames cover its frame, so nothing.
     let mut mixed = video_frames(0x1111, 2, 50);
     mixed.extend(video_frames(0x2222, 2, 60));
-    assert!(
-        assemble(&mixed).iter().all(|a| [BeaconId::Manchester(0x1111), BeaconId::Manchester(0x2222)].contains(&a.id))
-    );
+    assert_eq!(assemble(&mixed), vec![]);
+    // A photo that names another lamp at the place contradicts the assembly: nothing is named.
+    let mut contradicted = traces.clone();
+    let wall = PhotoScene::new(640, 960, vec![PhotoLamp::wall(manchester(0x0f0f))], 3);
+    contradicted.push(decode(&wall.render(), &config(wall.row_time_s)).unwrap());
+    assert_eq!(contradicted.last().unwrap().beacons().count(), 1);
+    assert_eq!(assemble(&contradicted), vec![]);
 }
 
 /// Eight frames of videos of random IDs at four frame rates and three lamp sizes, fixed seeds: never a

@@ -118,8 +118,21 @@ impl PhotoSettings {
     }
 }
 
-/// A decode asked for: the photo and the settings.
-type DecodeKey = (PathBuf, PhotoSettings);
+/// A decode asked for: the photo, which opening of it (opened again, a photo is read again), and the
+/// settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DecodeKey {
+    pub path: PathBuf,
+    pub opened: u64,
+    pub settings: PhotoSettings,
+}
+
+impl DecodeKey {
+    /// Whether `other` is of the same photo as read (only the settings differ).
+    fn same_photo(&self, other: &Self) -> bool {
+        self.path == other.path && self.opened == other.opened
+    }
+}
 
 /// The view's state.
 #[derive(Debug, Default)]
@@ -137,6 +150,11 @@ pub struct PhotoView {
     table: Table,
     /// The tones as typed in the panel.
     tones_text: String,
+    /// Photos opened so far: each opening's number.
+    openings: u64,
+    /// The decode wanted last frame: one is started only once what is wanted holds still for a frame, so
+    /// that dragging the alpha slider does not start a decode a frame.
+    last_wanted: Option<DecodeKey>,
 }
 
 /// A folder's (or a drop's) photos, decoded one after another.
@@ -215,6 +233,7 @@ impl PhotoView {
     fn open(&mut self, path: PathBuf) {
         // Asked again, a photo is read again (it may have changed, or failed before).
         self.decoding.cancel();
+        self.openings += 1;
         self.path = Some(path);
         self.region = 0;
         self.problem = None;
@@ -239,7 +258,7 @@ impl PhotoView {
 
     /// The decode the view wants now, if any.
     fn wanted(&self) -> Option<DecodeKey> {
-        Some((self.path.clone()?, self.settings.clone()))
+        Some(DecodeKey { path: self.path.clone()?, opened: self.openings, settings: self.settings.clone() })
     }
 
     /// Starts the decode asked for when it changed; takes a finished one, and makes its textures where
@@ -251,13 +270,21 @@ impl PhotoView {
         }
         let Some(key) = self.wanted() else { return };
         let have = self.shown.as_ref().is_some_and(|s| s.key == key);
-        // Started while drawing, where the GPU's texture limit is known.
+        let still = self.last_wanted.as_ref() == Some(&key);
+        if ctx.is_some() {
+            self.last_wanted = Some(key.clone());
+        }
+        // Started while drawing, where the GPU's texture limit is known, once the settings hold still.
         if let Some(ctx) = ctx
             && !have
             && self.decoding.wants(&key)
         {
+            if !still {
+                ctx.request_repaint();
+                return;
+            }
             // The same photo again (another alpha, another mode): its pixels and previews are kept.
-            let photo = self.shown.as_ref().filter(|s| s.key.0 == key.0).map(|s| Arc::clone(&s.photo));
+            let photo = self.shown.as_ref().filter(|s| s.key.same_photo(&key)).map(|s| Arc::clone(&s.photo));
             let max_side = ctx.input(|i| i.max_texture_side);
             let job_key = key.clone();
             self.decoding.start(cx.jobs, "photo decode", key.clone(), move |cancel| {
@@ -316,7 +343,7 @@ impl PhotoView {
 fn textures(ctx: &egui::Context, shown: &Decoded, old: Option<Textures>) -> Option<Textures> {
     let binary = ctx.load_texture("photo binary", shown.binary.clone(), TextureOptions::NEAREST);
     let previews: &Previews = shown.previews.as_ref()?;
-    let old = old.filter(|t| t.key.0 == shown.key.0);
+    let old = old.filter(|t| t.key.same_photo(&shown.key));
     let (photo, blurred, normalized) = match old {
         Some(t) => (t.photo, t.blurred, t.normalized),
         None => (

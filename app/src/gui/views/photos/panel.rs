@@ -138,9 +138,12 @@ fn photo_ui(ui: &mut egui::Ui, view: &PhotoView, cx: &mut Context<'_>) {
         return;
     };
     let d = &shown.decode;
+    if let Some(problem) = &shown.cameras_problem {
+        ui.colored_label(ui.visuals().warn_fg_color, problem);
+    }
     let name =
-        shown.key.0.file_name().map_or_else(|| shown.key.0.display().to_string(), |n| n.to_string_lossy().into());
-    ui.heading(name).on_hover_text(shown.key.0.display().to_string());
+        shown.key.path.file_name().map_or_else(|| shown.key.path.display().to_string(), |n| n.to_string_lossy().into());
+    ui.heading(name).on_hover_text(shown.key.path.display().to_string());
     let camera: Vec<&str> = [d.exif.make.as_deref(), d.exif.model.as_deref()].into_iter().flatten().collect();
     let camera = if camera.is_empty() { "no camera in EXIF".to_owned() } else { camera.join(" ") };
     ui.label(format!("{} x {}, {camera}", d.trace.width, d.trace.height));
@@ -195,7 +198,12 @@ fn table_ui(ui: &mut egui::Ui, view: &PhotoView, cx: &mut Context<'_>) {
         });
     } else {
         let named = rows.iter().filter(|r| r.outcome.as_ref().is_ok_and(|s| !s.beacons.is_empty())).count();
-        ui.label(format!("{named} of {total} photos name a beacon"));
+        let stopped =
+            if rows.len() < total { format!(" (stopped after {} of {total})", rows.len()) } else { String::new() };
+        ui.label(format!("{named} of {} photos name a beacon{stopped}", rows.len()));
+    }
+    if total == super::work::MAX_TABLE_PHOTOS {
+        ui.weak(format!("the first {total} photos of the folder, by name"));
     }
     egui::Grid::new("photo table").striped(true).num_columns(2).show(ui, |ui| {
         for row in &rows {

@@ -94,7 +94,7 @@ fn a_photo_is_decoded_and_every_step_drawn() {
     assert!((moved.alpha - 0.3).abs() < 1e-6 && moved.l_thr != before, "the threshold follows the slider at once");
     h.run_steps(3);
     let again = h.state().view.shown.as_ref().unwrap();
-    assert!((again.key.1.alpha - 0.3).abs() < 1e-9, "decoded again at the new alpha");
+    assert!((again.key.settings.alpha - 0.3).abs() < 1e-9, "decoded again at the new alpha");
     assert!(again.previews.is_some(), "the previews are kept across a decode of the same photo");
     assert_eq!(again.decode.trace.beacons().count(), 1, "0.3 still reads the clean wall");
     let _ = std::fs::remove_dir_all(dir);
@@ -123,16 +123,23 @@ fn a_folder_fills_the_table_and_a_broken_file_is_told_not_fatal() {
     h.get_by_label("b.png").click();
     h.run_steps(4);
     let shown = h.state().view.shown.as_ref().expect("b.png shown");
-    assert_eq!(shown.key.0, dir.join("b.png"));
+    assert_eq!(shown.key.path, dir.join("b.png"));
     // The broken one opened alone is told in the panel, not a panic.
     run(h.state_mut(), PhotoCommand::Open(dir.join("c.jpg")));
     h.run_steps(3);
     assert!(h.state().view.shown.is_none());
     let problem = h.state().view.problem.clone().expect("a message");
     assert!(problem.contains("c.jpg"), "{problem}");
-    // An empty folder is a warning, nothing more.
+    // An empty folder is a warning, nothing more: the table stays as it was.
     let empty = scratch("empty");
-    run(h.state_mut(), PhotoCommand::OpenFolder(empty.clone()));
+    let a = h.state_mut();
+    let jobs = Spawner::inline();
+    let mut out = Outbox::default();
+    let mut cx = Context { session: &a.session, settings: &mut a.settings, jobs: &jobs, out: &mut out };
+    a.view.apply(PhotoCommand::OpenFolder(empty.clone()), &mut cx);
+    let notice = out.take().1.expect("a notice");
+    assert!(notice.is_error && notice.text.contains("no PNG or JPEG photo"), "{notice:?}");
+    assert_eq!(h.state().view.table_rows().1, 3);
     let _ = std::fs::remove_dir_all(dir);
     let _ = std::fs::remove_dir_all(empty);
 }

@@ -37,6 +37,8 @@ pub struct Decoded {
     pub binary: ColorImage,
     /// Each lit region cut from the photo at full resolution (shrunk to at most [`CROP_SIDE`] a side).
     pub crops: Vec<ColorImage>,
+    /// Why the user's camera profiles could not be used, if they could not.
+    pub cameras_problem: Option<String>,
 }
 
 /// The photo as shown, and steps 3a and 3b drawn from it.
@@ -61,21 +63,24 @@ pub fn decode(
     let reuse = photo.is_some();
     let photo = match photo {
         Some(p) => p,
-        None => Arc::new(photo::load(&key.0).map_err(|e| e.to_string())?),
+        None => Arc::new(photo::load(&key.path).map_err(|e| e.to_string())?),
     };
     if cancel.is_cancelled() {
         return Err("cancelled".into());
     }
-    let config = key.1.config();
+    let config = key.settings.config();
     let started = Instant::now();
-    let cameras = crate::cameras::load(&crate::cameras::default_path()).unwrap_or_default();
-    let decode = camera::decode_photo(&photo, &config, key.1.decoder, &cameras).map_err(|e| e.to_string())?;
+    let (cameras, cameras_problem) = match crate::cameras::load(&crate::cameras::default_path()) {
+        Ok(c) => (c, None),
+        Err(e) => (Vec::new(), Some(format!("{e:#}; its camera profiles are not used"))),
+    };
+    let decode = camera::decode_photo(&photo, &config, key.settings.decoder, &cameras).map_err(|e| e.to_string())?;
     let millis = started.elapsed().as_secs_f64() * 1e3;
     let (w, h) = preview_size(&photo.image, PREVIEW_SIDE);
     let binary = gray(&images::reconstructed_at(&decode.trace, w, h));
     let previews = (!reuse).then(|| previews(&photo.image, &decode, max_side.min(MAX_SHOWN_SIDE)));
     let crops = decode.trace.regions.iter().map(|r| crop(&photo.image, r.rect)).collect();
-    Ok(Decoded { key, photo, decode, millis, previews, binary, crops })
+    Ok(Decoded { key, photo, decode, millis, previews, binary, crops, cameras_problem })
 }
 
 /// `rect` of `image`, at most [`CROP_SIDE`] a side.
