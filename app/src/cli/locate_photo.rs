@@ -7,7 +7,7 @@ use anyhow::Context;
 use clap::Args as ClapArgs;
 use lumisurvey_core::camera::pose::{self, SeenLamp};
 use lumisurvey_core::camera::{self, CameraConfig, Decoder, photo};
-use lumisurvey_core::frame::{BeaconId, CHIP_RATE_RANGE_HZ, DEFAULT_CHIP_RATE_HZ, Mode};
+use lumisurvey_core::frame::{BeaconId, CHIP_RATE_RANGE_HZ, DEFAULT_CHIP_RATE_HZ, DEFAULT_PATTERN_BITS, Mode};
 use lumisurvey_core::survey;
 use serde_json::json;
 
@@ -44,13 +44,26 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             _ => None,
         })
         .collect();
-    // A survey of tone beacons is read as tones, any other as Manchester frames.
-    let mode = if !tones.is_empty() && tones.len() == survey.beacons.len() { Mode::Tone } else { Mode::Manchester };
+    // A survey of tone beacons is read as tones, one of pattern beacons as patterns, any other as Manchester
+    // frames.
+    let patterns: Vec<usize> = survey
+        .beacons
+        .iter()
+        .filter_map(|b| if let BeaconId::Pattern(p) = b.id { Some(p.len()) } else { None })
+        .collect();
+    let mode = if !tones.is_empty() && tones.len() == survey.beacons.len() {
+        Mode::Tone
+    } else if !patterns.is_empty() && patterns.len() == survey.beacons.len() {
+        Mode::NrzPattern
+    } else {
+        Mode::Manchester
+    };
     let config = CameraConfig {
         mode,
         chip_rate_hz: args.chip_rate,
         row_time_s: args.row_time_us.map(|us| us * 1e-6),
         tones_hz: tones,
+        pattern_bits: patterns.first().copied().unwrap_or(DEFAULT_PATTERN_BITS),
         ..CameraConfig::default()
     };
     let photo = photo::load(&args.file)?;
@@ -63,7 +76,13 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         .with_context(|| format!("the focal length of this camera is not known: give --focal-px ({w} x {h} pixels)"))?;
     let mut seen = Vec::new();
     let mut named = Vec::new();
-    for (region, beacon) in decoded.trace.beacons() {
+    // One region a lamp: where two spell the same ID (a lamp and its reflection, a lamp split in two), the
+    // surer one; the other would pull the fit to a place no lamp is.
+    let mut beacons: Vec<_> = decoded.trace.beacons().collect();
+    beacons.sort_by(|a, b| b.1.confidence.total_cmp(&a.1.confidence));
+    let mut ids = std::collections::HashSet::new();
+    beacons.retain(|(_, b)| ids.insert(b.id));
+    for (region, beacon) in beacons {
         let position = survey.beacons.iter().find(|b| b.id == beacon.id).and_then(|b| b.position_m);
         let pixel = pose::lamp_centre(&photo.image, region.rect);
         named.push((beacon.id, pixel, position));

@@ -176,11 +176,15 @@ impl CameraConfig {
     }
 
     /// Samples of the moving mean that levels a region's curve: 24 chips (a Manchester stream is balanced
-    /// over whole bits, and a region must hold a 54-chip frame anyway), two periods of the lowest tone, or an
-    /// eighth of the curve.
+    /// over whole bits, and a region must hold a 54-chip frame anyway), two periods of the lowest tone listed
+    /// (1000 Hz when none is), or, with no row time, an eighth of the curve (an OOK region is levelled again
+    /// over 24 chips of the width its stripes show).
     fn level_window(&self, len: usize) -> usize {
         let rows = match (self.mode, self.row_time_s) {
-            (Mode::Tone, Some(tr)) => 2.0 / (self.tones_hz.iter().copied().fold(TONE_RANGE_HZ.0, f64::min) * tr),
+            (Mode::Tone, Some(tr)) => {
+                let lowest = self.tones_hz.iter().copied().reduce(f64::min).unwrap_or(TONE_RANGE_HZ.0);
+                2.0 / (lowest * tr)
+            }
             (_, Some(_)) => 24.0 * self.chip_rows().unwrap_or(0.0),
             _ => len as f64 / 8.0,
         };
@@ -196,7 +200,9 @@ impl CameraConfig {
         };
         let px = match (self.mode, self.row_time_s) {
             (Mode::Tone, Some(tr)) => {
-                let lowest = self.tones_hz.iter().copied().fold(TONE_RANGE_HZ.0, f64::min);
+                // Half a period of the lowest tone any lamp may send, listed or not: an unlisted lamp's dark
+                // stripes are filled too.
+                let lowest = TONE_RANGE_HZ.0;
                 0.5 / (lowest * tr)
             }
             (_, Some(_)) => longest_run_chips * self.chip_rows().unwrap_or(0.0),
@@ -308,9 +314,21 @@ fn decode_region(strips: &Strips, region: &Region, config: &CameraConfig) -> Reg
         _ => config.chip_rows(),
     };
     let sigma = expected.map_or(1.0, |p| (p / 8.0).clamp(0.5, 1.5)) as f32;
-    let window = config.level_window(raw.len());
-    let curve = CurveTrace::new(raw, start, sigma, config.alpha as f32, Some(window));
-    let span = clear_span(&curve, &weight);
+    let mut window = config.level_window(raw.len());
+    let mut curve = CurveTrace::new(raw, start, sigma, config.alpha as f32, Some(window));
+    let mut span = clear_span(&curve, &weight);
+    // No chip width known: the curve was levelled over an eighth of itself, which can be too few chips for
+    // a Manchester stream to balance, so that the envelopes sag and the span read shrinks. Levelled again
+    // over 24 chips of the width its stripes show.
+    if config.mode != Mode::Tone
+        && expected.is_none()
+        && span.1 > span.0 + 8
+        && let Some(width) = estimate_width(&half_binary(&curve, span), max_run(config))
+    {
+        window = ((24.0 * width).round() as usize).clamp(8, curve.len().max(8));
+        curve = CurveTrace::new(std::mem::take(&mut curve.raw), start, sigma, config.alpha as f32, Some(window));
+        span = clear_span(&curve, &weight);
+    }
     let mut trace = RegionTrace {
         rect: region.rect,
         axis,
@@ -340,26 +358,29 @@ fn decode_region(strips: &Strips, region: &Region, config: &CameraConfig) -> Reg
     trace
 }
 
-fn read_ook(trace: &mut RegionTrace, config: &CameraConfig, expected: Option<f64>) {
-    let (a, b) = trace.span;
-    let max_run = match config.mode {
+/// The longest run of equal chips a beacon of this mode sends.
+fn max_run(config: &CameraConfig) -> usize {
+    match config.mode {
         Mode::NrzPattern => config.pattern_bits / 2,
         _ => 3,
-    };
+    }
+}
+
+/// The curve over `span` thresholded half way between its envelopes.
+fn half_binary(curve: &CurveTrace, (a, b): (usize, usize)) -> Vec<u8> {
+    (a..b).map(|i| u8::from(curve.normalized[i] > 0.5 * (curve.l_max[i] + curve.l_min[i]))).collect()
+}
+
+fn read_ook(trace: &mut RegionTrace, config: &CameraConfig, expected: Option<f64>) {
     let (width, search, estimated) = match expected {
         Some(p) => (p, WIDTH_SEARCH, false),
-        None => {
-            let half: Vec<u8> = (a..b)
-                .map(|i| u8::from(trace.curve.normalized[i] > 0.5 * (trace.curve.l_max[i] + trace.curve.l_min[i])))
-                .collect();
-            match estimate_width(&half, max_run) {
-                Some(p) => (p, 0.1, true),
-                None => {
-                    trace.failure = Some("no stripe width: give the row time".into());
-                    return;
-                }
+        None => match estimate_width(&half_binary(&trace.curve, trace.span), max_run(config)) {
+            Some(p) => (p, 0.1, true),
+            None => {
+                trace.failure = Some("no stripe width: give the row time".into());
+                return;
             }
-        }
+        },
     };
     let mut stripes = chips::read_chips(&trace.curve, trace.span, width, search);
     stripes.width_estimated = estimated;

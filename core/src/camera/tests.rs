@@ -118,6 +118,21 @@ fn without_a_row_time_the_stripes_tell_it() {
     assert!((estimate / 17.5e-6 - 1.0).abs() < 0.01, "row time {} us", estimate * 1e6);
 }
 
+/// `simulate image`'s default photo (1920x1080, 20 us a row) with no row time given: the curve is levelled
+/// over 24 chips of the width its stripes show, not an eighth of itself (over which a Manchester stream does
+/// not balance, and the span read fell to 51 chips in two seeds of five).
+#[test]
+fn a_full_hd_wall_decodes_without_its_row_time_whatever_the_seed() {
+    for seed in 1..=6 {
+        let scene = PhotoScene::new(1920, 1080, vec![PhotoLamp::wall(manchester(0x1234))], seed);
+        let trace = decode(&scene.render(), &CameraConfig::default()).unwrap();
+        let region = trace.main_region().unwrap();
+        assert_eq!(ids(&trace), vec![BeaconId::Manchester(0x1234)], "seed {seed}: {:?}", region.failure);
+        let chips = region.stripes.as_ref().unwrap().chips.len();
+        assert!(chips >= 80, "seed {seed}: {chips} chips of about 86");
+    }
+}
+
 #[test]
 fn patterns_pass_the_repetition_check() {
     let pattern: BeaconId = "p:0f3a9c55".parse().unwrap();
