@@ -252,7 +252,7 @@ impl RegionTrace {
         self.stripes.as_ref().map(|s| s.width_rows).or(self.tone_period_rows.map(|p| p / 2.0))
     }
 
-    /// The chips read, as a string of `0` and `1` (a tone's stripes sampled at half its period).
+    /// The chips read, as a string of `0` and `1`; empty for a tone, whose stripes are measured, not read.
     pub fn bits(&self) -> String {
         self.stripes
             .as_ref()

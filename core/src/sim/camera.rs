@@ -55,7 +55,8 @@ pub struct PhotoScene {
     pub lamps: Vec<PhotoLamp>,
     /// The dark scene's gray level.
     pub background: f64,
-    /// The scene's reflectance varies by this share about 1 (a textured wall or floor).
+    /// How far the scene's reflectance varies about 1 (a textured wall or floor): six waves summed over
+    /// the square root of six, so its standard deviation is 0.71 times this and its extremes 2.45 times.
     pub texture: f64,
     /// The corners are darker by this share.
     pub vignetting: f64,
