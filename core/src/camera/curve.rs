@@ -165,9 +165,12 @@ pub(super) fn percentiles(x: &[f32], tail: f64) -> (f32, f32) {
     if sorted.is_empty() {
         return (0.0, 0.0);
     }
-    sorted.sort_unstable_by(f32::total_cmp);
+    // Two selections, not a sort: the same two values in linear time.
     let k = ((sorted.len() - 1) as f64 * tail).round() as usize;
-    (sorted[k], sorted[sorted.len() - 1 - k])
+    let top = sorted.len() - 1 - k;
+    let high = *sorted.select_nth_unstable_by(top, f32::total_cmp).1;
+    let low = *sorted[..=top].select_nth_unstable_by(k.min(top), f32::total_cmp).1;
+    (low, high)
 }
 
 /// Local maxima and minima that stand at least `delta` above (below) the extremum of the other kind

@@ -605,8 +605,12 @@ const CLEAR_SWING: f32 = 0.12;
 fn clear_span(curve: &CurveTrace, weight: &[f32]) -> (usize, usize) {
     let widest = weight.iter().copied().fold(0.0, f32::max);
     let mut swings: Vec<f32> = (0..curve.len()).map(|i| curve.swing(i)).collect();
-    swings.sort_unstable_by(f32::total_cmp);
-    let typical = swings.get(swings.len() / 2).copied().unwrap_or(0.0);
+    let typical = if swings.is_empty() {
+        0.0
+    } else {
+        let middle = swings.len() / 2;
+        *swings.select_nth_unstable_by(middle, f32::total_cmp).1
+    };
     let ok = |i: usize| weight[i] >= 0.25 * widest && curve.swing(i) >= CLEAR_SWING * typical && typical > 0.0;
     let (mut best, mut run_start) = ((0, 0), None);
     for i in 0..=curve.len() {

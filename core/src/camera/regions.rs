@@ -175,10 +175,12 @@ fn fill_gaps(lit: &mut [bool], w: usize, h: usize, gap: usize) {
 
 /// The `q` quantile of `x` (0 when empty).
 fn quantile(x: &[f32], q: f64) -> f32 {
-    let mut sorted = x.to_vec();
-    sorted.sort_unstable_by(f32::total_cmp);
-    let k = ((sorted.len().saturating_sub(1)) as f64 * q).round() as usize;
-    sorted.get(k).copied().unwrap_or(0.0)
+    if x.is_empty() {
+        return 0.0;
+    }
+    let mut values = x.to_vec();
+    let k = (((values.len() - 1) as f64 * q).round() as usize).min(values.len() - 1);
+    *values.select_nth_unstable_by(k, f32::total_cmp).1
 }
 
 /// Otsu's threshold of gray levels 0 to 255: the level that best splits `x` into two classes.
