@@ -7,7 +7,9 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use clap::Args as ClapArgs;
 use lumisurvey_core::camera::profiles::CameraProfile;
-use lumisurvey_core::camera::{self, CameraConfig, DEFAULT_ALPHA, Decoder, PhotoDecode, RegionTrace, images, photo};
+use lumisurvey_core::camera::{
+    self, CameraConfig, DEFAULT_ALPHA, Decoder, PhotoBeacon, PhotoDecode, RegionTrace, images, photo,
+};
 use lumisurvey_core::frame::{
     BeaconId, CHIP_RATE_RANGE_HZ, DEFAULT_CHIP_RATE_HZ, DEFAULT_PATTERN_BITS, Mode, TONE_RANGE_HZ,
 };
@@ -171,17 +173,9 @@ fn report_assembled(
                 for &(p, r) in &a.parts {
                     let region = &traces[p].regions[r];
                     let confidence = region.stripes.as_ref().map_or(0.0, |s| s.confidence(0, s.chips.len()));
-                    let rect = region.rect;
-                    let beacon = json!({
-                        "id": beacon_id(a.id),
-                        "crc_ok": true,
-                        "region": [rect.x, rect.y, rect.w, rect.h],
-                        "frequency_hz": null,
-                        "confidence": round(confidence, 3),
-                        "stripe_axis": region.axis.as_str(),
-                        "stripe_width_rows": region.stripe_width_rows().map(|w| round(w, 3)),
-                        "assembled_from": names(a),
-                    });
+                    let found = PhotoBeacon { id: a.id, crc_ok: true, frequency_hz: None, confidence, first_chip: 0 };
+                    let mut beacon = beacon_json(region, &found);
+                    beacon["assembled_from"] = json!(names(a));
                     if let Some(list) = objects.get_mut(p).and_then(|o| o["beacons"].as_array_mut()) {
                         list.push(beacon);
                     }
@@ -243,24 +237,24 @@ fn print_summary(file: &Path, decoded: &PhotoDecode) -> anyhow::Result<()> {
 }
 
 /// The JSON of one photo (the contract of issue 15; fields may be added, none taken away).
+/// One beacon of a photo's JSON: what it is and the region that spelled it.
+fn beacon_json(region: &RegionTrace, beacon: &PhotoBeacon) -> Value {
+    let r = region.rect;
+    json!({
+        "id": beacon_id(beacon.id),
+        "crc_ok": beacon.crc_ok,
+        "region": [r.x, r.y, r.w, r.h],
+        "frequency_hz": beacon.frequency_hz,
+        "confidence": round(beacon.confidence, 3),
+        "stripe_axis": region.axis.as_str(),
+        "stripe_width_rows": region.stripe_width_rows().map(|w| round(w, 3)),
+    })
+}
+
 fn photo_json(file: &Path, decoded: &PhotoDecode) -> Value {
     let trace = &decoded.trace;
     let main = trace.main_region();
-    let beacons: Vec<Value> = trace
-        .beacons()
-        .map(|(region, beacon)| {
-            let r = region.rect;
-            json!({
-                "id": beacon_id(beacon.id),
-                "crc_ok": beacon.crc_ok,
-                "region": [r.x, r.y, r.w, r.h],
-                "frequency_hz": beacon.frequency_hz,
-                "confidence": round(beacon.confidence, 3),
-                "stripe_axis": region.axis.as_str(),
-                "stripe_width_rows": region.stripe_width_rows().map(|w| round(w, 3)),
-            })
-        })
-        .collect();
+    let beacons: Vec<Value> = trace.beacons().map(|(region, beacon)| beacon_json(region, beacon)).collect();
     json!({
         "file": file.display().to_string(),
         "width": trace.width,

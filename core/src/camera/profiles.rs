@@ -153,7 +153,11 @@ pub fn cameras_from_ron(text: &str) -> Result<Vec<CameraProfile>, String> {
     match cameras.iter().find(|c| !(1e-7..=1e-3).contains(&c.row_time_s) || c.long_side < c.short_side) {
         Some(c) => Err(format!(
             "{} {}: row time {} s or size {} x {} is not a camera's",
-            c.make, c.model, c.row_time_s, c.long_side, c.short_side
+            c.make,
+            c.model,
+            crate::text::Compact(c.row_time_s),
+            c.long_side,
+            c.short_side
         )),
         None => Ok(cameras),
     }
