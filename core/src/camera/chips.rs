@@ -90,16 +90,19 @@ pub fn read_chips(curve: &CurveTrace, span: (usize, usize), width: f64, search: 
         return StripeTrace { width_rows: width, ..StripeTrace::default() };
     }
     // Each sample's signed margin, once: how far above the threshold in units of the local swing.
-    let signed: Vec<f32> = (0..curve.len())
+    let mut signed: Vec<f32> = (0..curve.len())
         .map(|i| (curve.normalized[i] - curve.l_thr[i]) / (curve.l_max[i] - curve.l_min[i]).max(1e-3))
         .collect();
+    // The last margin once more, so that a chip centred in the last sample interpolates without a test.
+    signed.push(signed[signed.len() - 1]);
+    // Each sample with the step to the next, side by side: what an interpolation reads, in one load.
+    let knots: Vec<[f32; 2]> = signed.windows(2).map(|w| [w[0], w[1] - w[0]]).collect();
     let steps = (search / WIDTH_STEP).ceil() as i32;
     let mut best = (f64::NEG_INFINITY, width, a as f64);
     for s in -steps..=steps {
         let p = width * (1.0 + f64::from(s) * WIDTH_STEP);
-        for k in 0..PHASES {
-            let start = a as f64 + p * k as f64 / PHASES as f64;
-            let score = mean_margin(&signed, start, p, b);
+        let starts: [f64; PHASES] = std::array::from_fn(|k| a as f64 + p * k as f64 / PHASES as f64);
+        for (score, start) in mean_margins(&knots, &starts, p, b).into_iter().zip(starts) {
             if score > best.0 {
                 best = (score, p, start);
             }
@@ -119,17 +122,38 @@ pub fn read_chips(curve: &CurveTrace, span: (usize, usize), width: f64, search: 
     StripeTrace { width_rows: p, start_row: start, chips, margins, width_estimated: false }
 }
 
-/// The mean margin of the chips of width `p` from `start` up to `end`.
-fn mean_margin(signed: &[f32], start: f64, p: f64, end: usize) -> f64 {
-    let mut sum = 0.0;
-    let mut n = 0usize;
-    let mut centre = start + 0.5 * p;
-    while centre + 0.5 * p <= end as f64 {
-        sum += f64::from(interpolate(signed, centre).abs());
-        n += 1;
-        centre += p;
+/// The mean margin of the chips of width `p` from each of `starts` (rising) up to `end`. The phases step
+/// together, chip by chip, so that their sums do not wait on one another; each phase's arithmetic is the
+/// same as reading it alone. A later start runs out of whole chips no later than an earlier one, so the
+/// phases still in play are always the first `live`.
+fn mean_margins(knots: &[[f32; 2]], starts: &[f64; PHASES], p: f64, end: usize) -> [f64; PHASES] {
+    let mut centres: [f64; PHASES] = std::array::from_fn(|k| starts[k] + 0.5 * p);
+    let mut sums = [0.0f64; PHASES];
+    let mut counts = [0usize; PHASES];
+    let mut live = PHASES;
+    loop {
+        while live > 0 && centres[live - 1] + 0.5 * p > end as f64 {
+            live -= 1;
+        }
+        if live == 0 {
+            break;
+        }
+        for k in 0..live {
+            // Inside the span: 0 < centre < len, and the last sample's step is 0 (`signed` ends with the
+            // last margin twice), so this is `interpolate` without its tests.
+            // By way of `i32`: SSE2 converts it in one instruction each way, not `usize`.
+            let at = centres[k];
+            let whole = at as i32;
+            let f = (at - f64::from(whole)) as f32;
+            let i = whole as usize;
+            let [value, step] = knots[i];
+            let value = value + f * step;
+            sums[k] += f64::from(value.abs());
+            counts[k] += 1;
+            centres[k] += p;
+        }
     }
-    if n == 0 { f64::NEG_INFINITY } else { sum / n as f64 }
+    std::array::from_fn(|k| if counts[k] == 0 { f64::NEG_INFINITY } else { sums[k] / counts[k] as f64 })
 }
 
 /// The stripe width estimated from the binary curve's runs, for a code whose runs are 1 to `max_run` chips

@@ -104,6 +104,9 @@ pub fn gaussian_blur(x: &[f32], sigma: f32) -> Vec<f32> {
     let norm = kernel[0] + 2.0 * kernel[1..].iter().sum::<f32>();
     let n = x.len() as isize;
     let at = |i: isize| -> f32 {
+        if (0..n).contains(&i) {
+            return x[i as usize];
+        }
         // Mirror without repeating the edge sample, folding as often as a short curve needs.
         let period = 2 * (n - 1);
         let mut j = i.rem_euclid(period.max(1));
@@ -257,11 +260,14 @@ pub(super) fn interpolate(x: &[f32], at: f64) -> f32 {
     if at <= 0.0 {
         return x[0];
     }
-    let i = at.floor() as usize;
+    // `at` is positive here: truncation is the floor, without a call to libm's `floor`; by way of `i32`,
+    // which SSE2 converts in one instruction each way (a curve is far shorter than 2^31 samples).
+    let whole = (at.min(f64::from(i32::MAX))) as i32;
+    let i = whole as usize;
     if i >= last {
         return x[last];
     }
-    let f = (at - i as f64) as f32;
+    let f = (at - f64::from(whole)) as f32;
     x[i] + f * (x[i + 1] - x[i])
 }
 

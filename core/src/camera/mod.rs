@@ -531,9 +531,8 @@ fn region_sums(
     match axis {
         StripeAxis::Rows => {
             let (mut sums, mut counts) = (vec![0u32; r.h], vec![0u32; r.h]);
-            let runs: Vec<Vec<(usize, usize)>> = (region.by0..region.by0 + region.bh)
-                .map(|by| lit_runs(across.clone(), |bx| region.is_lit(bx, by)))
-                .collect();
+            let runs: Vec<Vec<(usize, usize)>> =
+                (region.by0..region.by0 + region.bh).map(|by| lit_runs(region, by, across.clone())).collect();
             for y in r.y..r.y + r.h {
                 let (sum, count) = (&mut sums[y - r.y], &mut counts[y - r.y]);
                 for &(s, e) in &runs[y / b - region.by0] {
@@ -548,13 +547,12 @@ fn region_sums(
             for by in across.clone() {
                 let height = strips.block_height(by) as u32;
                 let cols = strips.col_sums(by);
-                let runs = lit_runs(region.bx0..region.bx0 + region.bw, |bx| region.is_lit(bx, by));
-                for (s, e) in runs {
+                for (s, e) in lit_runs(region, by, region.bx0..region.bx0 + region.bw) {
                     let (x0, x1) = (s * b, (e * b).min(strips.width));
-                    for ((sum, count), &v) in
-                        sums[x0 - r.x..x1 - r.x].iter_mut().zip(&mut counts[x0 - r.x..x1 - r.x]).zip(&cols[x0..x1])
-                    {
+                    for (sum, &v) in sums[x0 - r.x..x1 - r.x].iter_mut().zip(&cols[x0..x1]) {
                         *sum += u32::from(v);
+                    }
+                    for count in &mut counts[x0 - r.x..x1 - r.x] {
                         *count += height;
                     }
                 }
@@ -564,22 +562,17 @@ fn region_sums(
     }
 }
 
-/// The runs of consecutive `k` in `range` for which `lit(k)`, as half-open ranges.
-fn lit_runs(range: std::ops::Range<usize>, lit: impl Fn(usize) -> bool) -> Vec<(usize, usize)> {
+/// The runs of lit blocks of `region`'s block row `by` among the block columns `across` (inside the
+/// region's box), as half-open ranges of block columns.
+fn lit_runs(region: &Region, by: usize, across: std::ops::Range<usize>) -> Vec<(usize, usize)> {
+    let row = &region.lit[(by - region.by0) * region.bw..][..region.bw];
+    let row = &row[across.start - region.bx0..across.end - region.bx0];
     let mut runs = Vec::new();
-    let mut start = None;
-    for k in range.clone() {
-        match (lit(k), start) {
-            (true, None) => start = Some(k),
-            (false, Some(s)) => {
-                runs.push((s, k));
-                start = None;
-            }
-            _ => {}
-        }
-    }
-    if let Some(s) = start {
-        runs.push((s, range.end));
+    let mut k = 0;
+    while let Some(start) = row[k..].iter().position(|&lit| lit).map(|i| k + i) {
+        let end = row[start..].iter().position(|&lit| !lit).map_or(row.len(), |i| start + i);
+        runs.push((across.start + start, across.start + end));
+        k = end;
     }
     runs
 }

@@ -1,9 +1,9 @@
 //! The one pass over the pixels: every later step reads these sums, never the image.
 //!
-//! For a block size `B`, each row's sums over column blocks (`rows[y][bx]`, the sum of `B` pixels) and each
-//! column's sums over row blocks (`cols[by][x]`). A block's mean is a sum of `B` entries of either; a lit
-//! region's curve along the rows sums the `rows` entries of its lit blocks, along the columns the `cols`
-//! entries. `u16` holds a sum of up to 257 pixels of 255.
+//! For a block size `B`, each row's sums over column blocks (`rows[y][bx]`, the sum of `B` pixels), each
+//! column's sums over row blocks (`cols[by][x]`), and each block's sum (`totals`, gathered in the same pass).
+//! A lit region's curve along the rows sums the `rows` entries of its lit blocks, along the columns the
+//! `cols` entries. `u16` holds a sum of up to 257 pixels of 255.
 
 /// The sums of one pass over a gray image.
 #[derive(Debug, Clone)]
@@ -19,15 +19,28 @@ pub struct Strips {
     rows: Vec<u16>,
     /// `cols[by * width + x]`: the sum of column `x` over row block `by`.
     cols: Vec<u16>,
+    /// `totals[by * blocks_x + bx]`: the sum of block (`bx`, `by`).
+    totals: Vec<u32>,
 }
 
-/// The sum of eight gray levels, four lanes at a time in one word.
-fn sum8(bytes: &[u8]) -> u16 {
-    let mut word = [0u8; 8];
-    word.copy_from_slice(bytes);
-    let x = u64::from_le_bytes(word);
-    let pairs = (x & 0x00ff_00ff_00ff_00ff) + ((x >> 8) & 0x00ff_00ff_00ff_00ff);
-    (pairs.wrapping_mul(0x0001_0001_0001_0001) >> 48) as u16
+/// The sums of `row`'s whole blocks of `block` (8 or 16) pixels into `out`. Written for a fixed block so that
+/// the compiler makes each sum one instruction (SSE2's sum of absolute differences from zero, on x86-64).
+fn block_sums(row: &[u8], block: usize, out: &mut [u16]) {
+    fn sums<const N: usize>(row: &[u8], out: &mut [u16]) {
+        for (slot, chunk) in out.iter_mut().zip(row.chunks_exact(N)) {
+            let chunk: &[u8; N] = chunk.try_into().expect("chunks of N");
+            *slot = chunk.iter().map(|&p| u32::from(p)).sum::<u32>() as u16;
+        }
+    }
+    match block {
+        8 => sums::<8>(row, out),
+        16 => sums::<16>(row, out),
+        _ => {
+            for (slot, chunk) in out.iter_mut().zip(row.chunks_exact(block)) {
+                *slot = chunk.iter().map(|&p| u16::from(p)).sum();
+            }
+        }
+    }
 }
 
 /// The block size for an image: 8 pixels up to about 4 megapixels' long side, 16 above, so that the
@@ -43,24 +56,32 @@ impl Strips {
         let block = block_size(width, height);
         let blocks_x = width.div_ceil(block);
         let blocks_y = height.div_ceil(block);
-        let mut rows = vec![0u16; height * blocks_x];
-        let mut cols = vec![0u16; blocks_y * width];
+        // Nothing is zeroed first: a block row's first pixel row starts its sums, the others add to them.
+        let mut rows = Vec::with_capacity(height * blocks_x);
+        let mut cols: Vec<u16> = Vec::with_capacity(blocks_y * width);
+        let mut totals: Vec<u32> = Vec::with_capacity(blocks_y * blocks_x);
+        let whole = width / block;
         for (y, row) in pixels.chunks_exact(width.max(1)).enumerate().take(height) {
-            let row_sums = &mut rows[y * blocks_x..(y + 1) * blocks_x];
-            let whole = width / block;
-            for (slot, chunk) in row_sums.iter_mut().zip(row.chunks_exact(block)) {
-                *slot = chunk.chunks_exact(8).map(sum8).sum();
-            }
+            rows.resize(rows.len() + blocks_x, 0);
+            let row_sums = &mut rows[y * blocks_x..];
+            block_sums(row, block, &mut row_sums[..whole]);
             if whole < blocks_x {
                 row_sums[whole] = row[whole * block..].iter().map(|&p| u16::from(p)).sum();
             }
             let by = y / block;
-            let col_sums = &mut cols[by * width..(by + 1) * width];
-            for (slot, &p) in col_sums.iter_mut().zip(row) {
+            if y % block == 0 {
+                totals.extend(row_sums.iter().map(|&s| u32::from(s)));
+                cols.extend(row.iter().map(|&p| u16::from(p)));
+                continue;
+            }
+            for (total, &s) in totals[by * blocks_x..].iter_mut().zip(&*row_sums) {
+                *total += u32::from(s);
+            }
+            for (slot, &p) in cols[by * width..].iter_mut().zip(row) {
                 *slot += u16::from(p);
             }
         }
-        Self { width, height, block, blocks_x, blocks_y, rows, cols }
+        Self { width, height, block, blocks_x, blocks_y, rows, cols, totals }
     }
 
     /// Pixel columns of block `bx` (the last may be narrower).
@@ -75,18 +96,15 @@ impl Strips {
 
     /// Each block's mean gray level, `blocks_y` rows of `blocks_x`.
     pub fn block_means(&self) -> Vec<f32> {
-        let mut means = vec![0.0f32; self.blocks_x * self.blocks_y];
+        let mut means = Vec::with_capacity(self.totals.len());
         for by in 0..self.blocks_y {
-            let y0 = by * self.block;
             let h = self.block_height(by);
-            let out = &mut means[by * self.blocks_x..(by + 1) * self.blocks_x];
-            for y in y0..y0 + h {
-                for (slot, &s) in out.iter_mut().zip(&self.rows[y * self.blocks_x..(y + 1) * self.blocks_x]) {
-                    *slot += f32::from(s);
-                }
-            }
-            for (bx, slot) in out.iter_mut().enumerate() {
-                *slot /= (h * self.block_width(bx)) as f32;
+            let totals = &self.totals[by * self.blocks_x..(by + 1) * self.blocks_x];
+            let whole = self.width / self.block;
+            let area = (h * self.block) as f32;
+            means.extend(totals[..whole].iter().map(|&s| s as f32 / area));
+            if whole < self.blocks_x {
+                means.push(totals[whole] as f32 / (h * self.block_width(whole)) as f32);
             }
         }
         means
@@ -120,7 +138,7 @@ mod tests {
     #[test]
     fn the_sums_are_those_of_the_pixels() {
         // Sizes that leave partial blocks, and both block sizes.
-        for (w, h) in [(37usize, 21usize), (4100, 3)] {
+        for (w, h) in [(37usize, 21usize), (4100, 3), (1, 1), (16, 8), (24, 9), (4112, 17), (5, 40)] {
             let pixels: Vec<u8> = (0..w * h).map(|i| ((i * 7919 + i / 13) % 256) as u8).collect();
             let s = Strips::new(&pixels, w, h);
             for y in 0..h {
@@ -135,6 +153,17 @@ mod tests {
                     let naive: u16 =
                         (by * s.block..(by * s.block + s.block).min(h)).map(|y| u16::from(pixels[y * w + x])).sum();
                     assert_eq!(s.col_sum(by, x), naive, "block row {by}, column {x}");
+                }
+            }
+            let means = s.block_means();
+            for by in 0..s.blocks_y {
+                for bx in 0..s.blocks_x {
+                    let (xs, ys) =
+                        (bx * s.block..(bx * s.block + s.block).min(w), by * s.block..(by * s.block + s.block).min(h));
+                    let sum: u32 =
+                        ys.clone().flat_map(|y| xs.clone().map(move |x| y * w + x)).map(|i| u32::from(pixels[i])).sum();
+                    let naive = sum as f32 / (xs.len() * ys.len()) as f32;
+                    assert_eq!(means[by * s.blocks_x + bx], naive, "{w}x{h}: block ({bx}, {by})");
                 }
             }
         }

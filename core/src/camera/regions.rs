@@ -67,8 +67,9 @@ pub fn find(strips: &Strips, gap_px: usize) -> Vec<Region> {
         return Vec::new();
     }
     let means = strips.block_means();
-    let background = quantile(&means, BACKGROUND_QUANTILE);
-    let threshold = otsu(&means).max(background + MIN_CONTRAST);
+    let histogram = histogram(&means);
+    let background = quantile(&means, &histogram, BACKGROUND_QUANTILE);
+    let threshold = otsu(&histogram, means.len()).max(background + MIN_CONTRAST);
     // Hysteresis: a region is the blocks above a low threshold connected to one above the high one, so
     // that a lamp's dim rim (where its stripes are still clear) belongs to it.
     let low = background + (MIN_CONTRAST / 3.0).max(RIM_SHARE * (threshold - background));
@@ -77,119 +78,247 @@ pub fn find(strips: &Strips, gap_px: usize) -> Vec<Region> {
     let gap = gap_px.div_ceil(strips.block).max(1);
     fill_gaps(&mut lit, bw, bh, gap);
 
-    let mut label = vec![usize::MAX; lit.len()];
-    let mut regions = Vec::new();
-    let mut stack = Vec::new();
-    for start in 0..lit.len() {
-        if !bright[start] || label[start] != usize::MAX {
-            continue;
+    // Connected runs: each row of blocks cut into runs of lit blocks, a run joined to each run of the row
+    // above that it touches (a union-find over runs). A lit wall is one run a row; a flood fill visiting
+    // each block took a quarter of the whole decode.
+    let runs = lit_runs(&lit, bw, bh);
+    let mut parent: Vec<usize> = (0..runs.len()).collect();
+    let mut above = 0..0;
+    let mut here_start = 0;
+    for (i, run) in runs.iter().enumerate() {
+        if i == here_start || runs[i - 1].y != run.y {
+            above = if i > 0 && runs[i - 1].y + 1 == run.y { here_start..i } else { i..i };
+            here_start = i;
         }
-        let id = regions.len();
-        let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
-        let mut members = Vec::new();
-        label[start] = id;
-        stack.push(start);
-        while let Some(i) = stack.pop() {
-            let (x, y) = (i % bw, i / bw);
-            members.push(i);
-            (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
-            let mut visit = |j: usize| {
-                if lit[j] && label[j] == usize::MAX {
-                    label[j] = id;
-                    stack.push(j);
-                }
-            };
-            if x > 0 {
-                visit(i - 1);
-            }
-            if x + 1 < bw {
-                visit(i + 1);
-            }
-            if y > 0 {
-                visit(i - bw);
-            }
-            if y + 1 < bh {
-                visit(i + bw);
+        for j in above.clone() {
+            if runs[j].x0 < run.x1 && run.x0 < runs[j].x1 {
+                union(&mut parent, i, j);
             }
         }
-        let (w, h) = (x1 + 1 - x0, y1 + 1 - y0);
-        let mut mask = vec![false; w * h];
-        let mut sum = 0.0;
-        for &i in &members {
-            mask[(i / bw - y0) * w + (i % bw - x0)] = true;
-            sum += means[i];
-        }
-        let px0 = x0 * strips.block;
-        let py0 = y0 * strips.block;
-        let rect = Rect {
-            x: px0,
-            y: py0,
-            w: ((x1 + 1) * strips.block).min(strips.width) - px0,
-            h: ((y1 + 1) * strips.block).min(strips.height) - py0,
-        };
-        regions.push(Region {
-            rect,
-            bx0: x0,
-            by0: y0,
-            bw: w,
-            bh: h,
-            lit: mask,
-            blocks: members.len(),
-            level: sum / members.len() as f32,
-            background,
-        });
     }
+    // Each component's extent, its blocks, and the first bright block in raster order (the order a scan
+    // meets the regions in, which breaks ties of size).
+    let mut parts: Vec<Part> = Vec::new();
+    let mut part_of = vec![usize::MAX; runs.len()];
+    for (i, run) in runs.iter().enumerate() {
+        let root = find_root(&mut parent, i);
+        if part_of[root] == usize::MAX {
+            part_of[root] = parts.len();
+            parts.push(Part::default());
+        }
+        part_of[i] = part_of[root];
+        parts[part_of[i]].add(run, &bright[run.y * bw..(run.y + 1) * bw], &means[run.y * bw..(run.y + 1) * bw]);
+    }
+    let mut masks: Vec<Vec<bool>> = parts.iter().map(|p| vec![false; p.w() * p.h()]).collect();
+    for (i, run) in runs.iter().enumerate() {
+        let (part, mask) = (&parts[part_of[i]], &mut masks[part_of[i]]);
+        let row = (run.y - part.y0) * part.w();
+        mask[row + run.x0 - part.x0..row + run.x1 - part.x0].fill(true);
+    }
+    let mut regions: Vec<(usize, Region)> = parts
+        .iter()
+        .zip(masks)
+        .filter(|(p, _)| p.first_bright != usize::MAX)
+        .map(|(p, mask)| {
+            let (px0, py0) = (p.x0 * strips.block, p.y0 * strips.block);
+            let rect = Rect {
+                x: px0,
+                y: py0,
+                w: (p.x1 * strips.block).min(strips.width) - px0,
+                h: (p.y1 * strips.block).min(strips.height) - py0,
+            };
+            let region = Region {
+                rect,
+                bx0: p.x0,
+                by0: p.y0,
+                bw: p.w(),
+                bh: p.h(),
+                lit: mask,
+                blocks: p.blocks,
+                level: (p.sum / p.blocks as f64) as f32,
+                background,
+            };
+            (p.first_bright, region)
+        })
+        .collect();
+    regions.sort_by_key(|(first, _)| *first);
+    let mut regions: Vec<Region> = regions.into_iter().map(|(_, r)| r).collect();
     regions.retain(|r| r.bw >= MIN_SIDE_BLOCKS && r.bh >= MIN_SIDE_BLOCKS);
     regions.sort_by_key(|r| std::cmp::Reverse(r.blocks));
     regions.truncate(MAX_REGIONS);
     regions
 }
 
+/// A run of lit blocks in block row `y`, columns `x0..x1`.
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    y: usize,
+    x0: usize,
+    x1: usize,
+}
+
+/// Every row's runs of lit blocks, row by row.
+fn lit_runs(lit: &[bool], w: usize, h: usize) -> Vec<Run> {
+    let mut runs = Vec::new();
+    for y in 0..h {
+        let row = &lit[y * w..(y + 1) * w];
+        let mut x = 0;
+        while x < w {
+            if !row[x] {
+                x += 1;
+                continue;
+            }
+            let x0 = x;
+            while x < w && row[x] {
+                x += 1;
+            }
+            runs.push(Run { y, x0, x1: x });
+        }
+    }
+    runs
+}
+
+fn find_root(parent: &mut [usize], mut i: usize) -> usize {
+    while parent[i] != i {
+        parent[i] = parent[parent[i]];
+        i = parent[i];
+    }
+    i
+}
+
+/// Joins the sets of runs `a` and `b`; a set's root is its earliest run.
+fn union(parent: &mut [usize], a: usize, b: usize) {
+    let (ra, rb) = (find_root(parent, a), find_root(parent, b));
+    if ra != rb {
+        parent[ra.max(rb)] = ra.min(rb);
+    }
+}
+
+/// One connected set of runs, as it is gathered: its box in blocks (half-open), its blocks, the sum of their
+/// means, and the raster index of its first bright block (`usize::MAX` for none).
+#[derive(Debug)]
+struct Part {
+    x0: usize,
+    y0: usize,
+    x1: usize,
+    y1: usize,
+    blocks: usize,
+    sum: f64,
+    first_bright: usize,
+}
+
+impl Default for Part {
+    fn default() -> Self {
+        Self { x0: usize::MAX, y0: usize::MAX, x1: 0, y1: 0, blocks: 0, sum: 0.0, first_bright: usize::MAX }
+    }
+}
+
+impl Part {
+    /// Adds `run`, given its row's bright flags and means.
+    fn add(&mut self, run: &Run, bright: &[bool], means: &[f32]) {
+        (self.x0, self.y0) = (self.x0.min(run.x0), self.y0.min(run.y));
+        (self.x1, self.y1) = (self.x1.max(run.x1), self.y1.max(run.y + 1));
+        self.blocks += run.x1 - run.x0;
+        self.sum += means[run.x0..run.x1].iter().map(|&m| f64::from(m)).sum::<f64>();
+        if let Some(x) = (run.x0..run.x1).find(|&x| bright[x]) {
+            self.first_bright = self.first_bright.min(run.y * bright.len() + x);
+        }
+    }
+
+    fn w(&self) -> usize {
+        self.x1 - self.x0
+    }
+
+    fn h(&self) -> usize {
+        self.y1 - self.y0
+    }
+}
+
 /// Fills each run of at most `gap` unlit blocks that has lit blocks at both ends, along every row and every
 /// column of the block grid (the dark stripes inside a lamp run along one or the other).
 fn fill_gaps(lit: &mut [bool], w: usize, h: usize, gap: usize) {
     let original = lit.to_vec();
-    let fill_line = |index: &dyn Fn(usize) -> usize, len: usize, lit: &mut [bool]| {
+    for y in 0..h {
         let mut last_lit: Option<usize> = None;
-        for k in 0..len {
-            if original[index(k)] {
+        for x in 0..w {
+            if original[y * w + x] {
                 if let Some(prev) = last_lit
-                    && k - prev > 1
-                    && k - prev - 1 <= gap
+                    && x - prev > 1
+                    && x - prev - 1 <= gap
                 {
-                    for j in prev + 1..k {
-                        lit[index(j)] = true;
-                    }
+                    lit[y * w + prev + 1..y * w + x].fill(true);
                 }
-                last_lit = Some(k);
+                last_lit = Some(x);
             }
         }
-    };
-    for y in 0..h {
-        fill_line(&|k| y * w + k, w, lit);
     }
-    for x in 0..w {
-        fill_line(&|k| k * w + x, h, lit);
+    // The columns row by row, each column's last lit block kept: the grid is read in memory order.
+    let mut last_lit: Vec<Option<usize>> = vec![None; w];
+    for y in 0..h {
+        for (x, last) in last_lit.iter_mut().enumerate() {
+            if !original[y * w + x] {
+                continue;
+            }
+            if let Some(prev) = *last
+                && y - prev > 1
+                && y - prev - 1 <= gap
+            {
+                for j in prev + 1..y {
+                    lit[j * w + x] = true;
+                }
+            }
+            *last = Some(y);
+        }
     }
 }
 
-/// The `q` quantile of `x` (0 when empty).
-fn quantile(x: &[f32], q: f64) -> f32 {
+/// How many of `x` fall in each gray level 0 to 255 (clamped).
+fn histogram(x: &[f32]) -> [u32; 256] {
+    // Four counts kept apart and added at the end: a lit wall puts most blocks in a few levels, and one
+    // count would wait on its own last increment.
+    let mut parts = [[0u32; 256]; 4];
+    let quads = x.chunks_exact(4);
+    let rest = quads.remainder();
+    for quad in quads {
+        for (part, &v) in parts.iter_mut().zip(quad) {
+            part[gray_bin(v)] += 1;
+        }
+    }
+    for &v in rest {
+        parts[0][gray_bin(v)] += 1;
+    }
+    std::array::from_fn(|i| parts.iter().map(|p| p[i]).sum())
+}
+
+/// A level's bin, 0 to 255; NaN goes to 0. By way of `i32`, which SSE2 converts in one instruction.
+fn gray_bin(v: f32) -> usize {
+    (v as i32).clamp(0, 255) as usize
+}
+
+/// The `q` quantile of `x` (0 when empty), given its [`histogram`]: the gray level that holds it found from
+/// the counts, then the value chosen among that level's values alone.
+fn quantile(x: &[f32], histogram: &[u32; 256], q: f64) -> f32 {
     if x.is_empty() {
         return 0.0;
     }
-    let mut values = x.to_vec();
-    let k = (((values.len() - 1) as f64 * q).round() as usize).min(values.len() - 1);
-    *values.select_nth_unstable_by(k, f32::total_cmp).1
+    let k = (((x.len() - 1) as f64 * q).round() as usize).min(x.len() - 1);
+    let mut below = 0usize;
+    let mut level = 0;
+    for (bin, &count) in histogram.iter().enumerate() {
+        if below + count as usize > k {
+            level = bin;
+            break;
+        }
+        below += count as usize;
+    }
+    let mut values: Vec<f32> = x.iter().copied().filter(|&v| gray_bin(v) == level).collect();
+    *values.select_nth_unstable_by(k - below, f32::total_cmp).1
 }
 
-/// Otsu's threshold of gray levels 0 to 255: the level that best splits `x` into two classes.
-fn otsu(x: &[f32]) -> f32 {
-    let mut histogram = [0u32; 256];
-    for &v in x {
-        histogram[v.clamp(0.0, 255.0) as usize] += 1;
-    }
-    let total = x.len() as f64;
+/// Otsu's threshold of gray levels 0 to 255: the level that best splits `total` values, counted in
+/// `histogram`, into two classes.
+fn otsu(histogram: &[u32; 256], total: usize) -> f32 {
+    let total = total as f64;
     let sum_all: f64 = histogram.iter().enumerate().map(|(i, &c)| i as f64 * f64::from(c)).sum();
     let (mut weight_low, mut sum_low) = (0.0, 0.0);
     let (mut best, mut best_t) = (-1.0, 0usize);
@@ -209,4 +338,54 @@ fn otsu(x: &[f32]) -> f32 {
         }
     }
     best_t as f32 + 0.5
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A gray image of 8-pixel blocks: `grid` rows of `#` (lit, 200) and `.` (dark, 20).
+    fn strips(grid: &[&str]) -> Strips {
+        let (bw, bh) = (grid[0].len(), grid.len());
+        let (w, h) = (bw * 8, bh * 8);
+        let pixels: Vec<u8> =
+            (0..w * h).map(|i| if grid[i / w / 8].as_bytes()[i % w / 8] == b'#' { 200 } else { 20 }).collect();
+        Strips::new(&pixels, w, h)
+    }
+
+    #[test]
+    fn a_region_joined_below_its_arms_is_one_and_separate_ones_are_ordered_by_size() {
+        // A U whose arms meet only in its last row (two runs a row above it), and a smaller square apart.
+        let s = strips(&[
+            "#...#.......", //
+            "#...#.......",
+            "#...#...###.",
+            "#...#...###.",
+            "#####...###.",
+            "............",
+        ]);
+        let regions = find(&s, 0);
+        assert_eq!(regions.len(), 2, "{regions:?}");
+        let u = &regions[0];
+        assert_eq!((u.bx0, u.by0, u.bw, u.bh, u.blocks), (0, 0, 5, 5, 13));
+        assert_eq!(u.rect, Rect { x: 0, y: 0, w: 40, h: 40 });
+        assert!(u.is_lit(0, 0) && u.is_lit(4, 0) && u.is_lit(2, 4) && !u.is_lit(2, 2));
+        let square = &regions[1];
+        assert_eq!((square.bx0, square.by0, square.bw, square.bh, square.blocks), (8, 2, 3, 3, 9));
+        assert!((u.level - 200.0).abs() < 1e-3 && (u.background - 20.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn gaps_no_longer_than_asked_are_filled_along_rows_and_columns() {
+        let s = strips(&[
+            "#.#..#", //
+            "......", "#.....", "#.....",
+        ]);
+        // A gap of one block (8 px) is filled, one of two is not: (0, 0) joins (2, 0) across a row and
+        // (0, 2) across the column; (5, 0) stays apart and, at one block, is too small to be a region.
+        let regions = find(&s, 8);
+        assert_eq!(regions.len(), 1, "{regions:?}");
+        assert_eq!((regions[0].bx0, regions[0].by0, regions[0].bw, regions[0].bh), (0, 0, 3, 4));
+        assert!(regions[0].is_lit(0, 1) && regions[0].is_lit(1, 0) && !regions[0].is_lit(1, 1));
+    }
 }
