@@ -155,6 +155,9 @@ pub struct PhotoView {
     /// The decode wanted last frame: one is started only once what is wanted holds still for a frame, so
     /// that dragging the alpha slider does not start a decode a frame.
     last_wanted: Option<DecodeKey>,
+    /// The user's cameras file; `None`: the data folder's ([`crate::cameras::default_path`]). Tests give
+    /// their own, so that no user's calibration changes what they see.
+    cameras_path: Option<PathBuf>,
 }
 
 /// A folder's (or a drop's) photos, decoded one after another.
@@ -244,7 +247,10 @@ impl PhotoView {
         self.table.rows = Arc::new(Mutex::new(Vec::with_capacity(files.len())));
         let (rows, settings) = (Arc::clone(&self.table.rows), self.settings.clone());
         let key = (files.clone(), settings.clone());
-        self.table.job.start(cx.jobs, "photo table", key, move |cancel| work::table(&files, &settings, &rows, cancel));
+        let cameras = self.cameras_path();
+        self.table
+            .job
+            .start(cx.jobs, "photo table", key, move |cancel| work::table(&files, &settings, &cameras, &rows, cancel));
     }
 
     /// The threshold of the shown curves moves with the slider at once; the decode with it follows.
@@ -254,6 +260,10 @@ impl PhotoView {
                 region.curve.set_alpha(alpha as f32);
             }
         }
+    }
+
+    fn cameras_path(&self) -> PathBuf {
+        self.cameras_path.clone().unwrap_or_else(crate::cameras::default_path)
     }
 
     /// The decode the view wants now, if any.
@@ -286,9 +296,9 @@ impl PhotoView {
             // The same photo again (another alpha, another mode): its pixels and previews are kept.
             let photo = self.shown.as_ref().filter(|s| s.key.same_photo(&key)).map(|s| Arc::clone(&s.photo));
             let max_side = ctx.input(|i| i.max_texture_side);
-            let job_key = key.clone();
+            let (job_key, cameras) = (key.clone(), self.cameras_path());
             self.decoding.start(cx.jobs, "photo decode", key.clone(), move |cancel| {
-                Some(work::decode(job_key, photo, max_side, cancel))
+                Some(work::decode(job_key, photo, max_side, &cameras, cancel))
             });
         }
         match self.decoding.take(&key) {

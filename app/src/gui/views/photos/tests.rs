@@ -41,8 +41,12 @@ fn frame(ui: &mut egui::Ui, a: &mut Alone) {
     }
 }
 
+/// The view with a cameras file of its own that does not exist: the user's calibrations are not read.
 fn harness() -> Harness<'static, Alone> {
-    let alone = Alone { view: PhotoView::default(), session: Session::default(), settings: Settings::default() };
+    let cameras =
+        std::env::temp_dir().join(format!("lumisurvey-photos-{}-none", std::process::id())).join("cameras.ron");
+    let view = PhotoView { cameras_path: Some(cameras), ..PhotoView::default() };
+    let alone = Alone { view, session: Session::default(), settings: Settings::default() };
     Harness::builder().with_size(egui::vec2(1200.0, 800.0)).build_ui_state(frame, alone)
 }
 
@@ -97,6 +101,26 @@ fn a_photo_is_decoded_and_every_step_drawn() {
     assert!((again.key.settings.alpha - 0.3).abs() < 1e-9, "decoded again at the new alpha");
     assert!(again.previews.is_some(), "the previews are kept across a decode of the same photo");
     assert_eq!(again.decode.trace.beacons().count(), 1, "0.3 still reads the clean wall");
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn a_broken_cameras_file_is_told_and_the_photo_still_decodes() {
+    let dir = scratch("cameras");
+    let path = dir.join("wall.png");
+    write_photo(&path, 0x4321, 640, 960, 4);
+    let cameras = dir.join("cameras.ron");
+    std::fs::write(&cameras, b"(cameras: [oops").unwrap();
+    let mut h = harness();
+    h.state_mut().view.cameras_path = Some(cameras.clone());
+    run(h.state_mut(), PhotoCommand::Set(given_row_time()));
+    run(h.state_mut(), PhotoCommand::Open(path));
+    h.run_steps(3);
+    let shown = h.state().view.shown.as_ref().expect("decoded");
+    let ids: Vec<BeaconId> = shown.decode.trace.beacons().map(|(_, b)| b.id).collect();
+    assert_eq!(ids, vec![BeaconId::Manchester(0x4321)], "the built-in profiles and the given row time still serve");
+    h.get_by_label_contains("is not a cameras file");
+    assert_eq!(std::fs::read(&cameras).unwrap(), b"(cameras: [oops", "the broken file is left as it was");
     let _ = std::fs::remove_dir_all(dir);
 }
 

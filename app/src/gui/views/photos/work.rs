@@ -52,12 +52,14 @@ pub struct Previews {
     pub sigma_px: f32,
 }
 
-/// Reads (unless `photo` is given: the same photo decoded again) and decodes the photo of `key`, and
-/// draws its previews, the photo no larger than `max_side` a side.
+/// Reads (unless `photo` is given: the same photo decoded again) and decodes the photo of `key` with the
+/// cameras of the file `cameras` (read again each time: a calibration made meanwhile counts), and draws its
+/// previews, the photo no larger than `max_side` a side.
 pub fn decode(
     key: DecodeKey,
     photo: Option<Arc<photo::Photo>>,
     max_side: usize,
+    cameras: &Path,
     cancel: &Cancel,
 ) -> Result<Decoded, String> {
     let reuse = photo.is_some();
@@ -70,7 +72,7 @@ pub fn decode(
     }
     let config = key.settings.config();
     let started = Instant::now();
-    let (cameras, cameras_problem) = match crate::cameras::load(&crate::cameras::default_path()) {
+    let (cameras, cameras_problem) = match crate::cameras::load(cameras) {
         Ok(c) => (c, None),
         Err(e) => (Vec::new(), Some(format!("{e:#}; its camera profiles are not used"))),
     };
@@ -150,9 +152,15 @@ pub struct Summary {
 }
 
 /// Decodes `files` in turn, each row added to `rows` as it is done. `None` when cancelled.
-pub fn table(files: &[PathBuf], settings: &PhotoSettings, rows: &Mutex<Vec<Row>>, cancel: &Cancel) -> Option<()> {
+pub fn table(
+    files: &[PathBuf],
+    settings: &PhotoSettings,
+    cameras: &Path,
+    rows: &Mutex<Vec<Row>>,
+    cancel: &Cancel,
+) -> Option<()> {
     let config = settings.config();
-    let cameras = crate::cameras::load(&crate::cameras::default_path()).unwrap_or_default();
+    let cameras = crate::cameras::load(cameras).unwrap_or_default();
     for path in files {
         if cancel.is_cancelled() {
             return None;
