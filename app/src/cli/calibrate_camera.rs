@@ -94,7 +94,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             json!({
                 "make": camera.make, "model": camera.model, "width": w, "height": h,
                 "row_time_us": (camera.row_time_s * 1e9).round() / 1e3,
-                "period_rows": (measured.period_rows * 1e3).round() / 1e3,
+                "period_rows": super::round(measured.period_rows, 3),
                 "periods": measured.periods.round(),
                 "cameras": if args.dry_run { serde_json::Value::Null } else { json!(path.display().to_string()) },
             })

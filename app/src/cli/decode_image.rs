@@ -18,6 +18,7 @@ use serde_json::{Value, json};
 
 use super::args::{DecoderKind, number};
 use super::plot::{draw_png, drawing, legend, register_font, xy_chart};
+use super::round;
 use crate::files::write_with;
 
 #[derive(Debug, ClapArgs)]
@@ -275,11 +276,6 @@ fn photo_json(file: &Path, decoded: &PhotoDecode) -> Value {
 /// A tone's written ID carries its frequency; the rest as FRAME.md writes them.
 fn beacon_id(id: BeaconId) -> String {
     id.to_string()
-}
-
-fn round(v: f64, digits: i32) -> f64 {
-    let k = 10f64.powi(digits);
-    (v * k).round() / k
 }
 
 /// The name each photo's intermediates start with: its file's stem, with `-2`, `-3`... after a stem met

@@ -12,6 +12,7 @@ use lumisurvey_core::survey;
 use serde_json::json;
 
 use super::args::number;
+use super::round;
 
 #[derive(Debug, ClapArgs)]
 pub struct Args {
@@ -165,8 +166,3 @@ fn print_text(
 /// Said when the lamps fit only a mirrored photo.
 const MIRRORED: &str =
     "the lamps fit only with the photo mirrored: it is stored transposed, or the survey's x and y are swapped";
-
-fn round(v: f64, digits: i32) -> f64 {
-    let k = 10f64.powi(digits);
-    (v * k).round() / k
-}

@@ -197,6 +197,12 @@ fn is_broken_pipe(e: &(dyn std::error::Error + 'static)) -> bool {
     e.downcast_ref::<StdoutError>().is_some_and(|e| e.0.kind() == std::io::ErrorKind::BrokenPipe)
 }
 
+/// A number for a report, rounded to `digits` decimals (1.5, not 1.5000000000000002).
+pub(crate) fn round(v: f64, digits: i32) -> f64 {
+    let k = 10f64.powi(digits);
+    (v * k).round() / k
+}
+
 /// Writes one line to standard output and flushes it, so that a failure shows here and not at exit.
 pub(crate) fn write_stdout(line: std::fmt::Arguments<'_>) -> Result<(), StdoutError> {
     use std::io::Write;

@@ -157,7 +157,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
 
 /// A time on the step grid without the float's noise (1.5, not 1.5000000000000002).
 fn tidy(t_s: f64) -> f64 {
-    (t_s * 1e6).round() / 1e6
+    super::round(t_s, 6)
 }
 
 /// The beacons a step used, `;`-separated.
@@ -215,7 +215,7 @@ fn json(steps: &[Step]) -> JsonTrack<'_> {
         .iter()
         .filter_map(|s| {
             let e = s.estimate.as_ref()?;
-            let r = |v: f64| (v * 1e4).round() / 1e4;
+            let r = |v: f64| super::round(v, 4);
             Some(JsonStep {
                 t_s: tidy(s.t_s),
                 x_m: r(e.position_m.0),
@@ -227,7 +227,7 @@ fn json(steps: &[Step]) -> JsonTrack<'_> {
                 ellipse: e.ellipse.map(|e| JsonEllipse {
                     semi_major_m: r(e.semi_major_m),
                     semi_minor_m: r(e.semi_minor_m),
-                    angle_deg: (e.angle_deg * 100.0).round() / 100.0,
+                    angle_deg: super::round(e.angle_deg, 2),
                 }),
             })
         })
