@@ -337,11 +337,6 @@ impl PhotoView {
         self.path.is_some()
     }
 
-    /// The table's rows so far, and how many photos it lists.
-    pub fn table_rows(&self) -> (Vec<Row>, usize) {
-        (self.table.rows.lock().map(|r| r.clone()).unwrap_or_default(), self.table.files.len())
-    }
-
     /// The decode in flight, or the table's.
     pub fn is_busy(&self) -> bool {
         self.decoding.is_running() || self.table.job.is_running()

@@ -181,11 +181,16 @@ fn photo_ui(ui: &mut egui::Ui, view: &PhotoView, cx: &mut Context<'_>) {
     }
 }
 
+/// The table's rows at most this tall on screen; more scroll, and only those in sight are laid out.
+const TABLE_HEIGHT: f32 = 320.0;
+
 fn table_ui(ui: &mut egui::Ui, view: &PhotoView, cx: &mut Context<'_>) {
-    let (rows, total) = view.table_rows();
+    let total = view.table.files.len();
     if total == 0 {
         return;
     }
+    // Held while the table is drawn (the job only takes it to add a row), not copied each frame.
+    let Ok(rows) = view.table.rows.lock() else { return };
     ui.separator();
     ui.strong(&view.table.title);
     if view.table.job.is_running() {
@@ -205,20 +210,28 @@ fn table_ui(ui: &mut egui::Ui, view: &PhotoView, cx: &mut Context<'_>) {
     if total == super::work::MAX_TABLE_PHOTOS {
         ui.weak(format!("the first {total} photos of the folder, by name"));
     }
-    egui::Grid::new("photo table").striped(true).num_columns(2).show(ui, |ui| {
-        for row in &rows {
-            let name =
-                row.path.file_name().map_or_else(|| row.path.display().to_string(), |n| n.to_string_lossy().into());
-            let shown = view.path.as_ref() == Some(&row.path);
-            if ui.selectable_label(shown, name).on_hover_text(row.path.display().to_string()).clicked() {
-                cx.out.ask(PhotoCommand::Open(row.path.clone()));
-            }
-            match &row.outcome {
-                Ok(s) if s.beacons.is_empty() => ui.weak("none"),
-                Ok(s) => ui.label(s.beacons.join(" ")),
-                Err(e) => ui.colored_label(ui.visuals().error_fg_color, "unreadable").on_hover_text(e),
-            };
-            ui.end_row();
-        }
+    let row_height = ui.spacing().interact_size.y.max(ui.text_style_height(&egui::TextStyle::Body));
+    let scroll = egui::ScrollArea::vertical().id_salt("photo table").max_height(TABLE_HEIGHT);
+    scroll.show_rows(ui, row_height, rows.len(), |ui, range| {
+        egui::Grid::new("photo table")
+            .striped(true)
+            .num_columns(2)
+            .show(ui, |ui| table_rows(ui, view, &rows[range], cx));
     });
+}
+
+fn table_rows(ui: &mut egui::Ui, view: &PhotoView, rows: &[super::work::Row], cx: &mut Context<'_>) {
+    for row in rows {
+        let name = row.path.file_name().map_or_else(|| row.path.display().to_string(), |n| n.to_string_lossy().into());
+        let shown = view.path.as_ref() == Some(&row.path);
+        if ui.selectable_label(shown, name).on_hover_text(row.path.display().to_string()).clicked() {
+            cx.out.ask(PhotoCommand::Open(row.path.clone()));
+        }
+        match &row.outcome {
+            Ok(s) if s.beacons.is_empty() => ui.weak("none"),
+            Ok(s) => ui.label(s.beacons.join(" ")),
+            Err(e) => ui.colored_label(ui.visuals().error_fg_color, "unreadable").on_hover_text(e),
+        };
+        ui.end_row();
+    }
 }

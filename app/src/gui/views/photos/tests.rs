@@ -50,6 +50,11 @@ fn harness() -> Harness<'static, Alone> {
     Harness::builder().with_size(egui::vec2(1200.0, 800.0)).build_ui_state(frame, alone)
 }
 
+/// The table's rows so far, and how many photos it lists.
+fn table_rows(view: &PhotoView) -> (Vec<super::work::Row>, usize) {
+    (view.table.rows.lock().unwrap().clone(), view.table.files.len())
+}
+
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("lumisurvey-photos-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -135,7 +140,7 @@ fn a_folder_fills_the_table_and_a_broken_file_is_told_not_fatal() {
     run(h.state_mut(), PhotoCommand::Set(given_row_time()));
     run(h.state_mut(), PhotoCommand::OpenFolder(dir.clone()));
     h.run_steps(3);
-    let (rows, total) = h.state().view.table_rows();
+    let (rows, total) = table_rows(&h.state().view);
     assert_eq!(total, 3, "PNG and JPEG files only");
     let named: Vec<Vec<String>> =
         rows.iter().filter_map(|r| r.outcome.as_ref().ok()).map(|s| s.beacons.clone()).collect();
@@ -163,7 +168,7 @@ fn a_folder_fills_the_table_and_a_broken_file_is_told_not_fatal() {
     a.view.apply(PhotoCommand::OpenFolder(empty.clone()), &mut cx);
     let notice = out.take().1.expect("a notice");
     assert!(notice.is_error && notice.text.contains("no PNG or JPEG photo"), "{notice:?}");
-    assert_eq!(h.state().view.table_rows().1, 3);
+    assert_eq!(table_rows(&h.state().view).1, 3);
     let _ = std::fs::remove_dir_all(dir);
     let _ = std::fs::remove_dir_all(empty);
 }
@@ -201,4 +206,31 @@ fn chips_fall_in_the_frames_fields() {
     assert_eq!(super::panel::parse_tones("2000, 3000 4000"), Ok(vec![2000.0, 3000.0, 4000.0]));
     assert!(super::panel::parse_tones("2000, 90000").is_err());
     assert!(super::panel::parse_tones("nan").is_err());
+}
+
+#[test]
+fn a_long_table_lays_out_only_the_rows_in_sight() {
+    let mut h = harness();
+    let files: Vec<PathBuf> = (0..2000).map(|i| PathBuf::from(format!("/photos/p{i:04}.jpg"))).collect();
+    let rows = files
+        .iter()
+        .map(|path| super::work::Row {
+            path: path.clone(),
+            outcome: Ok(super::work::Summary {
+                width: 640,
+                height: 480,
+                beacons: vec!["0x1234".into()],
+                row_time: None,
+                millis: 1.0,
+            }),
+        })
+        .collect();
+    let view = &mut h.state_mut().view;
+    view.table.title = "photos".into();
+    view.table.files = files;
+    *view.table.rows.lock().unwrap() = rows;
+    h.run_steps(2);
+    h.get_by_label_contains("2000 of 2000 photos name a beacon");
+    h.get_by_label("p0000.jpg");
+    assert!(h.query_by_label("p1999.jpg").is_none(), "a row far below the fold is not laid out");
 }
