@@ -234,3 +234,29 @@ fn a_long_table_lays_out_only_the_rows_in_sight() {
     h.get_by_label("p0000.jpg");
     assert!(h.query_by_label("p1999.jpg").is_none(), "a row far below the fold is not laid out");
 }
+
+#[test]
+fn a_folder_lists_its_photo_files_and_links_to_them_by_name() {
+    let dir = scratch("list");
+    for name in ["a.png", "B.JPG", "notes.txt"] {
+        std::fs::write(dir.join(name), b"x").unwrap();
+    }
+    std::fs::create_dir(dir.join("folder.png")).unwrap();
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::symlink(dir.join("a.png"), dir.join("link.png")).unwrap();
+        std::os::unix::fs::symlink(dir.join("gone.png"), dir.join("dangling.png")).unwrap();
+    }
+    let names: Vec<String> = super::work::list_photos(&dir)
+        .unwrap()
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    let mut expected = vec!["B.JPG", "a.png"];
+    if cfg!(unix) {
+        expected.push("link.png");
+    }
+    assert_eq!(names, expected, "a folder named like a photo and a link to nothing are not photos");
+    assert!(super::work::list_photos(&dir.join("missing")).unwrap_err().contains("cannot read the folder"));
+    let _ = std::fs::remove_dir_all(dir);
+}

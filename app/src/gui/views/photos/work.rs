@@ -185,8 +185,14 @@ pub fn table(
 /// The photos of `folder` (PNG, JPEG; not its subfolders), by name, at most [`MAX_TABLE_PHOTOS`].
 pub fn list_photos(folder: &Path) -> Result<Vec<PathBuf>, String> {
     let entries = std::fs::read_dir(folder).map_err(|e| format!("cannot read the folder {}: {e}", folder.display()))?;
-    let mut photos: Vec<PathBuf> =
-        entries.filter_map(Result::ok).map(|e| e.path()).filter(|p| p.is_file() && is_photo(p)).collect();
+    // The name first, then the entry's own type (no call to the file system on most), and only a link's
+    // target looked up: a folder on a network drive is not asked about every file in it.
+    let mut photos: Vec<PathBuf> = entries
+        .filter_map(Result::ok)
+        .filter(|e| is_photo(Path::new(&e.file_name())))
+        .filter(|e| e.file_type().is_ok_and(|t| t.is_file() || (t.is_symlink() && e.path().is_file())))
+        .map(|e| e.path())
+        .collect();
     photos.sort();
     photos.truncate(MAX_TABLE_PHOTOS);
     Ok(photos)
