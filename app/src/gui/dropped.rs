@@ -42,12 +42,7 @@ pub fn commands(paths: &[PathBuf], shown: ViewId) -> (Vec<Command>, Vec<PathBuf>
     }
     known.sort_by_key(|(kind, _)| *kind);
     let plans = shown == ViewId::Survey || known.iter().any(|(kind, _)| *kind == Kind::Survey);
-    let photos: Vec<PathBuf> = if plans {
-        Vec::new()
-    } else {
-        known.iter().filter(|(k, _)| *k == Kind::Image).map(|(_, p)| p.clone()).collect()
-    };
-    let mut commands = Vec::new();
+    let (mut commands, mut photos) = (Vec::new(), Vec::new());
     for (kind, path) in known {
         match kind {
             Kind::Survey => {
@@ -55,7 +50,7 @@ pub fn commands(paths: &[PathBuf], shown: ViewId) -> (Vec<Command>, Vec<PathBuf>
                 commands.push(SurveyCommand::Open(path).into());
             }
             Kind::Image if plans => commands.push(SurveyCommand::DropPlan(path).into()),
-            Kind::Image => {}
+            Kind::Image => photos.push(path),
             Kind::Wav => commands.push(SessionCommand::LoadWav(path).into()),
         }
     }

@@ -33,7 +33,7 @@ mod regions;
 #[cfg(test)]
 mod tests;
 
-pub use assemble::{Assembled, MIN_OVERLAP, assemble};
+pub use assemble::{Assembled, assemble};
 pub use chips::{StripeTrace, WIDTH_SEARCH, estimate_width, find_manchester, find_pattern, paper_chips, tone_period};
 pub use curve::{CurveTrace, EXTREMUM_DELTA, envelope, extrema, gaussian_blur, normalize};
 pub use paper::decode_paper;

@@ -22,7 +22,7 @@ use egui::{Key, TextureHandle, TextureOptions};
 use lumisurvey_core::camera::{CameraConfig, DEFAULT_ALPHA, Decoder};
 use lumisurvey_core::frame::{DEFAULT_CHIP_RATE_HZ, DEFAULT_PATTERN_BITS, Mode};
 
-use crate::gui::actions::{ActionStates, Spec, plain};
+use crate::gui::actions::{Spec, plain};
 use crate::gui::context::Context;
 use crate::gui::dialog::FileDialog;
 use crate::gui::jobs::Latest;
@@ -374,9 +374,5 @@ impl View for PhotoView {
         if self.is_busy() {
             ui.ctx().request_repaint_after(std::time::Duration::from_millis(100));
         }
-    }
-
-    fn action_states(&self, states: &mut ActionStates) {
-        let _ = states;
     }
 }
