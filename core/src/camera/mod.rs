@@ -567,14 +567,7 @@ fn region_sums(
 fn lit_runs(region: &Region, by: usize, across: std::ops::Range<usize>) -> Vec<(usize, usize)> {
     let row = &region.lit[(by - region.by0) * region.bw..][..region.bw];
     let row = &row[across.start - region.bx0..across.end - region.bx0];
-    let mut runs = Vec::new();
-    let mut k = 0;
-    while let Some(start) = row[k..].iter().position(|&lit| lit).map(|i| k + i) {
-        let end = row[start..].iter().position(|&lit| !lit).map_or(row.len(), |i| start + i);
-        runs.push((across.start + start, across.start + end));
-        k = end;
-    }
-    runs
+    regions::runs(row).map(|(s, e)| (across.start + s, across.start + e)).collect()
 }
 
 /// How striped a curve is: the RMS of its detail (the curve less its moving mean over an eighth of its

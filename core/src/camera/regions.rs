@@ -159,23 +159,18 @@ struct Run {
 
 /// Every row's runs of lit blocks, row by row.
 fn lit_runs(lit: &[bool], w: usize, h: usize) -> Vec<Run> {
-    let mut runs = Vec::new();
-    for y in 0..h {
-        let row = &lit[y * w..(y + 1) * w];
-        let mut x = 0;
-        while x < w {
-            if !row[x] {
-                x += 1;
-                continue;
-            }
-            let x0 = x;
-            while x < w && row[x] {
-                x += 1;
-            }
-            runs.push(Run { y, x0, x1: x });
-        }
-    }
-    runs
+    (0..h).flat_map(|y| runs(&lit[y * w..(y + 1) * w]).map(move |(x0, x1)| Run { y, x0, x1 })).collect()
+}
+
+/// The runs of `true` in `row`, as half-open ranges of its indices.
+pub(super) fn runs(row: &[bool]) -> impl Iterator<Item = (usize, usize)> + '_ {
+    let mut k = 0;
+    std::iter::from_fn(move || {
+        let start = k + row[k..].iter().position(|&lit| lit)?;
+        let end = row[start..].iter().position(|&lit| !lit).map_or(row.len(), |i| start + i);
+        k = end;
+        Some((start, end))
+    })
 }
 
 fn find_root(parent: &mut [usize], mut i: usize) -> usize {
