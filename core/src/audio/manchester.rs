@@ -85,6 +85,14 @@ const SEARCH_STRIDE_BELOW: u64 = 5;
 /// ... once it has searched this long in vain, seconds; before, every chip, so a beacon lost when the stage
 /// above stumbled (and this one restarted) is found again at once.
 const FULL_SEARCH_S: f64 = 1.0;
+/// After that first second in vain, such a stage listens in turns: it sleeps this long, seconds (its clock
+/// stopped, which is most of its cost), ...
+const SLEEP_S: f64 = 0.3;
+/// ... then wakes at a chip boundary of the stage above and searches this long before it sleeps again. A
+/// lamp that comes into range under one already heard is found within about a sleep and a listen (a
+/// listen is 11 frames at 4000 chips/s: the clock pulls in within a few, a first frame and its confirmation
+/// take two to five), and a receiver under one lamp pays a third of a stage below, not a whole one.
+const LISTEN_S: f64 = 0.15;
 
 /// What reading 54 chips as a frame gave.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -303,6 +311,12 @@ struct Stage {
     replica_cursors: [u64; MAX_STAGES],
     /// Frames that start before this sample are not searched (another stage may have reported them).
     search_from: f64,
+    /// Below the first stage: where its search in vain began (it searches one chip in
+    /// [`SEARCH_STRIDE_BELOW`] a full second on), where it next goes to sleep while it still finds nothing,
+    /// and, asleep, where it wakes.
+    vain_since: f64,
+    listen_until: f64,
+    asleep_until: Option<f64>,
     /// A frame's reading waits on the newest chip while the stages below catch up to it: a locked stage
     /// reads its frames less the beacons the stages below cancel, so that two beacons a few dB apart do not
     /// cost the stronger its frames.
@@ -326,6 +340,10 @@ enum Change {
     Unlocked,
     /// The stages below are to catch up to here before the stage reads a frame.
     CatchUp,
+    /// The stage has searched in vain for as long as it listens, and sleeps.
+    Sleep,
+    /// The stage below wakes here.
+    Wake,
 }
 
 impl Stage {
@@ -338,6 +356,9 @@ impl Stage {
             replica: Replica::new(replica_entries),
             replica_cursors: [0; MAX_STAGES],
             search_from: 0.0,
+            vain_since: 0.0,
+            listen_until: 0.0,
+            asleep_until: None,
             pending: false,
             cleaned: ChipRing::new(2 * MANCHESTER_FRAME_CHIPS + 16),
             lower_cursors: [0; MAX_STAGES],
@@ -345,9 +366,30 @@ impl Stage {
     }
 
     /// Starts the stage at `position` (a chip boundary of the stage above), reading the samples less the
-    /// replicas of `uppers`.
-    fn begin(&mut self, uppers: &[Stage], window: &Window<'_>, position: f64) {
+    /// replicas of `uppers`, and searching them in full for [`FULL_SEARCH_S`].
+    fn begin(&mut self, uppers: &[Stage], window: &Window<'_>, position: f64, fs: f64) {
+        self.vain_since = position;
+        self.listen_until = position + FULL_SEARCH_S * fs;
+        self.restart(uppers, window, position);
+    }
+
+    /// Wakes the sleeping stage at `position` to search for [`LISTEN_S`], its search still in vain since
+    /// it began.
+    fn wake(&mut self, uppers: &[Stage], window: &Window<'_>, position: f64, fs: f64) {
+        self.listen_until = position + LISTEN_S * fs;
+        self.restart(uppers, window, position);
+    }
+
+    /// Stops the stage: a stage above no longer cancels a beacon.
+    fn stop(&mut self) {
+        self.running = false;
+        self.asleep_until = None;
+        self.replica.stop();
+    }
+
+    fn restart(&mut self, uppers: &[Stage], window: &Window<'_>, position: f64) {
         self.running = true;
+        self.asleep_until = None;
         self.pending = false;
         self.state = State::Search;
         self.replica.stop();
@@ -617,10 +659,12 @@ impl ManchesterDecoder {
                 advance(stages, 0, window, window.written() as f64, &mut context);
                 if let Some((residual, below)) = residual.as_mut() {
                     let uppers = &stages[..(*below).min(stages.len())];
+                    // As far as every stage has read and its replica reaches (a replica's smoothed clock may
+                    // end a fraction of a sample short of the chip its stage read).
                     let read = uppers
                         .iter()
                         .filter(|s| s.running)
-                        .map(|s| s.clock.next_start())
+                        .map(|s| s.clock.next_start().min(s.replica.end()))
                         .fold(window.written() as f64, f64::min);
                     let to = (read as u64).max(*residual_next);
                     let cursors = &mut residual_cursors[..uppers.len()];
@@ -661,17 +705,23 @@ fn advance(stages: &mut [Stage], i: usize, window: &Window<'_>, limit: f64, cont
         match change {
             None => return,
             Some(Change::CatchUp) => {}
-            Some(Change::Locked) => {
+            Some(change @ (Change::Locked | Change::Wake)) => {
                 let (uppers, rest) = stages.split_at_mut(i + 1);
                 if let Some(next) = rest.first_mut() {
-                    next.begin(uppers, window, position);
+                    if change == Change::Locked {
+                        next.begin(uppers, window, position, context.fs);
+                    } else {
+                        next.wake(uppers, window, position, context.fs);
+                    }
                 }
             }
-            Some(Change::Unlocked) => {
-                for s in &mut stages[i + 1..] {
-                    s.running = false;
-                    s.replica.stop();
-                }
+            Some(Change::Unlocked) => stages[i + 1..].iter_mut().for_each(Stage::stop),
+            Some(Change::Sleep) => {
+                // Searching, it cancels nothing: no stage below runs.
+                let stage = &mut stages[i];
+                stage.running = false;
+                stage.asleep_until = Some(stage.clock.next_start() + SLEEP_S * context.fs);
+                return;
             }
         }
     }
@@ -694,8 +744,22 @@ fn run(
     let taken = &taken[..held];
     let keeps_replica = !last || i == 0;
     let below_cancels = lower.iter().any(|s| s.running && s.replica.is_active());
-    let Stage { clock, chips, state, replica, replica_cursors, search_from, pending, cleaned, lower_cursors, .. } =
-        stage;
+    let below_running = lower.first().is_some_and(|s| s.running);
+    let wakes_below = lower.first().and_then(|s| s.asleep_until).unwrap_or(f64::INFINITY);
+    let Stage {
+        clock,
+        chips,
+        state,
+        replica,
+        replica_cursors,
+        search_from,
+        vain_since,
+        listen_until,
+        pending,
+        cleaned,
+        lower_cursors,
+        ..
+    } = stage;
     let mut signal = Residual { plain: Plain { window }, uppers, cursors: &mut replica_cursors[..uppers.len()], limit };
     let mut resumed = std::mem::take(pending);
     loop {
@@ -717,7 +781,9 @@ fn run(
             let chip = Chip { value, ..chip };
             (context.observe)(i, &chip);
             chips.push(chip);
-            if below_cancels && reads_a_frame(state, chips.count()) {
+            // The stage below catches up before a frame is read whether it cancels yet or not: it may lock
+            // on the way, and the frame is then read less its beacon however the samples were chunked.
+            if below_running && reads_a_frame(state, chips.count()) {
                 *pending = true;
                 return Some(Change::CatchUp);
             }
@@ -738,6 +804,7 @@ fn run(
                 taken,
                 inverted,
                 search_from: *search_from,
+                vain_since: *vain_since,
                 below_cancels,
             };
             step(state, &reader, j, clock, context);
@@ -754,6 +821,8 @@ fn run(
             (Some(_), None) => {
                 replica.stop();
                 *search_from = chip.start + chip.period;
+                *vain_since = *search_from;
+                *listen_until = *search_from + FULL_SEARCH_S * context.fs;
                 Some(Change::Unlocked)
             }
             (Some(_), Some(_)) => {
@@ -771,6 +840,13 @@ fn run(
         }
         if change.is_some() {
             return change;
+        }
+        let end = chip.start + chip.period;
+        if end >= wakes_below {
+            return Some(Change::Wake);
+        }
+        if i > 0 && end >= *listen_until && *state == State::Search {
+            return Some(Change::Sleep);
         }
     }
     None
@@ -831,6 +907,8 @@ struct Reader<'a> {
     /// with the same polarity, so a frame below that reads the other way is what a cancelling left.
     inverted: Option<bool>,
     search_from: f64,
+    /// Where the stage's search in vain began.
+    vain_since: f64,
     /// Whether a stage below cancels a beacon: a trial lock then waits for its replica to settle.
     below_cancels: bool,
 }
@@ -907,14 +985,14 @@ impl Reader<'_> {
 
 /// Searching: a first frame at `j`, if one reads there.
 fn search(state: &mut State, reader: &Reader<'_>, j: u64) {
-    let Reader { chips, fs, taken, search_from, .. } = *reader;
+    let Reader { chips, fs, taken, search_from, vain_since, .. } = *reader;
     if chips.get(j - LEAD).start < search_from {
         return;
     }
     // Below the first stage, a frame is looked for at one chip in SEARCH_STRIDE_BELOW: a beacon's frames
     // start 54 chips apart, and 54 and the stride share no factor, so one of its next few frames starts on
     // a chip looked at.
-    let searched_s = (chips.get(j - LEAD).start - search_from) / fs;
+    let searched_s = (chips.get(j - LEAD).start - vain_since) / fs;
     if !taken.is_empty() && searched_s > FULL_SEARCH_S && j % SEARCH_STRIDE_BELOW != 0 {
         return;
     }

@@ -285,6 +285,43 @@ fn a_weaker_beacon_is_heard_under_a_stronger_one_once_that_is_cancelled() {
     }
 }
 
+/// The stronger of [`pair_lamps`] at -20 dBFS for `seconds`, and the weaker `below_db` under it, at its own
+/// chip SNR of 15 dB, from `from_s` on: a receiver walking into the weaker lamp's light under one already
+/// heard.
+fn arriving(sample_rate_hz: f64, seconds: f64, from_s: f64, below_db: f64) -> Vec<f32> {
+    let (strong, weak) = pair_lamps();
+    let snr_db = Some(15.0 + below_db);
+    let strong = AudioScenario { sample_rate_hz, seconds, snr_db, seed: 6, ..AudioScenario::new(strong) }.render();
+    let level_dbfs = -20.0 - below_db;
+    let weak = AudioScenario { sample_rate_hz, seconds, level_dbfs, snr_db: None, ..AudioScenario::new(weak) };
+    let from = (from_s * sample_rate_hz) as usize;
+    strong.iter().zip(&weak.render()).enumerate().map(|(n, (s, w))| if n < from { *s } else { s + w }).collect()
+}
+
+#[test]
+fn a_lamp_that_comes_into_range_under_another_is_found_soon() {
+    // The stage below searches in full for a second, then listens for 0.15 s in every 0.45 s: the weaker
+    // lamp, arriving after that second, is found within a sleep and a listen, and then kept. Measured: found
+    // 0.01 to 0.22 s after it came.
+    let (strong, weak) = pair_lamps();
+    for (fs, from_s, below_db) in
+        [(48_000.0, 2.3, 10.0), (48_000.0, 2.7, 20.0), (44_100.0, 2.5, 20.0), (44_100.0, 3.0, 10.0)]
+    {
+        let name = format!("{fs} Hz, {below_db} dB below from {from_s} s");
+        let x = arriving(fs, 5.0, from_s, below_db);
+        let r = RobustDecoder::new(&DecoderConfig::new(fs).check().unwrap()).decode(&x);
+        let first = |b: &Beacon| r.detections.iter().find(|d| d.crc_ok && d.id == b.id).map(|d| d.t_s);
+        assert!(first(&strong).is_some_and(|t| t < 0.2), "{name}: {:?}", r.beacons);
+        let found = first(&weak).map(|t| t - from_s);
+        eprintln!("{name}: found {found:?} s after");
+        assert!(found.is_some_and(|t| t < 0.6), "{name}: found {found:?} s after it came");
+        // Every frame from the first on, but one.
+        let kept = r.detections.iter().filter(|d| d.crc_ok && d.id == weak.id).count() as f64;
+        let frames = ((5.0 - from_s - found.unwrap_or(0.0)) * weak.true_chip_rate_hz() / 54.0).floor();
+        assert!(kept >= frames - 1.0, "{name}: {kept} frames of {frames}");
+    }
+}
+
 /// A pair of lamps on clocks 3 % apart, the weaker `below_db` under the stronger at a chip SNR of 15 dB, 6 s
 /// from `seed`, decoded: for each of the 16 captures (seeds 1 to 8 at 44.1 and 48 kHz) in which both are
 /// heard, when the first frame came and the share of each one's frames from 0.1 s after it.
@@ -327,15 +364,17 @@ fn two_beacons_2_db_apart_are_both_found_at_once_and_kept() {
 #[test]
 fn two_beacons_1_db_apart_are_both_found_and_kept_and_0_db_apart_sometimes() {
     // Measured: 1 dB apart, all 16 found, at 0.20 to 4.2 s, then 0.978 to 1.0 of their frames kept; at
-    // 0 dB, 3 of the 16, at 0.35 to 2.6 s, then 0.998 to 1.0 (one was lost at once, keeping 0.30, until a
-    // trial lock waited out the misses while the stage below settled), and never a wrong ID.
+    // 0 dB, 5 of the 16, at 0.35 to 5.3 s, those found by 4 s then 0.998 to 1.0 (one was lost at once,
+    // keeping 0.30, until a trial lock waited out the misses while the stage below settled), and never a
+    // wrong ID. A pair found in the last two seconds has too few frames left to show it is kept.
     let one = pairs_found(1.0);
     assert_eq!(one.len(), 16, "1 dB: {one:?}");
     for (first, shares) in &one {
         assert!(shares.iter().all(|&s| s >= 0.95), "1 dB: found at {first:.2} s, then kept {shares:?}");
     }
     let zero = pairs_found(0.0);
-    assert!(zero.len() >= 2 && zero.iter().all(|(_, shares)| shares.iter().all(|&s| s >= 0.95)), "0 dB: {zero:?}");
+    let kept = |(first, shares): &(f64, [f64; 2])| *first > 4.0 || shares.iter().all(|&s| s >= 0.95);
+    assert!(zero.len() >= 2 && zero.iter().all(kept), "0 dB: {zero:?}");
 }
 
 #[test]
@@ -501,6 +540,26 @@ fn any_chunking_gives_the_same_detections() {
             }
             assert_eq!(by_start(out), whole, "{mode}, chunks of {chunk}");
         }
+    }
+}
+
+#[test]
+fn a_stage_that_sleeps_and_wakes_gives_the_same_detections_whatever_the_chunking() {
+    // The stage below searches in vain from 0.05 s, sleeps from about 1.05 s and listens in turns; the weaker
+    // lamp arrives at 1.8 s, in a sleep.
+    let x = arriving(48_000.0, 2.6, 1.8, 10.0);
+    let config = DecoderConfig::new(48_000.0).check().unwrap();
+    let whole = RobustDecoder::new(&config).decode(&x).detections;
+    let (_, weak) = pair_lamps();
+    assert!(whole.iter().any(|d| d.crc_ok && d.id == weak.id), "the weaker lamp is heard");
+    for chunk in [1, 7, 480, 4096] {
+        let mut d = RobustDecoder::new(&config);
+        let mut out = Vec::new();
+        for part in x.chunks(chunk) {
+            d.push(part, &mut out);
+        }
+        out.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
+        assert_eq!(out, whole, "chunks of {chunk}");
     }
 }
 
