@@ -86,8 +86,11 @@ struct Model {
     /// ends there).
     place: usize,
     first_place: usize,
-    /// Frames averaged so far (the average is a plain mean until it reaches its memory).
+    /// Frames averaged so far (the average is a plain mean until it reaches its memory), and the weights
+    /// a chip takes in the level's and the shape's averages.
     frames: f64,
+    level_gain: f64,
+    shape_gain: f64,
     beta: [f64; REGRESSORS],
     /// The smoothed clock: where the next chip starts, and the period, samples.
     next_start: f64,
@@ -125,6 +128,8 @@ impl Model {
             place: place % FRAME,
             first_place: place % FRAME,
             frames: 0.0,
+            level_gain: 1.0,
+            shape_gain: 1.0,
             beta: [0.0; REGRESSORS],
             next_start: 0.0,
             period: 0.0,
@@ -157,13 +162,13 @@ impl Model {
     /// Takes the next chip's value `y` into the average; returns the replica of the chip.
     fn observe(&mut self, y: f64) -> f64 {
         let i = self.place;
-        let level = 1.0 / (self.frames + 1.0).min(LEVEL_MEMORY_FRAMES);
-        let shape = 1.0 / (self.frames + 1.0).min(SHAPE_MEMORY_FRAMES);
-        self.level_mean[i] += level * (y - self.level_mean[i]);
-        self.shape_mean[i] += shape * (y - self.shape_mean[i]);
-        self.place = (i + 1) % FRAME;
+        self.level_mean[i] += self.level_gain * (y - self.level_mean[i]);
+        self.shape_mean[i] += self.shape_gain * (y - self.shape_mean[i]);
+        self.place = if i + 1 == FRAME { 0 } else { i + 1 };
         if self.place == self.first_place {
             self.frames += 1.0;
+            self.level_gain = 1.0 / (self.frames + 1.0).min(LEVEL_MEMORY_FRAMES);
+            self.shape_gain = 1.0 / (self.frames + 1.0).min(SHAPE_MEMORY_FRAMES);
         }
         self.value[i]
     }
@@ -358,45 +363,57 @@ impl Replica {
 
     /// The replica's running integral at `t`, from the entry `cursor` names on (moved to the one holding `t`).
     /// Before the oldest entry kept it is that entry's start; past the last, its end.
-    pub fn integral(&self, cursor: &mut u64, t: f64) -> f64 {
+    #[inline]
+    pub fn integral(&self, cursor: &mut Cursor, t: f64) -> f64 {
+        // Most often `t` lies in the entry the cursor last read (a chip clock reads forwards, two places a
+        // chip, and the replica's chips are as long as the reader's), whose copy the cursor holds.
+        let e = &cursor.entry;
+        if e.start <= t && t < e.end {
+            return e.sum_before + (t - e.start) * e.value;
+        }
+        self.integral_from_ring(cursor, t)
+    }
+
+    fn integral_from_ring(&self, cursor: &mut Cursor, t: f64) -> f64 {
         if self.count == 0 {
             return 0.0;
         }
         let entry = |i: u64| &self.entries[i as usize & self.mask];
         let oldest = self.count.saturating_sub(self.entries.len() as u64);
-        // Most often `t` lies in the entry the cursor names, or the next (a chip clock reads forwards).
-        let i = *cursor;
+        // Else, most often, in the next.
+        let i = cursor.index + 1;
         if i >= oldest && i < self.count {
             let e = entry(i);
-            if e.start <= t {
-                if t < e.end {
-                    return e.sum_before + (t - e.start) * e.value;
-                }
-                if i + 1 < self.count {
-                    let next = entry(i + 1);
-                    if next.start <= t && t < next.end {
-                        *cursor = i + 1;
-                        return next.sum_before + (t - next.start) * next.value;
-                    }
-                }
+            if e.start <= t && t < e.end {
+                *cursor = Cursor { index: i, entry: *e };
+                return e.sum_before + (t - e.start) * e.value;
             }
         }
-        let mut i = (*cursor).clamp(oldest, self.count - 1);
+        let mut i = cursor.index.clamp(oldest, self.count - 1);
         while i + 1 < self.count && entry(i + 1).start <= t {
             i += 1;
         }
         while i > oldest && entry(i).start > t {
             i -= 1;
         }
-        *cursor = i;
         let e = entry(i);
+        *cursor = Cursor { index: i, entry: *e };
         e.sum_before + (t.clamp(e.start, e.end) - e.start) * e.value
     }
 
     /// A cursor at the newest entry, where a stage starting now begins to read.
-    pub fn newest_cursor(&self) -> u64 {
-        self.count.saturating_sub(1)
+    pub fn newest_cursor(&self) -> Cursor {
+        Cursor { index: self.count.saturating_sub(1), entry: Entry::default() }
     }
+}
+
+/// A reader's place in a [`Replica`]: the entry it read last, and a copy of it, so that a read within it
+/// need not look in the ring (an entry never changes once pushed).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct Cursor {
+    index: u64,
+    /// Empty until the first read: no time lies in it.
+    entry: Entry,
 }
 
 /// The samples less the replicas of the stages above, read by a stage's chip clock up to `limit` (where the
@@ -406,7 +423,7 @@ pub(crate) struct Residual<'w, 'a, S> {
     pub plain: Plain<'w, 'a>,
     pub uppers: &'w [S],
     /// This stage's place in each replica above.
-    pub cursors: &'w mut [u64],
+    pub cursors: &'w mut [Cursor],
     pub limit: f64,
 }
 
@@ -429,7 +446,7 @@ impl<S: AsRef<Replica>> Signal for Residual<'_, '_, S> {
 pub(crate) fn residual_samples<S: AsRef<Replica>>(
     window: &Window<'_>,
     uppers: &[S],
-    cursors: &mut [u64],
+    cursors: &mut [Cursor],
     from: u64,
     to: u64,
     out: &mut Vec<f32>,
@@ -498,7 +515,7 @@ mod tests {
         }
         r.push(&Chip { start: 10.0, period: 10.0, value: 0.0 }, 0.0);
         r.push(&Chip { start: 20.0, period: 10.0, value: 0.0 }, 0.0);
-        let mut cursor = 0;
+        let mut cursor = Cursor::default();
         assert!((r.integral(&mut cursor, 5.0)).abs() < 1e-12);
         assert!((r.integral(&mut cursor, 25.0) - 12.5).abs() < 1e-9);
         assert!((r.integral(&mut cursor, 15.0) - 5.0).abs() < 1e-9);

@@ -96,6 +96,7 @@ impl FlickerCanceller {
     /// `decide` gets the cleaned value and returns what it makes of it and the beacon's part of the chip (its
     /// data, less the mean), which the fit then leaves out, so data that repeats (and has spectral lines) is
     /// not fitted as flicker.
+    #[inline]
     pub fn process_aided<R>(&mut self, value: f64, period_samples: f64, decide: impl FnOnce(f64) -> (R, f64)) -> R {
         if self.chips % SNAPSHOT_CHIPS == 0 {
             self.snapshot();
@@ -107,6 +108,12 @@ impl FlickerCanceller {
         if idle && self.chips % IDLE_STRIDE != 0 {
             return decide(value).0;
         }
+        self.update(value, mid_samples, idle, decide)
+    }
+
+    /// Takes the chip centred at `mid_samples` into the fit, and removes the fit from it.
+    #[inline(never)]
+    fn update<R>(&mut self, value: f64, mid_samples: f64, idle: bool, decide: impl FnOnce(f64) -> (R, f64)) -> R {
         let t_s = mid_samples / self.sample_rate_hz;
         let references = references(t_s);
         // A larger step at first, so the fit converges within the first frames, then the steady one. Idle,
@@ -142,6 +149,7 @@ impl FlickerCanceller {
 
 impl FlickerCanceller {
     /// Keeps the fit as it stands, at the start of the next chip.
+    #[inline(never)]
     fn snapshot(&mut self) {
         let mu = Self::step_size(self.updates, 1.0);
         self.snapshots[self.taken % SNAPSHOTS] = Snapshot {

@@ -38,7 +38,7 @@
 //! once both are found. Every beacon on one photodiode and amplifier reads with the same polarity: below the
 //! first stage, a frame of the other polarity is what a cancelling left, not a beacon.
 
-use super::cancel::{Replica, Residual, residual_samples};
+use super::cancel::{Cursor, Replica, Residual, residual_samples};
 use super::chips::{ACQUIRE, Chip, ChipClock, ChipRing, Plain, SampleRing, Signal, TRACK, Window};
 use super::flicker::FlickerCanceller;
 use super::report::{Detection, RateMeter};
@@ -308,7 +308,7 @@ struct Stage {
     state: State,
     replica: Replica,
     /// This stage's place in each replica above.
-    replica_cursors: [u64; MAX_STAGES],
+    replica_cursors: [Cursor; MAX_STAGES],
     /// Frames that start before this sample are not searched (another stage may have reported them).
     search_from: f64,
     /// Below the first stage: where its search in vain began (it searches one chip in
@@ -324,7 +324,7 @@ struct Stage {
     /// The chips of the frame being read, less the replicas of the stages below.
     cleaned: ChipRing,
     /// This stage's place in each replica below.
-    lower_cursors: [u64; MAX_STAGES],
+    lower_cursors: [Cursor; MAX_STAGES],
 }
 
 impl AsRef<Replica> for Stage {
@@ -354,14 +354,14 @@ impl Stage {
             chips: ChipRing::new(2 * MANCHESTER_FRAME_CHIPS + 16),
             state: State::Search,
             replica: Replica::new(replica_entries),
-            replica_cursors: [0; MAX_STAGES],
+            replica_cursors: [Cursor::default(); MAX_STAGES],
             search_from: 0.0,
             vain_since: 0.0,
             listen_until: 0.0,
             asleep_until: None,
             pending: false,
             cleaned: ChipRing::new(2 * MANCHESTER_FRAME_CHIPS + 16),
-            lower_cursors: [0; MAX_STAGES],
+            lower_cursors: [Cursor::default(); MAX_STAGES],
         }
     }
 
@@ -417,7 +417,7 @@ pub struct ManchesterDecoder {
     slicer: ChipSlicer,
     /// The residual trace: the next sample it gives, and its places in the replicas.
     residual_next: u64,
-    residual_cursors: [u64; MAX_STAGES],
+    residual_cursors: [Cursor; MAX_STAGES],
     /// Tone beacons heard too, on what is left once the Manchester beacons are cancelled.
     tones: Option<Box<Tones>>,
     /// Mains flicker, fitted on the first stage's chips (it is the same in every residual).
@@ -470,7 +470,7 @@ impl ManchesterDecoder {
             rate: RateMeter::default(),
             slicer: ChipSlicer::default(),
             residual_next: 0,
-            residual_cursors: [0; MAX_STAGES],
+            residual_cursors: [Cursor::default(); MAX_STAGES],
             tones: None,
             flicker: FlickerCanceller::new(sample_rate_hz),
             below: None,
@@ -779,8 +779,8 @@ fn run(
                 chip.value - context.flicker.fitted_at(chip.start + 0.5 * chip.period)
             };
             let chip = Chip { value, ..chip };
-            (context.observe)(i, &chip);
             chips.push(chip);
+            (context.observe)(i, chips.get(chips.count() - 1));
             // The stage below catches up before a frame is read whether it cancels yet or not: it may lock
             // on the way, and the frame is then read less its beacon however the samples were chunked.
             if below_running && reads_a_frame(state, chips.count()) {
@@ -791,8 +791,12 @@ fn run(
         };
         let before = *state;
         let count = chips.count();
-        if count >= LEAD + FRAME + TRAIL + READ_DELAY {
-            let j = count - FRAME - TRAIL - READ_DELAY; // the frame whose reading this chip completes
+        // The frame whose reading this chip completes, unless the state waits for a later one.
+        let j = count.wrapping_sub(FRAME + TRAIL + READ_DELAY);
+        if count >= LEAD + FRAME + TRAIL + READ_DELAY
+            && !waits(state, j)
+            && !strides_past(state, !taken.is_empty(), chips, j, *vain_since, context.fs)
+        {
             let cleaning = below_cancels && reads_a_frame(state, count);
             if cleaning {
                 less_replicas(chips, cleaned, lower, lower_cursors, j);
@@ -804,7 +808,6 @@ fn run(
                 taken,
                 inverted,
                 search_from: *search_from,
-                vain_since: *vain_since,
                 below_cancels,
             };
             step(state, &reader, j, clock, context);
@@ -867,6 +870,27 @@ fn held_above(uppers: &[Stage]) -> ([u16; MAX_STAGES], usize, Option<bool>) {
     (taken, held, polarity)
 }
 
+/// Whether [`step`] has nothing to do with the frame at chip `j` in `state`: locked or holding a candidate,
+/// before the next frame is due (and, a candidate, not at a rival's place a bit or two on).
+fn waits(state: &State, j: u64) -> bool {
+    match *state {
+        State::Search => false,
+        State::Locked { next, .. } => j < next,
+        State::Candidate { next, at, .. } => j < next && j != at + 2 && j != at + 4,
+    }
+}
+
+/// Whether a stage below the first (`below_first`), searching, passes over the frame at `j`: once it has
+/// searched in vain for [`FULL_SEARCH_S`] since `vain_since` it looks at one chip in [`SEARCH_STRIDE_BELOW`]
+/// (a beacon's frames start 54 chips apart, and 54 and the stride share no factor, so one of its next few
+/// frames starts on a chip looked at).
+fn strides_past(state: &State, below_first: bool, chips: &ChipRing, j: u64, vain_since: f64, fs: f64) -> bool {
+    *state == State::Search
+        && below_first
+        && j % SEARCH_STRIDE_BELOW != 0
+        && (chips.get(j - LEAD).start - vain_since) / fs > FULL_SEARCH_S
+}
+
 /// Whether the chip that made `count` completes the reading of a frame in `state` (while locked, or
 /// confirming a new beacon); a search reads at every chip, while no stage below runs.
 fn reads_a_frame(state: &State, count: u64) -> bool {
@@ -879,7 +903,13 @@ fn reads_a_frame(state: &State, count: u64) -> bool {
 
 /// Fills `cleaned` with the chips of the frame at `j` (and those its reading uses around it), each less the
 /// mean over its interval of every replica the stages below cancel.
-fn less_replicas(chips: &ChipRing, cleaned: &mut ChipRing, lower: &[Stage], cursors: &mut [u64; MAX_STAGES], j: u64) {
+fn less_replicas(
+    chips: &ChipRing,
+    cleaned: &mut ChipRing,
+    lower: &[Stage],
+    cursors: &mut [Cursor; MAX_STAGES],
+    j: u64,
+) {
     // Chips tile: each replica's integral at a chip's end is the one at the next chip's start.
     let mut last_end = [(f64::NAN, 0.0); MAX_STAGES];
     for k in j - LEAD..j + FRAME + TRAIL {
@@ -907,8 +937,6 @@ struct Reader<'a> {
     /// with the same polarity, so a frame below that reads the other way is what a cancelling left.
     inverted: Option<bool>,
     search_from: f64,
-    /// Where the stage's search in vain began.
-    vain_since: f64,
     /// Whether a stage below cancels a beacon: a trial lock then waits for its replica to settle.
     below_cancels: bool,
 }
@@ -985,15 +1013,8 @@ impl Reader<'_> {
 
 /// Searching: a first frame at `j`, if one reads there.
 fn search(state: &mut State, reader: &Reader<'_>, j: u64) {
-    let Reader { chips, fs, taken, search_from, vain_since, .. } = *reader;
+    let Reader { chips, search_from, .. } = *reader;
     if chips.get(j - LEAD).start < search_from {
-        return;
-    }
-    // Below the first stage, a frame is looked for at one chip in SEARCH_STRIDE_BELOW: a beacon's frames
-    // start 54 chips apart, and 54 and the stride share no factor, so one of its next few frames starts on
-    // a chip looked at.
-    let searched_s = (chips.get(j - LEAD).start - vain_since) / fs;
-    if !taken.is_empty() && searched_s > FULL_SEARCH_S && j % SEARCH_STRIDE_BELOW != 0 {
         return;
     }
     // Cheap gate first: the six sync chips, less their baseline, must show a run of three and three: every
