@@ -309,13 +309,9 @@ struct Stage {
     replica: Replica,
     /// This stage's place in each replica above.
     replica_cursors: [Cursor; MAX_STAGES],
-    /// Frames that start before this sample are not searched (another stage may have reported them).
-    search_from: f64,
-    /// Below the first stage: where its search in vain began (it searches one chip in
-    /// [`SEARCH_STRIDE_BELOW`] a full second on), where it next goes to sleep while it still finds nothing,
-    /// and, asleep, where it wakes.
-    vain_since: f64,
-    listen_until: f64,
+    /// Where its search stands.
+    search: SearchTimes,
+    /// Asleep (below the first stage, having searched in vain): where it wakes.
     asleep_until: Option<f64>,
     /// A frame's reading waits on the newest chip while the stages below catch up to it: a locked stage
     /// reads its frames less the beacons the stages below cancel, so that two beacons a few dB apart do not
@@ -330,6 +326,25 @@ struct Stage {
 impl AsRef<Replica> for Stage {
     fn as_ref(&self) -> &Replica {
         &self.replica
+    }
+}
+
+/// Where a stage's search stands.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SearchTimes {
+    /// Frames that start before this sample are not searched (another stage may have reported them).
+    from: f64,
+    /// Below the first stage: where its search in vain began (it searches one chip in
+    /// [`SEARCH_STRIDE_BELOW`] a full second on), and where it next goes to sleep while it still finds
+    /// nothing.
+    vain_since: f64,
+    listen_until: f64,
+}
+
+impl SearchTimes {
+    /// A search from sample `at` on, in full for [`FULL_SEARCH_S`] (at `fs` samples a second).
+    fn starting(at: f64, fs: f64) -> Self {
+        Self { from: at, vain_since: at, listen_until: at + FULL_SEARCH_S * fs }
     }
 }
 
@@ -355,9 +370,7 @@ impl Stage {
             state: State::Search,
             replica: Replica::new(replica_entries),
             replica_cursors: [Cursor::default(); MAX_STAGES],
-            search_from: 0.0,
-            vain_since: 0.0,
-            listen_until: 0.0,
+            search: SearchTimes::starting(0.0, 1.0),
             asleep_until: None,
             pending: false,
             cleaned: ChipRing::new(2 * MANCHESTER_FRAME_CHIPS + 16),
@@ -368,15 +381,15 @@ impl Stage {
     /// Starts the stage at `position` (a chip boundary of the stage above), reading the samples less the
     /// replicas of `uppers`, and searching them in full for [`FULL_SEARCH_S`].
     fn begin(&mut self, uppers: &[Stage], window: &Window<'_>, position: f64, fs: f64) {
-        self.vain_since = position;
-        self.listen_until = position + FULL_SEARCH_S * fs;
+        self.search = SearchTimes::starting(position, fs);
         self.restart(uppers, window, position);
     }
 
     /// Wakes the sleeping stage at `position` to search for [`LISTEN_S`], its search still in vain since
     /// it began.
     fn wake(&mut self, uppers: &[Stage], window: &Window<'_>, position: f64, fs: f64) {
-        self.listen_until = position + LISTEN_S * fs;
+        self.search.from = position;
+        self.search.listen_until = position + LISTEN_S * fs;
         self.restart(uppers, window, position);
     }
 
@@ -394,7 +407,6 @@ impl Stage {
         self.state = State::Search;
         self.replica.stop();
         self.chips.clear();
-        self.search_from = position;
         let cursors = &mut self.replica_cursors[..uppers.len()];
         for (c, upper) in cursors.iter_mut().zip(uppers) {
             *c = upper.replica.newest_cursor();
@@ -746,20 +758,7 @@ fn run(
     let below_cancels = lower.iter().any(|s| s.running && s.replica.is_active());
     let below_running = lower.first().is_some_and(|s| s.running);
     let wakes_below = lower.first().and_then(|s| s.asleep_until).unwrap_or(f64::INFINITY);
-    let Stage {
-        clock,
-        chips,
-        state,
-        replica,
-        replica_cursors,
-        search_from,
-        vain_since,
-        listen_until,
-        pending,
-        cleaned,
-        lower_cursors,
-        ..
-    } = stage;
+    let Stage { clock, chips, state, replica, replica_cursors, search, pending, cleaned, lower_cursors, .. } = stage;
     let mut signal = Residual { plain: Plain { window }, uppers, cursors: &mut replica_cursors[..uppers.len()], limit };
     let mut resumed = std::mem::take(pending);
     loop {
@@ -768,17 +767,7 @@ fn run(
             *chips.get(chips.count() - 1)
         } else {
             let Some(chip) = clock.next_chip(&mut signal) else { break };
-            // The first stage fits the flicker: locked, leaving out its beacon's own part of the chip (its
-            // frame repeats, and its spectral lines may sit near a mains harmonic). The flicker is the same in
-            // the residual, so a stage below takes out the first stage's fit at its own chip's time; a fit of
-            // its own would find the lines of what the cancelling leaves at the frame rate's multiples.
-            let value = if i == 0 {
-                let own = replica.predict();
-                context.flicker.process_aided(chip.value, chip.period, |cleaned| (cleaned, own))
-            } else {
-                chip.value - context.flicker.fitted_at(chip.start + 0.5 * chip.period)
-            };
-            let chip = Chip { value, ..chip };
+            let chip = Chip { value: less_flicker(i, &chip, replica, context.flicker), ..chip };
             chips.push(chip);
             (context.observe)(i, chips.get(chips.count() - 1));
             // The stage below catches up before a frame is read whether it cancels yet or not: it may lock
@@ -795,49 +784,21 @@ fn run(
         let j = count.wrapping_sub(FRAME + TRAIL + READ_DELAY);
         if count >= LEAD + FRAME + TRAIL + READ_DELAY
             && !waits(state, j)
-            && !strides_past(state, !taken.is_empty(), chips, j, *vain_since, context.fs)
+            && !strides_past(state, !taken.is_empty(), chips, j, search.vain_since, context.fs)
         {
             let cleaning = below_cancels && reads_a_frame(state, count);
             if cleaning {
                 less_replicas(chips, cleaned, lower, lower_cursors, j);
             }
             let frame_chips: &ChipRing = if cleaning { cleaned } else { chips };
-            let reader = Reader {
-                chips: frame_chips,
-                fs: context.fs,
-                taken,
-                inverted,
-                search_from: *search_from,
-                below_cancels,
-            };
+            let reader =
+                Reader { chips: frame_chips, fs: context.fs, taken, inverted, search_from: search.from, below_cancels };
             step(state, &reader, j, clock, context);
         }
-        let change = match (before.locked_id(), state.locked_id()) {
-            (None, Some(id)) => {
-                if let State::Locked { next, .. } = *state
-                    && keeps_replica
-                {
-                    replica.start(id, next, chips, next.saturating_sub(2 * FRAME + LEAD));
-                }
-                Some(Change::Locked)
-            }
-            (Some(_), None) => {
-                replica.stop();
-                *search_from = chip.start + chip.period;
-                *vain_since = *search_from;
-                *listen_until = *search_from + FULL_SEARCH_S * context.fs;
-                Some(Change::Unlocked)
-            }
-            (Some(_), Some(_)) => {
-                if let (State::Locked { next: was, .. }, State::Locked { next, .. }) = (before, *state)
-                    && was != next
-                {
-                    replica.refit();
-                }
-                None
-            }
-            (None, None) => None,
-        };
+        let change = cancelling_change(&before, state, replica, chips, keeps_replica);
+        if change == Some(Change::Unlocked) {
+            *search = SearchTimes::starting(chip.start + chip.period, context.fs);
+        }
         if keeps_replica {
             replica.push(&chip, chip.value);
         }
@@ -848,7 +809,7 @@ fn run(
         if end >= wakes_below {
             return Some(Change::Wake);
         }
-        if i > 0 && end >= *listen_until && *state == State::Search {
+        if i > 0 && end >= search.listen_until && *state == State::Search {
             return Some(Change::Sleep);
         }
     }
@@ -877,6 +838,56 @@ fn waits(state: &State, j: u64) -> bool {
         State::Search => false,
         State::Locked { next, .. } => j < next,
         State::Candidate { next, at, .. } => j < next && j != at + 2 && j != at + 4,
+    }
+}
+
+/// Stage `i`'s `chip` less the mains flicker. The first stage fits the flicker: locked, leaving out its
+/// beacon's own part of the chip (its `replica`'s: the frame repeats, and its spectral lines may sit near a
+/// mains harmonic). The flicker is the same in the residual, so a stage below takes out the first stage's fit
+/// at its own chip's time; a fit of its own would find the lines of what the cancelling leaves at the frame
+/// rate's multiples.
+#[inline]
+fn less_flicker(i: usize, chip: &Chip, replica: &Replica, flicker: &mut FlickerCanceller) -> f64 {
+    if i == 0 {
+        let own = replica.predict();
+        flicker.process_aided(chip.value, chip.period, |cleaned| (cleaned, own))
+    } else {
+        chip.value - flicker.fitted_at(chip.start + 0.5 * chip.period)
+    }
+}
+
+/// What the step from `before` to `state` changed in a stage's cancelling: a lock starts the replica (if the
+/// stage keeps one), fitted on the two frames that made it; a frame read while locked refits it; an unlock
+/// stops it.
+fn cancelling_change(
+    before: &State,
+    state: &State,
+    replica: &mut Replica,
+    chips: &ChipRing,
+    keeps_replica: bool,
+) -> Option<Change> {
+    match (before.locked_id(), state.locked_id()) {
+        (None, Some(id)) => {
+            if let State::Locked { next, .. } = *state
+                && keeps_replica
+            {
+                replica.start(id, next, chips, next.saturating_sub(2 * FRAME + LEAD));
+            }
+            Some(Change::Locked)
+        }
+        (Some(_), None) => {
+            replica.stop();
+            Some(Change::Unlocked)
+        }
+        (Some(_), Some(_)) => {
+            if let (State::Locked { next: was, .. }, State::Locked { next, .. }) = (*before, *state)
+                && was != next
+            {
+                replica.refit();
+            }
+            None
+        }
+        (None, None) => None,
     }
 }
 
