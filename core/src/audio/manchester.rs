@@ -85,14 +85,15 @@ const SEARCH_STRIDE_BELOW: u64 = 5;
 /// ... once it has searched this long in vain, seconds; before, every chip, so a beacon lost when the stage
 /// above stumbled (and this one restarted) is found again at once.
 const FULL_SEARCH_S: f64 = 1.0;
-/// After that first second in vain, such a stage listens in turns: it sleeps this long, seconds (its clock
-/// stopped, which is most of its cost), ...
-const SLEEP_S: f64 = 0.3;
+/// After that first second in vain, such a stage listens in turns: it sleeps this long, frames (0.32 s at
+/// 4000 chips/s; its clock stopped, which is most of its cost), ...
+const SLEEP_FRAMES: f64 = 24.0;
 /// ... then wakes at a chip boundary of the stage above and searches this long before it sleeps again. A
-/// lamp that comes into range under one already heard is found within about a sleep and a listen (a
-/// listen is 11 frames at 4000 chips/s: the clock pulls in within a few, a first frame and its confirmation
-/// take two to five), and a receiver under one lamp pays a third of a stage below, not a whole one.
-const LISTEN_S: f64 = 0.15;
+/// lamp that comes into range under one already heard is found within about a sleep and a listen (the
+/// clock pulls in within a few frames, the strided search finds a first frame within five more, and its
+/// confirmation takes one to four), and a receiver under one lamp pays a third of a stage below, not a
+/// whole one. Counted in frames, so that a slow chip rate still gets frames enough to be found.
+const LISTEN_FRAMES: f64 = 12.0;
 
 /// What reading 54 chips as a frame gave.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -301,7 +302,8 @@ const PIECE: usize = 1024;
 /// and the replica of what it locks onto, for the stages below.
 #[derive(Debug, Clone)]
 struct Stage {
-    /// Whether the stage runs: the first always, the others while every stage above cancels a beacon.
+    /// Whether the stage runs: the first always, the others while every stage above cancels a beacon and
+    /// they are not asleep.
     running: bool,
     clock: ChipClock,
     chips: ChipRing,
@@ -335,9 +337,9 @@ struct SearchTimes {
     /// Frames that start before this sample are not searched (another stage may have reported them).
     from: f64,
     /// Below the first stage: where its search in vain began (it searches one chip in
-    /// [`SEARCH_STRIDE_BELOW`] a full second on), and where it next goes to sleep while it still finds
-    /// nothing.
+    /// [`SEARCH_STRIDE_BELOW`] a full second on) ...
     vain_since: f64,
+    /// ... and where it next goes to sleep while it still finds nothing.
     listen_until: f64,
 }
 
@@ -370,7 +372,7 @@ impl Stage {
             state: State::Search,
             replica: Replica::new(replica_entries),
             replica_cursors: [Cursor::default(); MAX_STAGES],
-            search: SearchTimes::starting(0.0, 1.0),
+            search: SearchTimes { from: 0.0, vain_since: 0.0, listen_until: 0.0 },
             asleep_until: None,
             pending: false,
             cleaned: ChipRing::new(2 * MANCHESTER_FRAME_CHIPS + 16),
@@ -385,11 +387,11 @@ impl Stage {
         self.restart(uppers, window, position);
     }
 
-    /// Wakes the sleeping stage at `position` to search for [`LISTEN_S`], its search still in vain since
+    /// Wakes the sleeping stage at `position` to search for [`LISTEN_FRAMES`], its search still in vain since
     /// it began.
-    fn wake(&mut self, uppers: &[Stage], window: &Window<'_>, position: f64, fs: f64) {
+    fn wake(&mut self, uppers: &[Stage], window: &Window<'_>, position: f64) {
         self.search.from = position;
-        self.search.listen_until = position + LISTEN_S * fs;
+        self.search.listen_until = position + LISTEN_FRAMES * FRAME as f64 * self.clock.nominal();
         self.restart(uppers, window, position);
     }
 
@@ -671,13 +673,14 @@ impl ManchesterDecoder {
                 advance(stages, 0, window, window.written() as f64, &mut context);
                 if let Some((residual, below)) = residual.as_mut() {
                     let uppers = &stages[..(*below).min(stages.len())];
-                    // As far as every stage has read and its replica reaches (a replica's smoothed clock may
-                    // end a fraction of a sample short of the chip its stage read).
-                    let read = uppers
-                        .iter()
-                        .filter(|s| s.running)
-                        .map(|s| s.clock.next_start().min(s.replica.end()))
-                        .fold(window.written() as f64, f64::min);
+                    // As far as every stage has read and every replica being laid reaches (its smoothed clock
+                    // may end a fraction of a sample short of the chip its stage read; one that cancels
+                    // nothing lays no entries, and the last stage's is never laid).
+                    let reach = |s: &Stage| match s.replica.is_active() {
+                        true => s.clock.next_start().min(s.replica.end()),
+                        false => s.clock.next_start(),
+                    };
+                    let read = uppers.iter().filter(|s| s.running).map(reach).fold(window.written() as f64, f64::min);
                     let to = (read as u64).max(*residual_next);
                     let cursors = &mut residual_cursors[..uppers.len()];
                     residual_samples(window, uppers, cursors, *residual_next, to, residual);
@@ -701,9 +704,9 @@ struct Context<'a> {
 }
 
 /// Runs stage `i` and the stages below it as far as `limit` (the newest sample, or where the stage above
-/// has read to). A stage that starts or stops cancelling stops there; the stages below catch up to that
-/// chip before they start or stop, so every stage sees the same replicas at the same samples whatever the
-/// chunking.
+/// has read to). A stage that starts or stops cancelling, goes to sleep or wakes the one below stops there;
+/// the stages below catch up to that chip before they start, stop or wake, so every stage sees the same
+/// replicas at the same samples whatever the chunking.
 fn advance(stages: &mut [Stage], i: usize, window: &Window<'_>, limit: f64, context: &mut Context<'_>) {
     loop {
         let (uppers, rest) = stages.split_at_mut(i);
@@ -723,7 +726,7 @@ fn advance(stages: &mut [Stage], i: usize, window: &Window<'_>, limit: f64, cont
                     if change == Change::Locked {
                         next.begin(uppers, window, position, context.fs);
                     } else {
-                        next.wake(uppers, window, position, context.fs);
+                        next.wake(uppers, window, position);
                     }
                 }
             }
@@ -732,15 +735,20 @@ fn advance(stages: &mut [Stage], i: usize, window: &Window<'_>, limit: f64, cont
                 // Searching, it cancels nothing: no stage below runs.
                 let stage = &mut stages[i];
                 stage.running = false;
-                stage.asleep_until = Some(stage.clock.next_start() + SLEEP_S * context.fs);
+                // The stage above, ahead by at most a piece and a few chips, must not have passed the wake:
+                // then it wakes the stage at the same chip however the samples came.
+                let sleep = (SLEEP_FRAMES * FRAME as f64 * stage.clock.nominal())
+                    .max(2.0 * (PIECE as f64 + 8.0 * stage.clock.reach()));
+                stage.asleep_until = Some(stage.clock.next_start() + sleep);
                 return;
             }
         }
     }
 }
 
-/// Reads stage `i`'s chips up to `limit`, stopping early at a chip that starts or stops its cancelling, or
-/// before a frame's reading that the stages below (`lower`) must first catch up to.
+/// Reads stage `i`'s chips up to `limit`, stopping early at a chip that starts or stops its cancelling, that
+/// ends its listening or the sleep of the stage below, or before a frame's reading that the stages below
+/// (`lower`) must first catch up to.
 /// The last stage (`last`) has no stage below to read its replica, and keeps none, unless it is the first:
 /// the first stage's replica also tells the flicker fit which part of each chip is the beacon's own.
 fn run(
@@ -791,8 +799,15 @@ fn run(
                 less_replicas(chips, cleaned, lower, lower_cursors, j);
             }
             let frame_chips: &ChipRing = if cleaning { cleaned } else { chips };
-            let reader =
-                Reader { chips: frame_chips, fs: context.fs, taken, inverted, search_from: search.from, below_cancels };
+            let reader = Reader {
+                chips: frame_chips,
+                fs: context.fs,
+                taken,
+                inverted,
+                search_from: search.from,
+                vain_since: search.vain_since,
+                below_cancels,
+            };
             step(state, &reader, j, clock, context);
         }
         let change = cancelling_change(&before, state, replica, chips, keeps_replica);
@@ -948,6 +963,8 @@ struct Reader<'a> {
     /// with the same polarity, so a frame below that reads the other way is what a cancelling left.
     inverted: Option<bool>,
     search_from: f64,
+    /// Where the stage's search in vain began.
+    vain_since: f64,
     /// Whether a stage below cancels a beacon: a trial lock then waits for its replica to settle.
     below_cancels: bool,
 }
@@ -1024,8 +1041,10 @@ impl Reader<'_> {
 
 /// Searching: a first frame at `j`, if one reads there.
 fn search(state: &mut State, reader: &Reader<'_>, j: u64) {
-    let Reader { chips, search_from, .. } = *reader;
-    if chips.get(j - LEAD).start < search_from {
+    let Reader { chips, fs, taken, search_from, vain_since, .. } = *reader;
+    if chips.get(j - LEAD).start < search_from
+        || strides_past(&State::Search, !taken.is_empty(), chips, j, vain_since, fs)
+    {
         return;
     }
     // Cheap gate first: the six sync chips, less their baseline, must show a run of three and three: every

@@ -286,10 +286,11 @@ fn a_weaker_beacon_is_heard_under_a_stronger_one_once_that_is_cancelled() {
 }
 
 /// The stronger of [`pair_lamps`] at -20 dBFS for `seconds`, and the weaker `below_db` under it, at its own
-/// chip SNR of 15 dB, from `from_s` on: a receiver walking into the weaker lamp's light under one already
-/// heard.
-fn arriving(sample_rate_hz: f64, seconds: f64, from_s: f64, below_db: f64) -> Vec<f32> {
+/// chip SNR of 15 dB, from `from_s` on, both at `chip_rate_hz`: a receiver walking into the weaker lamp's
+/// light under one already heard.
+fn arriving(sample_rate_hz: f64, seconds: f64, from_s: f64, below_db: f64, chip_rate_hz: f64) -> Vec<f32> {
     let (strong, weak) = pair_lamps();
+    let (strong, weak) = (Beacon { chip_rate_hz, ..strong }, Beacon { chip_rate_hz, ..weak });
     let snr_db = Some(15.0 + below_db);
     let strong = AudioScenario { sample_rate_hz, seconds, snr_db, seed: 6, ..AudioScenario::new(strong) }.render();
     let level_dbfs = -20.0 - below_db;
@@ -300,24 +301,35 @@ fn arriving(sample_rate_hz: f64, seconds: f64, from_s: f64, below_db: f64) -> Ve
 
 #[test]
 fn a_lamp_that_comes_into_range_under_another_is_found_soon() {
-    // The stage below searches in full for a second, then listens for 0.15 s in every 0.45 s: the weaker
-    // lamp, arriving after that second, is found within a sleep and a listen, and then kept. Measured: found
-    // 0.01 to 0.22 s after it came.
+    // The stage below searches in full for a second, then listens for 12 frames in every 36 (0.16 s in
+    // every 0.49 s at 4000 chips/s, 0.65 s in 1.9 s at 1000): the weaker lamp, arriving after that second,
+    // is found within a sleep and a listen, and then kept. Measured: found 0.06 to 0.38 s after it came at
+    // 4000 chips/s, 0.04 s at 1000.
     let (strong, weak) = pair_lamps();
-    for (fs, from_s, below_db) in
-        [(48_000.0, 2.3, 10.0), (48_000.0, 2.7, 20.0), (44_100.0, 2.5, 20.0), (44_100.0, 3.0, 10.0)]
-    {
-        let name = format!("{fs} Hz, {below_db} dB below from {from_s} s");
-        let x = arriving(fs, 5.0, from_s, below_db);
-        let r = RobustDecoder::new(&DecoderConfig::new(fs).check().unwrap()).decode(&x);
+    let cases = [
+        (48_000.0, 2.3, 10.0, 4000.0),
+        (48_000.0, 2.7, 20.0, 4000.0),
+        (44_100.0, 2.5, 20.0, 4000.0),
+        (44_100.0, 3.0, 10.0, 4000.0),
+        (48_000.0, 3.0, 10.0, 1000.0),
+    ];
+    for (fs, from_s, below_db, chip_rate_hz) in cases {
+        let name = format!("{fs} Hz, {chip_rate_hz} chips/s, {below_db} dB below from {from_s} s");
+        let seconds = if chip_rate_hz < 2000.0 { 8.0 } else { 5.0 };
+        let x = arriving(fs, seconds, from_s, below_db, chip_rate_hz);
+        let config = DecoderConfig { chip_rate_hz, ..DecoderConfig::new(fs) }.check().unwrap();
+        let r = RobustDecoder::new(&config).decode(&x);
+        let frame_s = 54.0 / chip_rate_hz;
         let first = |b: &Beacon| r.detections.iter().find(|d| d.crc_ok && d.id == b.id).map(|d| d.t_s);
-        assert!(first(&strong).is_some_and(|t| t < 0.2), "{name}: {:?}", r.beacons);
+        assert!(first(&strong).is_some_and(|t| t < 15.0 * frame_s), "{name}: {:?}", r.beacons);
         let found = first(&weak).map(|t| t - from_s);
         eprintln!("{name}: found {found:?} s after");
-        assert!(found.is_some_and(|t| t < 0.6), "{name}: found {found:?} s after it came");
+        // Within a sleep and a listen (36 frames) and a few frames to pull in and confirm.
+        assert!(found.is_some_and(|t| t < 44.0 * frame_s), "{name}: found {found:?} s after it came");
         // Every frame from the first on, but one.
         let kept = r.detections.iter().filter(|d| d.crc_ok && d.id == weak.id).count() as f64;
-        let frames = ((5.0 - from_s - found.unwrap_or(0.0)) * weak.true_chip_rate_hz() / 54.0).floor();
+        let true_rate = Beacon { chip_rate_hz, ..weak }.true_chip_rate_hz();
+        let frames = ((seconds - from_s - found.unwrap_or(0.0)) * true_rate / 54.0).floor();
         assert!(kept >= frames - 1.0, "{name}: {kept} frames of {frames}");
     }
 }
@@ -468,15 +480,27 @@ fn a_tone_under_a_manchester_lamp_is_heard_once_the_lamp_is_cancelled() {
         ..AudioScenario::new(Beacon { clock_ppm: 300.0, ..beacon("0x1a2b") })
     };
     let x = s.render();
-    let both = DecoderConfig { tones: true, ..*config_for(&s, Mode::Manchester).get() }.check().unwrap();
-    let r = RobustDecoder::new(&both).decode(&x);
-    assert_eq!(r.beacons.len(), 2, "{:?}", r.beacons);
-    assert_eq!(r.beacons[0].id, s.beacon.id);
-    let BeaconId::Tone(hz) = r.beacons[1].id else { panic!("{:?}", r.beacons[1]) };
-    assert!((f64::from(hz) - 2500.0).abs() <= 10.0, "{hz} Hz");
-    let blocks = (s.seconds * s.sample_rate_hz / tone::hop_samples(s.sample_rate_hz) as f64) as usize;
-    assert!(r.beacons[1].frames_ok + 5 >= blocks, "{} blocks of {blocks}", r.beacons[1].frames_ok);
-    assert!((r.beacons[1].amplitude_dbfs + 26.0).abs() < 1.0, "{}", r.beacons[1].amplitude_dbfs);
+    // With one cancellation the stage below the lamp's is the last, whose replica is never laid: what is left
+    // must still flow to the tone decoder while it searches.
+    for cancellations in [DEFAULT_CANCELLATIONS, 1] {
+        let both = DecoderConfig { tones: true, cancellations, ..*config_for(&s, Mode::Manchester).get() };
+        let r = RobustDecoder::new(&both.check().unwrap()).decode(&x);
+        assert_eq!(r.beacons.len(), 2, "--cancel {cancellations}: {:?}", r.beacons);
+        assert_eq!(r.beacons[0].id, s.beacon.id);
+        let BeaconId::Tone(hz) = r.beacons[1].id else { panic!("{:?}", r.beacons[1]) };
+        assert!((f64::from(hz) - 2500.0).abs() <= 10.0, "{hz} Hz");
+        let blocks = (s.seconds * s.sample_rate_hz / tone::hop_samples(s.sample_rate_hz) as f64) as usize;
+        let heard = r.beacons[1].frames_ok;
+        assert!(heard + 5 >= blocks, "--cancel {cancellations}: {heard} blocks of {blocks}");
+        assert!((r.beacons[1].amplitude_dbfs + 26.0).abs() < 1.0, "{}", r.beacons[1].amplitude_dbfs);
+        let mut chunked = RobustDecoder::new(&both.check().unwrap());
+        let mut out = Vec::new();
+        for part in x.chunks(480) {
+            chunked.push(part, &mut out);
+        }
+        out.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
+        assert_eq!(out, r.detections, "--cancel {cancellations}, chunks of 480");
+    }
     let manchester_only = robust(&s);
     assert_eq!(manchester_only.beacons.len(), 1, "{:?}", manchester_only.beacons);
 }
@@ -546,8 +570,8 @@ fn any_chunking_gives_the_same_detections() {
 #[test]
 fn a_stage_that_sleeps_and_wakes_gives_the_same_detections_whatever_the_chunking() {
     // The stage below searches in vain from 0.05 s, sleeps from about 1.05 s and listens in turns; the weaker
-    // lamp arrives at 1.8 s, in a sleep.
-    let x = arriving(48_000.0, 2.6, 1.8, 10.0);
+    // lamp arrives at 1.8 s.
+    let x = arriving(48_000.0, 2.6, 1.8, 10.0, 4000.0);
     let config = DecoderConfig::new(48_000.0).check().unwrap();
     let whole = RobustDecoder::new(&config).decode(&x).detections;
     let (_, weak) = pair_lamps();
