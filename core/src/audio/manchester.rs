@@ -395,7 +395,7 @@ impl Stage {
         self.restart(uppers, window, position);
     }
 
-    /// Stops the stage: a stage above no longer cancels a beacon.
+    /// Stops the stage: a stage above no longer cancels a beacon, or it goes to sleep.
     fn stop(&mut self) {
         self.running = false;
         self.asleep_until = None;
@@ -734,7 +734,7 @@ fn advance(stages: &mut [Stage], i: usize, window: &Window<'_>, limit: f64, cont
             Some(Change::Sleep) => {
                 // Searching, it cancels nothing: no stage below runs.
                 let stage = &mut stages[i];
-                stage.running = false;
+                stage.stop();
                 // The stage above, ahead by at most a piece and a few chips, must not have passed the wake:
                 // then it wakes the stage at the same chip however the samples came.
                 let sleep = (SLEEP_FRAMES * FRAME as f64 * stage.clock.nominal())
@@ -799,15 +799,7 @@ fn run(
                 less_replicas(chips, cleaned, lower, lower_cursors, j);
             }
             let frame_chips: &ChipRing = if cleaning { cleaned } else { chips };
-            let reader = Reader {
-                chips: frame_chips,
-                fs: context.fs,
-                taken,
-                inverted,
-                search_from: search.from,
-                vain_since: search.vain_since,
-                below_cancels,
-            };
+            let reader = Reader { chips: frame_chips, fs: context.fs, taken, inverted, search: *search, below_cancels };
             step(state, &reader, j, clock, context);
         }
         let change = cancelling_change(&before, state, replica, chips, keeps_replica);
@@ -962,9 +954,8 @@ struct Reader<'a> {
     /// Whether the first stage's beacon reads inverted: every beacon on one photodiode and amplifier reads
     /// with the same polarity, so a frame below that reads the other way is what a cancelling left.
     inverted: Option<bool>,
-    search_from: f64,
-    /// Where the stage's search in vain began.
-    vain_since: f64,
+    /// Where the stage's search stands.
+    search: SearchTimes,
     /// Whether a stage below cancels a beacon: a trial lock then waits for its replica to settle.
     below_cancels: bool,
 }
@@ -1041,9 +1032,9 @@ impl Reader<'_> {
 
 /// Searching: a first frame at `j`, if one reads there.
 fn search(state: &mut State, reader: &Reader<'_>, j: u64) {
-    let Reader { chips, fs, taken, search_from, vain_since, .. } = *reader;
-    if chips.get(j - LEAD).start < search_from
-        || strides_past(&State::Search, !taken.is_empty(), chips, j, vain_since, fs)
+    let Reader { chips, fs, taken, search, .. } = *reader;
+    if chips.get(j - LEAD).start < search.from
+        || strides_past(&State::Search, !taken.is_empty(), chips, j, search.vain_since, fs)
     {
         return;
     }
