@@ -28,12 +28,14 @@ pub const MIN_NEIGHBOURS: usize = 3;
 /// A tag is flagged for the lamps it hears when it hears this many fewer than its neighbours on average and
 /// at most half as many. A lamp at the edge of its cone, or one the decoder loses to a stronger lamp of the
 /// same rate, comes and goes from point to point, so one fewer is normal; half of them missing is a hand
-/// over the photodiode or a receiver at the wrong gain.
+/// over the photodiode or a receiver at the wrong gain. Or, rarely, the physics: two lamps of one rate
+/// within a dB of each other hide each other, and under a third both go (one point of the demo survey's 287
+/// is doubted so, a true reading the surveyor keeps).
 pub const FEWER_BEACONS_BY: f64 = 2.0;
 
 /// A tag is flagged for a beacon whose strength is more than this from its neighbours' mean. In the demo
-/// survey (simulated and decoded, a 0.5 m grid), each of its 282 points checked against the rest is at most
-/// 3.9 dB from its neighbours' mean, at a lamp's cone edge; a hand, a body or a changed gain moves a reading
+/// survey (simulated and decoded, a 0.5 m grid), each of its 287 points checked against the rest is at most
+/// 4.8 dB from its neighbours' mean, at a lamp's cone edge; a hand, a body or a changed gain moves a reading
 /// 10 to 20 dB.
 pub const STRENGTH_OFF_DB: f64 = 10.0;
 
@@ -191,10 +193,17 @@ mod tests {
         assert_eq!(check_tag(&lonely, &[]), vec![]);
     }
 
+    /// The demo survey is what one photodiode hears, decoded: no hand, no wrong gain, no misplaced tag. Checked
+    /// point by point against the rest, at most one point in a hundred is doubted, and only where the physics
+    /// hides lamps: a doubted point hears fewer beacons (never a strength off), and among the lamps it misses
+    /// within 20 dB of its strongest are two within 1 dB of each other (by the per-lamp model at that spot),
+    /// which on one clock rate hide each other from one photodiode. Its strengths keep a margin to the
+    /// threshold.
     #[test]
-    fn the_demo_survey_checked_point_by_point_against_the_rest_raises_no_doubt() {
+    fn the_demo_survey_checked_point_by_point_doubts_only_where_equal_lamps_hide_each_other() {
         let demo = crate::survey::load_str(include_str!("../../../surveys/demo.ron"), "demo.ron").unwrap();
-        let mut worst_db = 0.0f64;
+        let truth = crate::sim::SurveyScene { noise_db: 0.0, ..crate::sim::SurveyScene::default() }.ideal_survey();
+        let (mut worst_db, mut doubted) = (0.0f64, 0);
         for (i, f) in demo.fingerprints.iter().enumerate() {
             let rest = demo.fingerprints.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, g)| g);
             let near = neighbours(f, rest.clone());
@@ -210,8 +219,29 @@ mod tests {
                     worst_db = worst_db.max((h.mean_dbfs - sum / weight).abs());
                 }
             }
-            assert_eq!(check_tag(f, rest), vec![], "fingerprint {i}");
+            let doubts = check_tag(f, rest);
+            if doubts.is_empty() {
+                continue;
+            }
+            doubted += 1;
+            assert!(doubts.iter().all(|d| matches!(d, Doubt::FewerBeacons { .. })), "fingerprint {i}: {doubts:?}");
+            let spot = truth.fingerprints.iter().find(|g| (g.x_m, g.y_m) == (f.x_m, f.y_m)).expect("a grid point");
+            let strongest = spot.heard.iter().map(|h| h.mean_dbfs).fold(f64::MIN, f64::max);
+            let missed: Vec<f64> = spot
+                .heard
+                .iter()
+                .filter(|h| f.amplitude_dbfs(h.id).is_none() && h.mean_dbfs > strongest - 20.0)
+                .map(|h| h.mean_dbfs)
+                .collect();
+            let hidden_pair =
+                missed.iter().enumerate().any(|(k, a)| missed[k + 1..].iter().any(|b| (a - b).abs() < 1.0));
+            assert!(
+                hidden_pair,
+                "fingerprint {i} at ({}, {}): {doubts:?}, it misses lamps at {missed:?} dBFS",
+                f.x_m, f.y_m
+            );
         }
+        assert!(doubted * 100 <= demo.fingerprints.len(), "{doubted} of {} doubted", demo.fingerprints.len());
         assert!(worst_db < STRENGTH_OFF_DB - 2.0, "the threshold leaves a margin: {worst_db:.1} dB");
     }
 }
