@@ -22,7 +22,10 @@
 //!
 //! The coefficients are the least-squares fit over the chips with exponential forgetting over about eight
 //! frames (`rho = 1 - 1 / 432` a chip; a walking receiver's level changes over seconds), solved at each
-//! frame the stage reads; at the lock they are fitted on the two frames that made it. The replica of chip
+//! frame the stage reads, on that frame's chips less what the stages below cancel (a beacon found under
+//! this one a dB or two weaker, on a clock a few hundred ppm away, stays in an average over eight frames,
+//! and would be fitted into this one's replica and left, half cancelled, to the stages below); at the
+//! lock they are fitted on the two frames that made it. The replica of chip
 //! `k` is `beta_1 p_k + beta_2 m_k(16) + beta_3 m_k(96)` (the mean is left: every decoder takes its own
 //! baseline), constant over the chip's interval. The stages below read the samples less every replica above
 //! them, as running integrals (`R(t) = sum over chips before t of value x length`, plus the part of the
@@ -82,10 +85,13 @@ struct Model {
     shape_mean: [f64; FRAME],
     /// The replica at each place: the fitted step and droop, without the mean or the smear.
     value: [f64; FRAME],
-    /// The place in the frame of the next chip, and of the first chip averaged (a frame of averaging
-    /// ends there).
+    /// The place in the frame of the next chip laid, of the next chip averaged, and of the first chip
+    /// averaged (a frame of averaging ends there).
     place: usize,
+    observe_place: usize,
     first_place: usize,
+    /// The next chip (of the stage's clock) to average.
+    observed: u64,
     /// Frames averaged so far (the average is a plain mean until it reaches its memory), and the weights
     /// a chip takes in the level's and the shape's averages.
     frames: f64,
@@ -126,7 +132,9 @@ impl Model {
             shape_mean: [0.0; FRAME],
             value: [0.0; FRAME],
             place: place % FRAME,
+            observe_place: place % FRAME,
             first_place: place % FRAME,
+            observed: 0,
             frames: 0.0,
             level_gain: 1.0,
             shape_gain: 1.0,
@@ -159,17 +167,24 @@ impl Model {
         (start, end)
     }
 
-    /// Takes the next chip's value `y` into the average; returns the replica of the chip.
-    fn observe(&mut self, y: f64) -> f64 {
-        let i = self.place;
+    /// Takes the next chip's value `y` into the average.
+    fn observe(&mut self, y: f64) {
+        let i = self.observe_place;
         self.level_mean[i] += self.level_gain * (y - self.level_mean[i]);
         self.shape_mean[i] += self.shape_gain * (y - self.shape_mean[i]);
-        self.place = if i + 1 == FRAME { 0 } else { i + 1 };
-        if self.place == self.first_place {
+        self.observe_place = if i + 1 == FRAME { 0 } else { i + 1 };
+        self.observed += 1;
+        if self.observe_place == self.first_place {
             self.frames += 1.0;
             self.level_gain = 1.0 / (self.frames + 1.0).min(LEVEL_MEMORY_FRAMES);
             self.shape_gain = 1.0 / (self.frames + 1.0).min(SHAPE_MEMORY_FRAMES);
         }
+    }
+
+    /// The replica of the next chip laid; moves on to the one after.
+    fn lay(&mut self) -> f64 {
+        let i = self.place;
+        self.place = if i + 1 == FRAME { 0 } else { i + 1 };
         self.value[i]
     }
 
@@ -309,9 +324,11 @@ impl Replica {
         let place = |k: u64| (i128::from(k) - i128::from(frame_chip)).rem_euclid(FRAME as i128) as usize;
         let mut model = Model::new(id, place(first));
         let newest = chips.count().saturating_sub(1);
+        model.observed = first;
         for k in first..newest {
             model.observe(chips.value(k));
         }
+        model.place = place(newest.max(first));
         model.solve();
         let last = chips.get(newest.saturating_sub(1));
         let from = chips.get(first.min(newest.saturating_sub(1)));
@@ -325,9 +342,14 @@ impl Replica {
         self.model = None;
     }
 
-    /// Refits the coefficients on the chips so far.
-    pub fn refit(&mut self) {
+    /// Averages the chips not yet averaged, up to chip `to`, and refits the coefficients: from `read` (the
+    /// stage's chips less what the stages below cancel, as its frame was read) from chip `read_from` on, from
+    /// `chips` before it (none while frames are read one after another).
+    pub fn refit(&mut self, chips: &ChipRing, read: &ChipRing, read_from: u64, to: u64) {
         if let Some(model) = &mut self.model {
+            for k in model.observed..to {
+                model.observe(if k < read_from { chips.value(k) } else { read.value(k) });
+            }
             model.solve();
         }
     }
@@ -337,17 +359,17 @@ impl Replica {
         self.model.as_ref().map_or(0.0, Model::predict)
     }
 
-    /// Pushes the replica of the chip just read (`chip`, its value `y` after flicker) and averages `y`.
-    /// While nothing is cancelled no entry is written, only the end moved: an integral past the last entry
-    /// is its end's, as over entries of zero.
-    pub fn push(&mut self, chip: &Chip, y: f64) {
+    /// Pushes the replica of the chip just read (`chip`; it is averaged once its frame is read,
+    /// [`Self::refit`]). While nothing is cancelled no entry is written, only the end moved: an integral past
+    /// the last entry is its end's, as over entries of zero.
+    pub fn push(&mut self, chip: &Chip) {
         let measured_end = chip.start + chip.period;
         let Some(m) = self.model.as_mut() else {
             self.end = measured_end.max(self.end);
             return;
         };
         let (start, end) = m.place_chip(measured_end);
-        let value = m.observe(y);
+        let value = m.lay();
         // A beacon's first entry starts where the end stood when it was started (`Replica::start`): the
         // entries tile, less the stretches where nothing was cancelled.
         self.entries[self.count as usize & self.mask] = Entry { start, end, value, sum_before: self.sum };
@@ -507,14 +529,14 @@ mod tests {
         let mut chips = ChipRing::new(8);
         let first = Chip { start: 0.0, period: 10.0, value: 0.0 };
         chips.push(first);
-        r.push(&first, 0.0);
+        r.push(&first);
         r.start(0x1234, 1, &chips, 1);
         if let Some(m) = r.model.as_mut() {
             m.value[0] = 1.0;
             m.value[1] = 0.5;
         }
-        r.push(&Chip { start: 10.0, period: 10.0, value: 0.0 }, 0.0);
-        r.push(&Chip { start: 20.0, period: 10.0, value: 0.0 }, 0.0);
+        r.push(&Chip { start: 10.0, period: 10.0, value: 0.0 });
+        r.push(&Chip { start: 20.0, period: 10.0, value: 0.0 });
         let mut cursor = Cursor::default();
         assert!((r.integral(&mut cursor, 5.0)).abs() < 1e-12);
         assert!((r.integral(&mut cursor, 25.0) - 12.5).abs() < 1e-9);

@@ -30,7 +30,9 @@
 //! a phantom the two make reads as clearly. Such a pair of frames begins a trial lock: the beacon is
 //! cancelled, so that the stage below finds the other, but nothing is reported until two frames in a row
 //! read clearly less what the stages below cancel (within 16 frames, else the trial ends). A real beacon
-//! then reads clean; a phantom, less a real beacon, does not.
+//! then reads clean; a phantom, less a real beacon, does not. Within a dB, the other a chip off the bits,
+//! the baseline's slope (drawn from pair sums that then hold the other's chips) takes the last of the
+//! margin, and a trial may also begin and go on from the plain bits `d_m` ([`read_raw_trial_frame`]).
 //!
 //! Stages: once a stage locks, the stage below reads the samples less its beacon ([`super::cancel`]), and
 //! a locked stage reads its own frames less the beacons the stages below cancel (it reads each frame three
@@ -111,6 +113,8 @@ struct FrameRead {
     /// The weakest bit, `min |d_m|` over the mean: near 1 for a frame read in the right place, near 0 for
     /// one read a chip off (half its "bits" then straddle two real ones and hold equal chips).
     weakest: f64,
+    /// Read from the plain bits `d_m`, not less the baseline's slope ([`read_raw_trial_frame`]): never clear.
+    raw: bool,
 }
 
 impl FrameRead {
@@ -137,8 +141,27 @@ fn read_valid_frame(chips: &ChipRing, j: u64) -> Option<FrameRead> {
     bits.id.map(|_| bits.read())
 }
 
+/// As [`read_valid_frame`], or else the frame read from its plain bits `d_m` if they pass the CRC: a
+/// beacon a dB or less over another of its rate, the other a chip off its bits, reads its bits from
+/// `1 - a` of its swing up, and the baseline's slope, drawn from pair sums that then hold the other's
+/// chips, takes up to `a / 4` more; the plain bits keep that margin (two lamps of the demo room 0.6 dB
+/// apart, by themselves: 36 frames of the stronger pass their CRC in 2 s so, 6 less the slope). Such a
+/// read may only begin or keep a trial lock, whose beacon is reported once a frame, less the stages below,
+/// reads clearly.
+fn read_raw_trial_frame(chips: &ChipRing, j: u64) -> Option<FrameRead> {
+    let bits = FrameBits::of(chips, j);
+    match (bits.id, bits.raw_id()) {
+        (Some(_), _) => Some(bits.read()),
+        (None, Some(id)) => Some(FrameBits { corrected: bits.d, id: Some(id), ..bits }.read_as_raw()),
+        (None, None) => None,
+    }
+}
+
 /// A frame's bits, corrected for the baseline, and the word they make.
+#[derive(Clone, Copy)]
 struct FrameBits {
+    /// `d_m`.
+    d: [f64; MANCHESTER_FRAME_BITS],
     /// `d_m` less the baseline's slope.
     corrected: [f64; MANCHESTER_FRAME_BITS],
     /// The pair sums `s_m`.
@@ -175,12 +198,22 @@ impl FrameBits {
         // The polarity is the sync's sign (its swing, the mean `|d|`, is never negative).
         let inverted = sync_sum < 0.0;
         let word = corrected.iter().fold(0u32, |word, &v| (word << 1) | u32::from((v < 0.0) != inverted));
-        Self { corrected, s, sync_sum, id: check_frame_word(word) }
+        Self { d, corrected, s, sync_sum, id: check_frame_word(word) }
+    }
+
+    /// The ID the plain bits `d_m` make, if they pass the CRC.
+    fn raw_id(&self) -> Option<u16> {
+        let inverted = self.sync_sum < 0.0;
+        check_frame_word(self.d.iter().fold(0u32, |word, &v| (word << 1) | u32::from((v < 0.0) != inverted)))
+    }
+
+    fn read_as_raw(&self) -> FrameRead {
+        FrameRead { raw: true, ..self.read() }
     }
 
     /// The frame's amplitude, noise, sync, clarity and (for one that passes its CRC) confidence.
     fn read(&self) -> FrameRead {
-        let Self { corrected, s, sync_sum, id } = self;
+        let Self { corrected, s, sync_sum, id, .. } = self;
         let last = MANCHESTER_FRAME_BITS - 1;
         let residual_power =
             (1..last - 1).map(|m| (s[m - 1] - 3.0 * s[m] + 3.0 * s[m + 1] - s[m + 2]).powi(2)).sum::<f64>()
@@ -194,7 +227,7 @@ impl FrameBits {
             None => 0.0,
         };
         let weakest = corrected.iter().map(|v| v.abs()).fold(f64::INFINITY, f64::min) / amplitude.max(1e-30);
-        FrameRead { id: *id, sync, amplitude, sigma, confidence, weakest }
+        FrameRead { id: *id, sync, amplitude, sigma, confidence, weakest, raw: false }
     }
 }
 
@@ -802,12 +835,13 @@ fn run(
             let reader = Reader { chips: frame_chips, fs: context.fs, taken, inverted, search: *search, below_cancels };
             step(state, &reader, j, clock, context);
         }
-        let change = cancelling_change(&before, state, replica, chips, keeps_replica);
+        let read = if below_cancels { &*cleaned } else { &*chips };
+        let change = cancelling_change(&before, state, replica, (chips, read, j), keeps_replica);
         if change == Some(Change::Unlocked) {
             *search = SearchTimes::starting(chip.start + chip.period, context.fs);
         }
         if keeps_replica {
-            replica.push(&chip, chip.value);
+            replica.push(&chip);
         }
         if change.is_some() {
             return change;
@@ -864,13 +898,13 @@ fn less_flicker(i: usize, chip: &Chip, replica: &Replica, flicker: &mut FlickerC
 }
 
 /// What the step from `before` to `state` changed in a stage's cancelling: a lock starts the replica (if the
-/// stage keeps one), fitted on the two frames that made it; a frame read while locked refits it; an unlock
-/// stops it.
+/// stage keeps one), fitted on the two frames that made it; a frame read while locked (at `j`, of `read`,
+/// the stage's `chips` less the stages below) refits it; an unlock stops it.
 fn cancelling_change(
     before: &State,
     state: &State,
     replica: &mut Replica,
-    chips: &ChipRing,
+    (chips, read, j): (&ChipRing, &ChipRing, u64),
     keeps_replica: bool,
 ) -> Option<Change> {
     match (before.locked_id(), state.locked_id()) {
@@ -890,7 +924,7 @@ fn cancelling_change(
             if let (State::Locked { next: was, .. }, State::Locked { next, .. }) = (*before, *state)
                 && was != next
             {
-                replica.refit();
+                replica.refit(chips, read, j - LEAD, j + FRAME);
             }
             None
         }
@@ -1001,7 +1035,7 @@ fn clearer_rival_before(chips: &ChipRing, j: u64, first: &FrameRead) -> bool {
 /// another made one whose confirming frame's weakest bit was 0.21; one on a clock 116 ppm from the other's,
 /// a phantom that held for the whole capture, its first frame's confidence 0.61).
 fn acceptable_first(read: &FrameRead) -> bool {
-    read.sync.abs() > ACQUIRE_MIN_SYNC && read.snr() > ACQUIRE_MIN_SNR && read.weakest > ACQUIRE_MIN_BIT
+    !read.raw && read.sync.abs() > ACQUIRE_MIN_SYNC && read.snr() > ACQUIRE_MIN_SNR && read.weakest > ACQUIRE_MIN_BIT
 }
 
 /// Whether a first frame, or the next that confirms it, may begin a trial lock: a beacon a few dB over
@@ -1009,7 +1043,7 @@ fn acceptable_first(read: &FrameRead) -> bool {
 /// a phantom that the two make. A trial cancels the beacon, so that the stages below find the other, and
 /// the beacon is reported only once one of its frames, less the others, reads clearly.
 fn acceptable_trial(read: &FrameRead) -> bool {
-    read.sync.abs() > TRIAL_MIN_SYNC && read.snr() > TRIAL_MIN_SNR && read.weakest > TRIAL_MIN_BIT
+    read.sync.abs() > TRIAL_MIN_SYNC && read.snr() > TRIAL_MIN_SNR && (read.raw || read.weakest > TRIAL_MIN_BIT)
 }
 
 impl Reader<'_> {
@@ -1046,7 +1080,7 @@ fn search(state: &mut State, reader: &Reader<'_>, j: u64) {
     if lo_first <= hi_last && hi_first >= lo_last {
         return;
     }
-    let Some(read) = read_valid_frame(chips, j) else { return };
+    let Some(read) = read_raw_trial_frame(chips, j) else { return };
     if let Some(id) = reader.trial_id(&read).filter(|_| !clearer_rival_before(chips, j, &read)) {
         let first = detection(reader, j, id, &read, true);
         let clear = acceptable_first(&read);
@@ -1071,6 +1105,7 @@ fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, c
                 return;
             }
             let read = read_frame(chips, j);
+            let read = if read.id == Some(id) { read } else { read_raw_trial_frame(chips, j).unwrap_or(read) };
             if read.id == Some(id) && acceptable_trial(&read) {
                 let proven = clear && acceptable_first(&read);
                 if proven {
@@ -1111,6 +1146,10 @@ fn step_locked(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipC
         return;
     }
     let read = read_frame(reader.chips, j);
+    let read = match trial {
+        Some(_) if read.id != Some(id) => read_raw_trial_frame(reader.chips, j).unwrap_or(read),
+        _ => read,
+    };
     let next = j + FRAME;
     if read.id == Some(id) {
         let amplitude = amplitude + 0.1 * (read.amplitude - amplitude);
