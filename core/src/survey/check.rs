@@ -29,13 +29,13 @@ pub const MIN_NEIGHBOURS: usize = 3;
 /// at most half as many. A lamp at the edge of its cone, or one the decoder loses to a stronger lamp of the
 /// same rate, comes and goes from point to point, so one fewer is normal; half of them missing is a hand
 /// over the photodiode or a receiver at the wrong gain. Or, rarely, the physics: two lamps of one rate
-/// within a dB of each other hide each other, and under a third both go (one point of the demo survey's 287
-/// is doubted so, a true reading the surveyor keeps).
+/// within a dB of each other hide each other, and under a third both go (two points of the demo survey's 294
+/// are doubted so, true readings the surveyor keeps).
 pub const FEWER_BEACONS_BY: f64 = 2.0;
 
 /// A tag is flagged for a beacon whose strength is more than this from its neighbours' mean. In the demo
-/// survey (simulated and decoded, a 0.5 m grid), each of its 287 points checked against the rest is at most
-/// 4.8 dB from its neighbours' mean, at a lamp's cone edge; a hand, a body or a changed gain moves a reading
+/// survey (simulated and decoded, a 0.5 m grid), each of its 294 points checked against the rest is at most
+/// 3.9 dB from its neighbours' mean, at a lamp's cone edge; a hand, a body or a changed gain moves a reading
 /// 10 to 20 dB.
 pub const STRENGTH_OFF_DB: f64 = 10.0;
 

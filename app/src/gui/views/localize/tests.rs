@@ -88,7 +88,7 @@ fn play(h: &mut Harness<'static, Alone>, detections: &[Detection], until_s: f64)
 #[test]
 fn it_follows_a_simulated_walk_through_the_demo_office() {
     let mut h = harness();
-    h.get_by_label_contains("the open survey: 287 fingerprints, 6 beacons");
+    h.get_by_label_contains("the open survey: 294 fingerprints, 6 beacons");
     let (truth, detections) = walk();
     h.state_mut().view.tracking.set_truth(Some(truth));
     play(&mut h, &detections, 30.0);
