@@ -8,7 +8,7 @@
 //! samples, so following the beacon's clock error and drift.
 //!
 //! The model of the beacon's level over chip `k`, in the stage's own chips `y_k` (their mean over the chip,
-//! mains flicker taken out):
+//! mains flicker taken out, less what the stages below cancel):
 //!
 //! `y_k = beta_0 + beta_1 p_k + beta_2 m_k(16) + beta_3 m_k(96) + (everything else)`,
 //!
@@ -188,7 +188,7 @@ impl Model {
         self.value[i]
     }
 
-    /// The replica of the next chip, before it is observed.
+    /// The replica of the next chip laid.
     fn predict(&self) -> f64 {
         self.value[self.place]
     }

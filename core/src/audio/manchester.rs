@@ -68,7 +68,8 @@ const ACQUIRE_MIN_BIT: f64 = 0.3;
 /// frame's swing, ...
 const TRIAL_MIN_SYNC: f64 = 0.5;
 /// ... every bit this share of the mean (a beacon 3 dB over another on its own clock reads bits from about
-/// 0.3 of the mean up; 1 dB over, 0.1 up) ...
+/// 0.3 of the mean up; 1 dB over, 0.1 up; a frame read from its plain bits, [`read_raw_trial_frame`], is
+/// not asked this) ...
 const TRIAL_MIN_BIT: f64 = 0.1;
 /// ... and this bit SNR.
 const TRIAL_MIN_SNR: f64 = 1.5;
@@ -157,7 +158,8 @@ fn read_raw_trial_frame(chips: &ChipRing, j: u64) -> Option<FrameRead> {
     }
 }
 
-/// A frame's bits, corrected for the baseline, and the word they make.
+/// A frame's bits, corrected for the baseline, and the word they make (in the copy a plain-bit read makes,
+/// [`read_raw_trial_frame`], `corrected` holds the plain bits).
 #[derive(Clone, Copy)]
 struct FrameBits {
     /// `d_m`.
@@ -1094,8 +1096,10 @@ fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, c
         State::Search => search(state, reader, j),
         State::Candidate { next, at, id, first, waited, clear } => {
             if j == at + 2 || j == at + 4 {
-                // The rivals a bit or two later, once their chips are in (see `is_clearer_rival`).
-                if read_valid_frame(chips, j).is_some_and(|rival| is_clearer_rival(&rival, &read_frame(chips, at))) {
+                // The rivals a bit or two later, once their chips are in (see `is_clearer_rival`), against the
+                // first frame as it was read (from its plain bits, if so).
+                let first = read_raw_trial_frame(chips, at).unwrap_or_else(|| read_frame(chips, at));
+                if read_valid_frame(chips, j).is_some_and(|rival| is_clearer_rival(&rival, &first)) {
                     *state = State::Search;
                     step(state, reader, j, clock, context);
                 }
