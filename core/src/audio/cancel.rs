@@ -342,13 +342,13 @@ impl Replica {
         self.model = None;
     }
 
-    /// Averages the chips not yet averaged, up to chip `to`, and refits the coefficients: from `read` (the
-    /// stage's chips less what the stages below cancel, as its frame was read) from chip `read_from` on, from
-    /// `chips` before it (none while frames are read one after another).
-    pub fn refit(&mut self, chips: &ChipRing, read: &ChipRing, read_from: u64, to: u64) {
+    /// Averages the chips not yet averaged, up to chip `to`, from `read` (the stage's chips less what the
+    /// stages below cancel, as its frame was read: locked frames follow one another, so these are that
+    /// frame's, which `read` holds), and refits the coefficients.
+    pub fn refit(&mut self, read: &ChipRing, to: u64) {
         if let Some(model) = &mut self.model {
             for k in model.observed..to {
-                model.observe(if k < read_from { chips.value(k) } else { read.value(k) });
+                model.observe(read.value(k));
             }
             model.solve();
         }

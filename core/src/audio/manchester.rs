@@ -150,17 +150,18 @@ fn read_valid_frame(chips: &ChipRing, j: u64) -> Option<FrameRead> {
 /// read may only begin or keep a trial lock, whose beacon is reported once a frame, less the stages below,
 /// reads clearly.
 fn read_raw_trial_frame(chips: &ChipRing, j: u64) -> Option<FrameRead> {
-    let bits = FrameBits::of(chips, j);
-    match (bits.id, bits.raw_id()) {
-        (Some(_), _) => Some(bits.read()),
-        (None, Some(id)) => Some(FrameBits { corrected: bits.d, id: Some(id), ..bits }.read_as_raw()),
-        (None, None) => None,
-    }
+    let bits = FrameBits::of(chips, j).or_plain();
+    bits.id.map(|_| bits.read())
+}
+
+/// As [`read_frame`], but read from the plain bits where [`read_raw_trial_frame`] would be: for a frame that
+/// may keep a trial going.
+fn read_trial_frame(chips: &ChipRing, j: u64) -> FrameRead {
+    FrameBits::of(chips, j).or_plain().read()
 }
 
 /// A frame's bits, corrected for the baseline, and the word they make (in the copy a plain-bit read makes,
-/// [`read_raw_trial_frame`], `corrected` holds the plain bits).
-#[derive(Clone, Copy)]
+/// [`FrameBits::or_plain`], `corrected` holds the plain bits).
 struct FrameBits {
     /// `d_m`.
     d: [f64; MANCHESTER_FRAME_BITS],
@@ -170,6 +171,8 @@ struct FrameBits {
     s: [f64; MANCHESTER_FRAME_BITS],
     sync_sum: f64,
     id: Option<u16>,
+    /// `corrected` holds the plain bits.
+    plain: bool,
 }
 
 impl FrameBits {
@@ -200,22 +203,25 @@ impl FrameBits {
         // The polarity is the sync's sign (its swing, the mean `|d|`, is never negative).
         let inverted = sync_sum < 0.0;
         let word = corrected.iter().fold(0u32, |word, &v| (word << 1) | u32::from((v < 0.0) != inverted));
-        Self { d, corrected, s, sync_sum, id: check_frame_word(word) }
+        Self { d, corrected, s, sync_sum, id: check_frame_word(word), plain: false }
     }
 
-    /// The ID the plain bits `d_m` make, if they pass the CRC.
-    fn raw_id(&self) -> Option<u16> {
+    /// These bits, or, where they fail the CRC and the plain bits `d_m` pass it, the plain bits.
+    fn or_plain(self) -> Self {
+        if self.id.is_some() {
+            return self;
+        }
         let inverted = self.sync_sum < 0.0;
-        check_frame_word(self.d.iter().fold(0u32, |word, &v| (word << 1) | u32::from((v < 0.0) != inverted)))
-    }
-
-    fn read_as_raw(&self) -> FrameRead {
-        FrameRead { raw: true, ..self.read() }
+        let word = self.d.iter().fold(0u32, |word, &v| (word << 1) | u32::from((v < 0.0) != inverted));
+        match check_frame_word(word) {
+            Some(id) => Self { corrected: self.d, id: Some(id), plain: true, ..self },
+            None => self,
+        }
     }
 
     /// The frame's amplitude, noise, sync, clarity and (for one that passes its CRC) confidence.
     fn read(&self) -> FrameRead {
-        let Self { corrected, s, sync_sum, id, .. } = self;
+        let Self { corrected, s, sync_sum, id, plain, .. } = self;
         let last = MANCHESTER_FRAME_BITS - 1;
         let residual_power =
             (1..last - 1).map(|m| (s[m - 1] - 3.0 * s[m] + 3.0 * s[m + 1] - s[m + 2]).powi(2)).sum::<f64>()
@@ -229,7 +235,7 @@ impl FrameBits {
             None => 0.0,
         };
         let weakest = corrected.iter().map(|v| v.abs()).fold(f64::INFINITY, f64::min) / amplitude.max(1e-30);
-        FrameRead { id: *id, sync, amplitude, sigma, confidence, weakest, raw: false }
+        FrameRead { id: *id, sync, amplitude, sigma, confidence, weakest, raw: *plain }
     }
 }
 
@@ -926,7 +932,7 @@ fn cancelling_change(
             if let (State::Locked { next: was, .. }, State::Locked { next, .. }) = (*before, *state)
                 && was != next
             {
-                replica.refit(chips, read, j - LEAD, j + FRAME);
+                replica.refit(read, j + FRAME);
             }
             None
         }
@@ -1098,7 +1104,7 @@ fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, c
             if j == at + 2 || j == at + 4 {
                 // The rivals a bit or two later, once their chips are in (see `is_clearer_rival`), against the
                 // first frame as it was read (from its plain bits, if so).
-                let first = read_raw_trial_frame(chips, at).unwrap_or_else(|| read_frame(chips, at));
+                let first = read_trial_frame(chips, at);
                 if read_valid_frame(chips, j).is_some_and(|rival| is_clearer_rival(&rival, &first)) {
                     *state = State::Search;
                     step(state, reader, j, clock, context);
@@ -1108,8 +1114,7 @@ fn step(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipClock, c
             if j < next {
                 return;
             }
-            let read = read_frame(chips, j);
-            let read = if read.id == Some(id) { read } else { read_raw_trial_frame(chips, j).unwrap_or(read) };
+            let read = read_trial_frame(chips, j);
             if read.id == Some(id) && acceptable_trial(&read) {
                 let proven = clear && acceptable_first(&read);
                 if proven {
@@ -1149,11 +1154,7 @@ fn step_locked(state: &mut State, reader: &Reader<'_>, j: u64, clock: &mut ChipC
     if j < next {
         return;
     }
-    let read = read_frame(reader.chips, j);
-    let read = match trial {
-        Some(_) if read.id != Some(id) => read_raw_trial_frame(reader.chips, j).unwrap_or(read),
-        _ => read,
-    };
+    let read = if trial.is_some() { read_trial_frame(reader.chips, j) } else { read_frame(reader.chips, j) };
     let next = j + FRAME;
     if read.id == Some(id) {
         let amplitude = amplitude + 0.1 * (read.amplitude - amplitude);
