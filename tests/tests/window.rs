@@ -56,14 +56,21 @@ struct Shot {
 }
 
 impl Shot {
+    /// On a loaded machine `xwd` now and then gives nothing (seen once in a `make test` run beside other
+    /// work): the shot is taken again, up to three times.
     fn take(display: &str, png: &Path) -> Self {
-        let status = Command::new("sh")
-            .args(["-c", &format!("xwd -root -silent -display {display} | convert xwd:- {}", png.display())])
-            .status()
-            .expect("xwd and convert run");
-        assert!(status.success(), "the screenshot failed");
-        let ppm = Command::new("convert").arg(png).arg("ppm:-").output().expect("convert runs").stdout;
-        parse_ppm(&ppm)
+        for _ in 0..3 {
+            let status = Command::new("sh")
+                .args(["-c", &format!("xwd -root -silent -display {display} | convert xwd:- {}", png.display())])
+                .status()
+                .expect("xwd and convert run");
+            let ppm = Command::new("convert").arg(png).arg("ppm:-").output().expect("convert runs").stdout;
+            if status.success() && !ppm.is_empty() {
+                return parse_ppm(&ppm);
+            }
+            std::thread::sleep(std::time::Duration::from_millis(500));
+        }
+        panic!("the screenshot of {display} came out empty three times");
     }
 
     fn pixel(&self, x: usize, y: usize) -> [u8; 3] {
