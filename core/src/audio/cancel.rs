@@ -393,6 +393,15 @@ impl Replica {
         if e.start <= t && t < e.end {
             return e.sum_before + (t - e.start) * e.value;
         }
+        // Else, most often, in the next. Its slot needs no check of its index: an entry's interval and
+        // integral hold whichever slot it sits in, and a slot not yet laid again holds an entry too old for
+        // `t` (a reader reads where the entries kept are; the intervals tile, so one holds `t` at most).
+        let index = cursor.index.wrapping_add(1);
+        let e = &self.entries[index as usize & self.mask];
+        if e.start <= t && t < e.end {
+            *cursor = Cursor { index, entry: *e };
+            return e.sum_before + (t - e.start) * e.value;
+        }
         self.integral_from_ring(cursor, t)
     }
 
@@ -402,15 +411,6 @@ impl Replica {
         }
         let entry = |i: u64| &self.entries[i as usize & self.mask];
         let oldest = self.count.saturating_sub(self.entries.len() as u64);
-        // Else, most often, in the next.
-        let i = cursor.index + 1;
-        if i >= oldest && i < self.count {
-            let e = entry(i);
-            if e.start <= t && t < e.end {
-                *cursor = Cursor { index: i, entry: *e };
-                return e.sum_before + (t - e.start) * e.value;
-            }
-        }
         let mut i = cursor.index.clamp(oldest, self.count - 1);
         while i + 1 < self.count && entry(i + 1).start <= t {
             i += 1;

@@ -22,15 +22,14 @@ pub(crate) const MAX_SAMPLE: f32 = 1e6;
 /// `integral_a^b x = P(b) - P(a)` with `P(t) = sum_{n < floor t} x_n + (t - floor t) x_{floor t}`.
 ///
 /// Each sample is stored as it arrives with the running sum before it, `S_n = sum_{m < n} x_m`, summed in
-/// `f64` in the same order from the start of the stream whatever the chunks: `P(t)` is then two look-ups, however many
-/// readers (a decoder's stages, the residual trace) ask, and its value depends only on the samples, never on
-/// how they were chunked. The ring keeps the last `capacity()` samples; a reader may reach back as far as
-/// the ring holds less the chunk being appended.
+/// `f64` in the same order from the start of the stream whatever the chunks: `P(t)` is then one slot's
+/// look-up, however many readers (a decoder's stages, the residual trace) ask, and its value depends only
+/// on the samples, never on how they were chunked. The ring keeps the last `capacity()` samples; a reader
+/// may reach back as far as the ring holds less the chunk being appended.
 #[derive(Debug, Clone)]
 pub(crate) struct SampleRing {
-    buf: Vec<f32>,
-    /// `S_n` at slot `n`.
-    sums: Vec<f64>,
+    /// `[S_n, x_n]` at slot `n` (the sample widened once, as it is stored, not at every look-up).
+    slots: Vec<[f64; 2]>,
     mask: usize,
     /// Samples ever written; the next sample's absolute index.
     written: u64,
@@ -76,20 +75,19 @@ impl Signal for Plain<'_, '_> {
 impl SampleRing {
     pub fn new(min_capacity: usize) -> Self {
         let capacity = min_capacity.next_power_of_two();
-        let (buf, sums) = (vec![0.0; capacity], vec![0.0; capacity]);
-        Self { buf, sums, mask: capacity - 1, written: 0, total: 0.0, base: 0.0, within: 0.0 }
+        Self { slots: vec![[0.0; 2]; capacity], mask: capacity - 1, written: 0, total: 0.0, base: 0.0, within: 0.0 }
     }
 
     /// The longest chunk [`SampleRing::append`] takes at once: the ring's size.
     pub fn capacity(&self) -> usize {
-        self.buf.len()
+        self.slots.len()
     }
 
     /// Appends `samples` (at most `capacity()`, less what the readers reach back) and reads them through
     /// `read`. A sample that is not a number counts as 0, and magnitudes are limited to [`MAX_SAMPLE`], so
     /// no sum can overflow.
     pub fn append(&mut self, samples: &[f32], read: impl FnOnce(&Window<'_>)) {
-        debug_assert!(samples.len() <= self.buf.len());
+        debug_assert!(samples.len() <= self.slots.len());
         // One vectorized look for the rare bad sample; a chunk with one is cleaned as it is stored. On the
         // bits: NaN and infinity sort above every finite magnitude, so one integer compare finds all three.
         let limit = MAX_SAMPLE.to_bits();
@@ -117,44 +115,40 @@ impl SampleRing {
         let mut at = self.written as usize & self.mask;
         let mut place = self.written as usize % SUM_BLOCK;
         let mut rest = samples;
-        let one = |b: &mut f32, s: &mut f64, x: f32, base: &mut f64, within: &mut f64, place: &mut usize| {
-            let x = clean(x);
-            *b = x;
-            *s = *base + *within;
-            *within += f64::from(x);
+        let one = |slot: &mut [f64; 2], x: f32, base: &mut f64, within: &mut f64, place: &mut usize| {
+            let x = f64::from(clean(x));
+            *slot = [*base + *within, x];
+            *within += x;
             *place += 1;
             if *place == SUM_BLOCK {
                 *base += *within;
                 *within = 0.0;
                 *place = 0;
             }
-            x
         };
         while !rest.is_empty() {
-            let n = rest.len().min(self.buf.len() - at);
+            let n = rest.len().min(self.slots.len() - at);
             let (part, next) = rest.split_at(n);
-            let (buf, sums) = (&mut self.buf[at..at + n], &mut self.sums[at..at + n]);
+            let slots = &mut self.slots[at..at + n];
             // The samples up to the next block's start, one by one.
             let head = if place == 0 { 0 } else { (SUM_BLOCK - place).min(n) };
-            for ((b, s), &x) in buf[..head].iter_mut().zip(&mut sums[..head]).zip(&part[..head]) {
-                one(b, s, x, &mut base, &mut within, &mut place);
+            for (slot, &x) in slots[..head].iter_mut().zip(&part[..head]) {
+                one(slot, x, &mut base, &mut within, &mut place);
             }
             let whole = (n - head) / SUM_BLOCK * SUM_BLOCK;
-            let blocks = buf[head..head + whole].chunks_exact_mut(SUM_BLOCK);
-            let block_sums = sums[head..head + whole].chunks_exact_mut(SUM_BLOCK);
-            for ((b, s), x) in blocks.zip(block_sums).zip(part[head..head + whole].chunks_exact(SUM_BLOCK)) {
+            let blocks = slots[head..head + whole].chunks_exact_mut(SUM_BLOCK);
+            for (block, x) in blocks.zip(part[head..head + whole].chunks_exact(SUM_BLOCK)) {
                 let mut w = 0.0;
                 for k in 0..SUM_BLOCK {
-                    let v = clean(x[k]);
-                    b[k] = v;
-                    s[k] = base + w;
-                    w += f64::from(v);
+                    let v = f64::from(clean(x[k]));
+                    block[k] = [base + w, v];
+                    w += v;
                 }
                 base += w;
             }
             let tail = head + whole;
-            for ((b, s), &x) in buf[tail..].iter_mut().zip(&mut sums[tail..]).zip(&part[tail..]) {
-                one(b, s, x, &mut base, &mut within, &mut place);
+            for (slot, &x) in slots[tail..].iter_mut().zip(&part[tail..]) {
+                one(slot, x, &mut base, &mut within, &mut place);
             }
             rest = next;
             at = 0;
@@ -173,15 +167,15 @@ impl Window<'_> {
     /// `P(t)` for `t <= written()`, within the samples the ring holds.
     pub fn running_sum(&self, t: f64) -> f64 {
         // Positions are never negative, so truncation is the floor (and, through `i64`, unlike `floor` or a
-        // conversion straight to `u64`, one instruction on every x86-64).
+        // conversion to or from `u64`, one instruction on every x86-64, which is why `n` stays an `i64`).
         debug_assert!(t >= 0.0, "a position before the stream: {t}");
-        let n = t as i64 as u64;
+        let n = t as i64;
         let ring = self.ring;
-        if n >= ring.written {
+        if n >= ring.written as i64 {
             return ring.total;
         }
-        let i = n as usize & ring.mask;
-        ring.sums[i] + (t - n as f64) * f64::from(ring.buf[i])
+        let [sum, x] = ring.slots[n as usize & ring.mask];
+        sum + (t - n as f64) * x
     }
 }
 
