@@ -322,6 +322,14 @@ impl State {
         }
     }
 
+    /// The beacon cancelled and where its next frame starts.
+    fn lock(&self) -> Option<(u16, u64)> {
+        match *self {
+            Self::Locked { id, next, .. } => Some((id, next)),
+            _ => None,
+        }
+    }
+
     /// The beacon cancelled and reported: locked, not on trial.
     fn proven_id(&self) -> Option<u16> {
         match *self {
@@ -623,16 +631,13 @@ impl ManchesterDecoder {
 
     /// Decodes more samples; detections are appended to `out` in time order.
     pub fn push(&mut self, samples: &[f32], out: &mut Vec<Detection>) {
-        self.push_observed(samples, out, &mut |_, _| {}, None);
+        self.push_observed(samples, out, None, None);
     }
 
     /// As [`Self::push`], also appending every chip the first stage read to `chips`.
     pub fn push_traced(&mut self, samples: &[f32], out: &mut Vec<Detection>, chips: &mut Vec<ChipMark>) {
         let mut slicer = self.slicer;
-        let mut observe = |stage, chip: &Chip| {
-            if stage != 0 {
-                return;
-            }
+        let mut observe = |chip: &Chip| {
             let high = slicer.slice(chip.value);
             chips.push(ChipMark {
                 start_sample: chip.start,
@@ -641,7 +646,7 @@ impl ManchesterDecoder {
                 high,
             });
         };
-        self.push_observed(samples, out, &mut observe, None);
+        self.push_observed(samples, out, Some(&mut observe), None);
         self.slicer = slicer;
     }
 
@@ -649,13 +654,13 @@ impl ManchesterDecoder {
     /// stages cancel (what the stage below them hears; all of them for what is left once every beacon
     /// found is taken out), as far as those stages have read: a chip or two behind the input.
     pub fn push_residual(&mut self, samples: &[f32], out: &mut Vec<Detection>, residual: &mut Vec<f32>, stages: usize) {
-        self.push_inner(samples, out, &mut |_, _| {}, Some((residual, stages)));
+        self.push_inner(samples, out, None, Some((residual, stages)));
     }
 
     /// As [`Self::push`], also appending to `residual` the samples less every beacon cancelled at every chip
     /// rate (what the last rate's tone decoder would hear), as far as the last rate's stages have read.
     pub fn push_residual_of_all(&mut self, samples: &[f32], out: &mut Vec<Detection>, residual: &mut Vec<f32>) {
-        self.push_observed(samples, out, &mut |_, _| {}, Some(residual));
+        self.push_observed(samples, out, None, Some(residual));
     }
 
     /// Pushes `samples` through this rate and the rates after it; `last` takes what the last rate leaves.
@@ -663,7 +668,7 @@ impl ManchesterDecoder {
         &mut self,
         samples: &[f32],
         out: &mut Vec<Detection>,
-        observe: &mut dyn FnMut(usize, &Chip),
+        observe: Option<&mut dyn FnMut(&Chip)>,
         last: Option<&mut Vec<f32>>,
     ) {
         if let Some(mut below) = self.below.take() {
@@ -673,7 +678,7 @@ impl ManchesterDecoder {
             // What the rate below finds, it finds under every beacon this rate cancels.
             let above = self.cancelled_here().count();
             let first_new = out.len();
-            below.decoder.push_observed(&below.residual, out, &mut |_, _| {}, last);
+            below.decoder.push_observed(&below.residual, out, None, last);
             for d in &mut out[first_new..] {
                 d.under = d.under.saturating_add(u8::try_from(above).unwrap_or(u8::MAX));
             }
@@ -703,11 +708,13 @@ impl ManchesterDecoder {
         &mut self,
         samples: &[f32],
         out: &mut Vec<Detection>,
-        observe: &mut dyn FnMut(usize, &Chip),
+        observe: Option<&mut dyn FnMut(&Chip)>,
         mut residual: Option<(&mut Vec<f32>, usize)>,
     ) {
         let first_new = out.len();
         let Self { ring, stages, sample_rate_hz, rate, flicker, residual_next, residual_cursors, .. } = self;
+        // A shorter-lived trait object for the context, as a plain `&mut dyn` argument would reborrow.
+        let observe = observe.map(|o| o as &mut dyn FnMut(&Chip));
         let mut context = Context { fs: *sample_rate_hz, out, rate, flicker, observe };
         for piece in samples.chunks(PIECE) {
             ring.append(piece, |window| {
@@ -741,7 +748,8 @@ struct Context<'a> {
     rate: &'a mut RateMeter,
     /// The first stage's flicker fit, which the stages below take out of their chips too.
     flicker: &'a mut FlickerCanceller,
-    observe: &'a mut dyn FnMut(usize, &Chip),
+    /// Takes every chip the first stage reads, if given.
+    observe: Option<&'a mut dyn FnMut(&Chip)>,
 }
 
 /// Runs stage `i` and the stages below it as far as `limit` (the newest sample, or where the stage above
@@ -818,7 +826,9 @@ fn run(
             let Some(chip) = clock.next_chip(&mut signal) else { break };
             let chip = Chip { value: less_flicker(i, &chip, replica, context.flicker), ..chip };
             chips.push(chip);
-            (context.observe)(i, chips.get(chips.count() - 1));
+            if let (0, Some(observe)) = (i, context.observe.as_mut()) {
+                observe(chips.get(chips.count() - 1));
+            }
             // The stage below catches up before a frame is read whether it cancels yet or not: it may lock
             // on the way, and the frame is then read less its beacon however the samples were chunked.
             if below_running && reads_a_frame(state, chips.count()) {
@@ -827,7 +837,7 @@ fn run(
             }
             chip
         };
-        let before = *state;
+        let before = state.lock();
         let count = chips.count();
         // The frame whose reading this chip completes, unless the state waits for a later one.
         let j = count.wrapping_sub(FRAME + TRAIL + READ_DELAY);
@@ -844,7 +854,7 @@ fn run(
             step(state, &reader, j, clock, context);
         }
         let read = if below_cancels { &*cleaned } else { &*chips };
-        let change = cancelling_change(&before, state, replica, (chips, read, j), keeps_replica);
+        let change = cancelling_change(before, state, replica, (chips, read, j), keeps_replica);
         if change == Some(Change::Unlocked) {
             *search = SearchTimes::starting(chip.start + chip.period, context.fs);
         }
@@ -905,21 +915,20 @@ fn less_flicker(i: usize, chip: &Chip, replica: &Replica, flicker: &mut FlickerC
     }
 }
 
-/// What the step from `before` to `state` changed in a stage's cancelling: a lock starts the replica (if the
-/// stage keeps one), fitted on the two frames that made it; a frame read while locked (at `j`, of `read`,
-/// the stage's `chips` less the stages below) refits it; an unlock stops it.
+/// What the step from a lock of `before` (its ID and next frame's start, [`State::lock`]) to `state` changed
+/// in a stage's cancelling: a lock starts the replica (if the stage keeps one), fitted on the two frames that
+/// made it; a frame read while locked (at `j`, of `read`, the stage's `chips` less the stages below) refits
+/// it; an unlock stops it.
 fn cancelling_change(
-    before: &State,
+    before: Option<(u16, u64)>,
     state: &State,
     replica: &mut Replica,
     (chips, read, j): (&ChipRing, &ChipRing, u64),
     keeps_replica: bool,
 ) -> Option<Change> {
-    match (before.locked_id(), state.locked_id()) {
-        (None, Some(id)) => {
-            if let State::Locked { next, .. } = *state
-                && keeps_replica
-            {
+    match (before, state.lock()) {
+        (None, Some((id, next))) => {
+            if keeps_replica {
                 replica.start(id, next, chips, next.saturating_sub(2 * FRAME + LEAD));
             }
             Some(Change::Locked)
@@ -928,10 +937,8 @@ fn cancelling_change(
             replica.stop();
             Some(Change::Unlocked)
         }
-        (Some(_), Some(_)) => {
-            if let (State::Locked { next: was, .. }, State::Locked { next, .. }) = (*before, *state)
-                && was != next
-            {
+        (Some((_, was)), Some((_, next))) => {
+            if was != next {
                 replica.refit(read, j + FRAME);
             }
             None
