@@ -21,11 +21,11 @@
 //! second beacon on the very same clock stays in the residual.
 //!
 //! The coefficients are the least-squares fit over the chips with exponential forgetting over about eight
-//! frames (`rho = 1 - 1 / 432` a chip; a walking receiver's level changes over seconds), solved at each
-//! frame the stage reads, on that frame's chips less what the stages below cancel (a beacon found under
-//! this one a dB or two weaker, on a clock a few hundred ppm away, stays in an average over eight frames,
-//! and would be fitted into this one's replica and left, half cancelled, to the stages below); at the
-//! lock they are fitted on the two frames that made it. The replica of chip
+//! frames (`rho = 1 - 1 / 432` a chip; a walking receiver's level changes over seconds), the level solved
+//! at each frame the stage reads and the shape at every fourth, on that frame's chips less what the stages
+//! below cancel (a beacon found under this one a dB or two weaker, on a clock a few hundred ppm away, stays
+//! in an average over eight frames, and would be fitted into this one's replica and left, half cancelled,
+//! to the stages below); at the lock they are fitted on the two frames that made it. The replica of chip
 //! `k` is `beta_1 p_k + beta_2 m_k(16) + beta_3 m_k(96)` (the mean is left: every decoder takes its own
 //! baseline), constant over the chip's interval. The stages below read the samples less every replica above
 //! them, as running integrals (`R(t) = sum over chips before t of value x length`, plus the part of the
@@ -51,6 +51,8 @@ const LEVEL_MEMORY_FRAMES: f64 = 8.0;
 /// The memory of the one that fits the shape (the smear and the droop relative to the swing), which belongs
 /// to the sound card and changes little.
 const SHAPE_MEMORY_FRAMES: f64 = 16.0;
+/// The shape is fitted again at every this many solves (frames): its average spans [`SHAPE_MEMORY_FRAMES`].
+const SHAPE_EVERY: u32 = 4;
 /// The replica's own clock smooths the stage's: an alpha-beta tracker of the chip boundaries, its natural
 /// frequency 1/450 of the chip rate (about 1.4 Hz at 4000 chips/s). Another beacon's chips disturb a timing
 /// loop (a third of a sample RMS, wandering slowly, for one 10 dB weaker at 12 samples a chip), and an edge
@@ -98,6 +100,9 @@ struct Model {
     level_gain: f64,
     shape_gain: f64,
     beta: [f64; REGRESSORS],
+    /// The shape fitted last, and the solves so far.
+    shape: Option<Shape>,
+    solves: u32,
     /// The smoothed clock: where the next chip starts, and the period, samples.
     next_start: f64,
     period: f64,
@@ -139,6 +144,8 @@ impl Model {
             level_gain: 1.0,
             shape_gain: 1.0,
             beta: [0.0; REGRESSORS],
+            shape: None,
+            solves: 0,
             next_start: 0.0,
             period: 0.0,
             chips: START_CHIPS,
@@ -193,41 +200,67 @@ impl Model {
         self.value[self.place]
     }
 
-    /// Fits the shape to its average, scales it to the level's average, and sets the replica's levels.
+    /// Scales the shape to the level's average and sets the replica's levels, the shape fitted again to its
+    /// own average first every [`SHAPE_EVERY`] solves (it belongs to the sound card, and its average spans
+    /// 16 frames: refitted each frame, it is most of the replica's cost).
     ///
-    /// The shape's fit gives the step's swing as the sum of the three pattern taps (the smear moves a chip's
-    /// area to its neighbours, it does not make or take any) and the droop's and the smear's coefficients
-    /// relative to it; the level is then the one-regressor least-squares scale of that whole fitted shape to
-    /// the shorter average, which no collinearity between the taps can make noisy.
+    /// The level is the one-regressor least-squares scale of that whole fitted shape to the shorter average,
+    /// which no collinearity between the taps can make noisy.
     fn solve(&mut self) {
+        if self.solves % SHAPE_EVERY == 0 {
+            self.fit_shape();
+        }
+        self.solves += 1;
+        let Some(shape) = &self.shape else {
+            self.value = [0.0; FRAME];
+            return;
+        };
+        let y_mean = self.level_mean.iter().sum::<f64>() / FRAME as f64;
+        let num: f64 = shape.centred.iter().zip(&self.level_mean).map(|(f, y)| f * (y - y_mean)).sum();
+        let scale = if shape.power > 0.0 { num / shape.power } else { shape.swing };
+        for (v, u) in self.value.iter_mut().zip(&shape.unit) {
+            *v = scale * u;
+        }
+    }
+
+    /// Fits the shape to its average: the step's swing is the sum of the three pattern taps (the smear moves
+    /// a chip's area to its neighbours, it does not make or take any), and the droop's and the smear's
+    /// coefficients are taken relative to it. No shape while the swing is nothing.
+    fn fit_shape(&mut self) {
         for (b, row) in self.beta.iter_mut().zip(&self.solver) {
             *b = row.iter().zip(&self.shape_mean).map(|(h, y)| h * y).sum();
         }
         let b = self.beta;
         let swing = b[1] + b[2] + b[3];
         if !swing.is_finite() || swing.abs() <= 1e-12 {
-            self.value = [0.0; FRAME];
+            self.shape = None;
             return;
         }
-        // The fitted shape at each place (without the mean), per unit swing, and its scale in the level's
-        // average.
-        let mut shape = [0.0; FRAME];
-        for (f, x) in shape.iter_mut().zip(&self.x) {
+        // The fitted shape at each place (without the mean), per unit swing, centred.
+        let mut centred = [0.0; FRAME];
+        for (f, x) in centred.iter_mut().zip(&self.x) {
             *f = (b[1] * x[1] + b[2] * x[2] + b[3] * x[3] + b[4] * x[4] + b[5] * x[5]) / swing;
         }
-        let y_mean = self.level_mean.iter().sum::<f64>() / FRAME as f64;
-        let f_mean = shape.iter().sum::<f64>() / FRAME as f64;
-        let (mut num, mut den) = (0.0, 0.0);
-        for (f, y) in shape.iter().zip(&self.level_mean) {
-            let f = f - f_mean;
-            num += f * (y - y_mean);
-            den += f * f;
+        let f_mean = centred.iter().sum::<f64>() / FRAME as f64;
+        centred.iter_mut().for_each(|f| *f -= f_mean);
+        let power = centred.iter().map(|f| f * f).sum();
+        let mut unit = [0.0; FRAME];
+        for (u, x) in unit.iter_mut().zip(&self.x) {
+            *u = x[1] + (b[4] * x[4] + b[5] * x[5]) / swing;
         }
-        let scale = if den > 0.0 { num / den } else { swing };
-        for (v, x) in self.value.iter_mut().zip(&self.x) {
-            *v = scale * (x[1] + (b[4] * x[4] + b[5] * x[5]) / swing);
-        }
+        self.shape = Some(Shape { centred, power, unit, swing });
     }
+}
+
+/// A beacon's fitted shape ([`Model::fit_shape`]).
+#[derive(Debug, Clone, PartialEq)]
+struct Shape {
+    /// The fitted shape at each place of the frame per unit swing, less its mean, and its power.
+    centred: [f64; FRAME],
+    power: f64,
+    /// The replica per unit scale: the unsmeared step and the droop.
+    unit: [f64; FRAME],
+    swing: f64,
 }
 
 /// `(X^T X)^-1 X^T` for the 54 x 6 regressors, by Gaussian elimination with partial pivoting on the normal
