@@ -818,9 +818,9 @@ fn run(
     let Stage { clock, chips, state, replica, replica_cursors, search, pending, cleaned, lower_cursors, .. } = stage;
     let mut signal = Residual { plain: Plain { window }, uppers, cursors: &mut replica_cursors[..uppers.len()], limit };
     let mut resumed = std::mem::take(pending);
+    let mut quiet = quiet_until(state);
     loop {
-        let chip = if resumed {
-            resumed = false;
+        let chip = if std::mem::take(&mut resumed) {
             *chips.get(chips.count() - 1)
         } else {
             let Some(chip) = clock.next_chip(&mut signal) else { break };
@@ -831,32 +831,38 @@ fn run(
             }
             // The stage below catches up before a frame is read whether it cancels yet or not: it may lock
             // on the way, and the frame is then read less its beacon however the samples were chunked.
-            if below_running && reads_a_frame(state, chips.count()) {
+            if chips.count() >= quiet && below_running && reads_a_frame(state, chips.count()) {
                 *pending = true;
                 return Some(Change::CatchUp);
             }
             chip
         };
-        let before = state.lock();
         let count = chips.count();
-        // The frame whose reading this chip completes, unless the state waits for a later one.
-        let j = count.wrapping_sub(FRAME + TRAIL + READ_DELAY);
-        if count >= LEAD + FRAME + TRAIL + READ_DELAY
-            && !waits(state, j)
-            && !strides_past(state, !taken.is_empty(), chips, j, search.vain_since, context.fs)
-        {
-            let cleaning = below_cancels && reads_a_frame(state, count);
-            if cleaning {
-                less_replicas(chips, cleaned, lower, lower_cursors, j);
+        // Locked between frames, a chip only lays the replica.
+        let mut change = None;
+        if count >= quiet {
+            let before = state.lock();
+            // The frame whose reading this chip completes, unless the state waits for a later one.
+            let j = count.wrapping_sub(FRAME + TRAIL + READ_DELAY);
+            if count >= LEAD + FRAME + TRAIL + READ_DELAY
+                && !waits(state, j)
+                && !strides_past(state, !taken.is_empty(), chips, j, search.vain_since, context.fs)
+            {
+                let cleaning = below_cancels && reads_a_frame(state, count);
+                if cleaning {
+                    less_replicas(chips, cleaned, lower, lower_cursors, j);
+                }
+                let frame_chips: &ChipRing = if cleaning { cleaned } else { chips };
+                let reader =
+                    Reader { chips: frame_chips, fs: context.fs, taken, inverted, search: *search, below_cancels };
+                step(state, &reader, j, clock, context);
+                quiet = quiet_until(state);
             }
-            let frame_chips: &ChipRing = if cleaning { cleaned } else { chips };
-            let reader = Reader { chips: frame_chips, fs: context.fs, taken, inverted, search: *search, below_cancels };
-            step(state, &reader, j, clock, context);
-        }
-        let read = if below_cancels { &*cleaned } else { &*chips };
-        let change = cancelling_change(before, state, replica, (chips, read, j), keeps_replica);
-        if change == Some(Change::Unlocked) {
-            *search = SearchTimes::starting(chip.start + chip.period, context.fs);
+            let read = if below_cancels { &*cleaned } else { &*chips };
+            change = cancelling_change(before, state, replica, (chips, read, j), keeps_replica);
+            if change == Some(Change::Unlocked) {
+                *search = SearchTimes::starting(chip.start + chip.period, context.fs);
+            }
         }
         if keeps_replica {
             replica.push(&chip);
@@ -873,6 +879,17 @@ fn run(
         }
     }
     None
+}
+
+/// The chip count before which a stage in `state` has nothing to do but lay its replica: a locked stage's
+/// next frame is read (and the stages below catch up to it) once its last chip and those after it that the
+/// reading waits for are in ([`reads_a_frame`], [`waits`]); searching or holding a candidate, every chip is
+/// looked at.
+fn quiet_until(state: &State) -> u64 {
+    match *state {
+        State::Locked { next, .. } => next + FRAME + TRAIL + READ_DELAY,
+        _ => 0,
+    }
 }
 
 /// The IDs the stages above are locked on (the first `held`), and whether the first stage's reads inverted.
