@@ -51,7 +51,8 @@ const LEVEL_MEMORY_FRAMES: f64 = 8.0;
 /// The memory of the one that fits the shape (the smear and the droop relative to the swing), which belongs
 /// to the sound card and changes little.
 const SHAPE_MEMORY_FRAMES: f64 = 16.0;
-/// The shape is fitted again at every this many solves (frames): its average spans [`SHAPE_MEMORY_FRAMES`].
+/// The shape is fitted again at every this many solves (frames) once its average spans
+/// [`SHAPE_MEMORY_FRAMES`].
 const SHAPE_EVERY: u32 = 4;
 /// The replica's own clock smooths the stage's: an alpha-beta tracker of the chip boundaries, its natural
 /// frequency 1/450 of the chip rate (about 1.4 Hz at 4000 chips/s). Another beacon's chips disturb a timing
@@ -201,13 +202,14 @@ impl Model {
     }
 
     /// Scales the shape to the level's average and sets the replica's levels, the shape fitted again to its
-    /// own average first every [`SHAPE_EVERY`] solves (it belongs to the sound card, and its average spans
-    /// 16 frames: refitted each frame, it is most of the replica's cost).
+    /// own average first: at every solve while that average is young (a fresh lock's first frames set how
+    /// soon the beacons below are found), then every [`SHAPE_EVERY`] (the shape belongs to the sound card,
+    /// and its average spans 16 frames: refitted each frame, it is most of the replica's cost).
     ///
     /// The level is the one-regressor least-squares scale of that whole fitted shape to the shorter average,
     /// which no collinearity between the taps can make noisy.
     fn solve(&mut self) {
-        if self.solves % SHAPE_EVERY == 0 {
+        if self.frames < SHAPE_MEMORY_FRAMES || self.solves % SHAPE_EVERY == 0 {
             self.fit_shape();
         }
         self.solves += 1;
