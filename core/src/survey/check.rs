@@ -241,6 +241,7 @@ mod tests {
                 f.x_m, f.y_m
             );
         }
+        eprintln!("{doubted} of the demo's {} points doubted; worst gap {worst_db:.1} dB", demo.fingerprints.len());
         assert!(doubted * 100 <= demo.fingerprints.len(), "{doubted} of {} doubted", demo.fingerprints.len());
         assert!(worst_db < STRENGTH_OFF_DB - 2.0, "the threshold leaves a margin: {worst_db:.1} dB");
     }
