@@ -10,25 +10,28 @@
 //! The model of the beacon's level over chip `k`, in the stage's own chips `y_k` (their mean over the chip,
 //! mains flicker taken out, less what the stages below cancel):
 //!
-//! `y_k = beta_0 + beta_1 p_k + beta_2 m_k(16) + beta_3 m_k(96) + (everything else)`,
+//! `y_k = beta_0 + beta_1 p_k + beta_2 p_{k-1} + beta_3 p_{k+1} + beta_4 m_k(16) + beta_5 m_k(96)
+//! + (everything else)`,
 //!
-//! with `p_k = c_k - 1/2` and `m_k(tau) = lambda m_{k-1}(tau) + (1 - lambda) p_{k-1}`,
-//! `lambda = exp(-1 / tau)`: the pattern low-passed over `tau` chips. A sound card's AC coupling takes from
-//! each chip the low-passed past of the signal, `x - LP(x)`; the two low-passed regressors span that droop
-//! for cut-offs from about 5 to 50 Hz at 4000 chips/s (time constants of 13 to 130 chips). The other beacons
-//! (on other clocks), the noise and the mean are "everything else": uncorrelated with the regressors over
-//! the fit's memory, they average away. Four coefficients cannot take up another beacon's pattern, so even a
-//! second beacon on the very same clock stays in the residual.
+//! with `p_k = c_k - 1/2` (the neighbours' taps take the sound card's smear of each edge) and
+//! `m_k(tau) = lambda m_{k-1}(tau) + (1 - lambda) p_{k-1}`, `lambda = exp(-1 / tau)`: the pattern low-passed
+//! over `tau` chips. A sound card's AC coupling takes from each chip the low-passed past of the signal,
+//! `x - LP(x)`; the two low-passed regressors span that droop for cut-offs from about 5 to 50 Hz at 4000
+//! chips/s (time constants of 13 to 130 chips). The other beacons (on other clocks), the noise and the mean are
+//! "everything else": uncorrelated with the regressors over the fit's memory, they average away. Six
+//! coefficients cannot take up another beacon's pattern, so even a second beacon on the very same clock stays
+//! in the residual.
 //!
 //! The coefficients are the least-squares fit over the chips with exponential forgetting over about eight
-//! frames (`rho = 1 - 1 / 432` a chip; a walking receiver's level changes over seconds), the level solved
-//! at each frame the stage reads and the shape at every fourth, on that frame's chips less what the stages
-//! below cancel (a beacon found under this one a dB or two weaker, on a clock a few hundred ppm away, stays
-//! in an average over eight frames, and would be fitted into this one's replica and left, half cancelled,
-//! to the stages below); at the lock they are fitted on the two frames that made it. The replica of chip
-//! `k` is `beta_1 p_k + beta_2 m_k(16) + beta_3 m_k(96)` (the mean is left: every decoder takes its own
-//! baseline), constant over the chip's interval. The stages below read the samples less every replica above
-//! them, as running integrals (`R(t) = sum over chips before t of value x length`, plus the part of the
+//! frames (`rho = 1 - 1 / 432` a chip; a walking receiver's level changes over seconds), the level solved at
+//! each frame the stage reads and the shape at each of the first 16, then every fourth, on that frame's chips
+//! less what the stages below cancel (a beacon found under this one a dB or two weaker, on a clock a few
+//! hundred ppm away, stays in an average over eight frames, and would be fitted into this one's replica and
+//! left, half cancelled, to the stages below); at the lock they are fitted on the two frames that made it. The
+//! replica of chip `k` is the unsmeared step and the droop,
+//! `(beta_1 + beta_2 + beta_3) p_k + beta_4 m_k(16) + beta_5 m_k(96)` (the mean is left: every decoder takes
+//! its own baseline), constant over the chip's interval. The stages below read the samples less every replica
+//! above them, as running integrals (`R(t) = sum over chips before t of value x length`, plus the part of the
 //! chip `t` lies in), which is all a chip clock needs: two look-ups a chip, not a sample.
 //!
 //! What this leaves of the beacon: the edges. The replica steps at the clock's boundaries, where the sound
@@ -212,7 +215,7 @@ impl Model {
         if self.frames < SHAPE_MEMORY_FRAMES || self.solves % SHAPE_EVERY == 0 {
             self.fit_shape();
         }
-        self.solves += 1;
+        self.solves = self.solves.wrapping_add(1);
         let Some(shape) = &self.shape else {
             self.value = [0.0; FRAME];
             return;
@@ -465,7 +468,9 @@ impl Replica {
 }
 
 /// A reader's place in a [`Replica`]: the entry it read last, and a copy of it, so that a read within it
-/// need not look in the ring (an entry never changes once pushed).
+/// need not look in the ring (an entry never changes once pushed). The index may be off by a multiple of
+/// the ring's size (the next slot is read unchecked, [`Replica::integral`]); the walk through the ring
+/// clamps it.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub(crate) struct Cursor {
     index: u64,

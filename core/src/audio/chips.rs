@@ -171,7 +171,8 @@ impl Window<'_> {
         debug_assert!(t >= 0.0, "a position before the stream: {t}");
         let n = t as i64;
         let ring = self.ring;
-        if n >= ring.written as i64 {
+        // (A position before the stream, which no reader asks for, reads as the total too.)
+        if n as u64 >= ring.written {
             return ring.total;
         }
         let [sum, x] = ring.slots[n as usize & ring.mask];

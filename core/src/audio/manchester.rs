@@ -838,7 +838,8 @@ fn run(
             chip
         };
         let count = chips.count();
-        // Locked between frames, a chip only lays the replica.
+        // Locked between frames, a chip reads no frame and changes no cancelling: it only lays the replica
+        // (and may wake the stage below).
         let mut change = None;
         if count >= quiet {
             let before = state.lock();
