@@ -10,15 +10,14 @@
 //! The model of the beacon's level over chip `k`, in the stage's own chips `y_k` (their mean over the chip,
 //! mains flicker taken out, less what the stages below cancel):
 //!
-//! `y_k = beta_0 + beta_1 p_k + beta_2 p_{k-1} + beta_3 p_{k+1} + beta_4 m_k(16) + beta_5 m_k(96)
-//! + (everything else)`,
+//! `y_k = beta_0 + beta_1 p_k + beta_2 p_{k-1} + beta_3 p_{k+1} + beta_4 m_k(16) + beta_5 m_k(96) + e_k`,
 //!
 //! with `p_k = c_k - 1/2` (the neighbours' taps take the sound card's smear of each edge) and
 //! `m_k(tau) = lambda m_{k-1}(tau) + (1 - lambda) p_{k-1}`, `lambda = exp(-1 / tau)`: the pattern low-passed
 //! over `tau` chips. A sound card's AC coupling takes from each chip the low-passed past of the signal,
 //! `x - LP(x)`; the two low-passed regressors span that droop for cut-offs from about 5 to 50 Hz at 4000
 //! chips/s (time constants of 13 to 130 chips). The other beacons (on other clocks), the noise and the mean are
-//! "everything else": uncorrelated with the regressors over the fit's memory, they average away. Six
+//! `e_k`, "everything else": uncorrelated with the regressors over the fit's memory, they average away. Six
 //! coefficients cannot take up another beacon's pattern, so even a second beacon on the very same clock stays
 //! in the residual.
 //!
