@@ -316,10 +316,7 @@ struct Trial {
 impl State {
     /// The beacon cancelled: locked, or on trial.
     fn locked_id(&self) -> Option<u16> {
-        match *self {
-            Self::Locked { id, .. } => Some(id),
-            _ => None,
-        }
+        self.lock().map(|(id, _)| id)
     }
 
     /// The beacon cancelled and where its next frame starts.

@@ -35,7 +35,7 @@ pub const FEWER_BEACONS_BY: f64 = 2.0;
 
 /// A tag is flagged for a beacon whose strength is more than this from its neighbours' mean. In the demo
 /// survey (simulated and decoded, a 0.5 m grid), each of its 294 points checked against the rest is at most
-/// 3.9 dB from its neighbours' mean, at a lamp's cone edge; a hand, a body or a changed gain moves a reading
+/// 4.8 dB from its neighbours' mean, at a lamp's cone edge; a hand, a body or a changed gain moves a reading
 /// 10 to 20 dB.
 pub const STRENGTH_OFF_DB: f64 = 10.0;
 
