@@ -241,16 +241,17 @@ impl Model {
             return;
         }
         // The fitted shape at each place (without the mean), per unit swing, centred.
+        let per_swing = 1.0 / swing;
         let mut centred = [0.0; FRAME];
         for (f, x) in centred.iter_mut().zip(&self.x) {
-            *f = (b[1] * x[1] + b[2] * x[2] + b[3] * x[3] + b[4] * x[4] + b[5] * x[5]) / swing;
+            *f = (b[1] * x[1] + b[2] * x[2] + b[3] * x[3] + b[4] * x[4] + b[5] * x[5]) * per_swing;
         }
         let f_mean = centred.iter().sum::<f64>() / FRAME as f64;
         centred.iter_mut().for_each(|f| *f -= f_mean);
         let power = centred.iter().map(|f| f * f).sum();
         let mut unit = [0.0; FRAME];
         for (u, x) in unit.iter_mut().zip(&self.x) {
-            *u = x[1] + (b[4] * x[4] + b[5] * x[5]) / swing;
+            *u = x[1] + (b[4] * x[4] + b[5] * x[5]) * per_swing;
         }
         self.shape = Some(Shape { centred, power, unit, swing });
     }

@@ -282,11 +282,13 @@ impl ChipClock {
         let value = (end_sum - self.start_sum) / length;
         let mut correction = 0.0;
         if let Some((prev, prev_mid, prev_mid_sum)) = self.prev {
-            let straddle = (mid_sum - prev_mid_sum) / (mid - prev_mid);
+            // `(straddle - (prev + value) / 2) step / power`, the straddle's mean over its span taken in the
+            // one division.
+            let span = mid - prev_mid;
             let step = prev - value;
             let power = self.transition_power + 0.02 * (step * step - self.transition_power);
             if power > 1e-20 {
-                let e = (straddle - 0.5 * (prev + value)) * step / power;
+                let e = ((mid_sum - prev_mid_sum) - 0.5 * (prev + value) * span) * step / (span * power);
                 if e.is_finite() {
                     correction = e.clamp(-1.0, 1.0);
                 }

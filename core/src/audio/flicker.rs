@@ -218,6 +218,11 @@ fn references(t_s: f64) -> [(f64, f64); TERMS] {
     out
 }
 
+/// The Taylor coefficients of `sin r / r` and `cos r` in powers of `r^2`, to the eleventh and the tenth
+/// power of `r`.
+const SIN_TAYLOR: [f64; 6] = [1.0, -1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362_880.0, -1.0 / 39_916_800.0];
+const COS_TAYLOR: [f64; 6] = [1.0, -1.0 / 2.0, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40_320.0, -1.0 / 3_628_800.0];
+
 /// `(sin, cos)` of `turns` whole turns (`2 pi turns` radians), to 2e-9: the angle is reduced to the nearest
 /// quarter turn and the Taylor series taken over what is left, at most an eighth of a turn.
 fn sin_cos_turns(turns: f64) -> (f64, f64) {
@@ -227,8 +232,11 @@ fn sin_cos_turns(turns: f64) -> (f64, f64) {
     let quarters = if truncated > shifted { truncated - 1.0 } else { truncated };
     let r = (turns - 0.25 * quarters) * std::f64::consts::TAU;
     let r2 = r * r;
-    let s = r * (1.0 - r2 / 6.0 * (1.0 - r2 / 20.0 * (1.0 - r2 / 42.0 * (1.0 - r2 / 72.0 * (1.0 - r2 / 110.0)))));
-    let c = 1.0 - r2 / 2.0 * (1.0 - r2 / 12.0 * (1.0 - r2 / 30.0 * (1.0 - r2 / 56.0 * (1.0 - r2 / 90.0))));
+    // Horner's rule on the Taylor coefficients: products only (a division by a constant stays a division,
+    // tens of cycles, unless the constant is a power of two).
+    let horner = |coefficients: &[f64; 6]| coefficients.iter().rev().fold(0.0, |acc, &k| acc * r2 + k);
+    let s = r * horner(&SIN_TAYLOR);
+    let c = horner(&COS_TAYLOR);
     match (quarters as i64).rem_euclid(4) {
         0 => (s, c),
         1 => (c, -s),

@@ -231,7 +231,10 @@ impl FrameBits {
         let sync = sync_sum / (3.0 * amplitude).max(1e-30);
         // Only a frame that passes its CRC is reported with its confidence.
         let confidence = match id {
-            Some(_) => corrected.iter().map(|v| 1.0 - q_function(v.abs() / sigma.max(1e-30))).product(),
+            Some(_) => {
+                let per_sigma = 1.0 / sigma.max(1e-30);
+                corrected.iter().map(|v| 1.0 - q_function(v.abs() * per_sigma)).product()
+            }
             None => 0.0,
         };
         let weakest = corrected.iter().map(|v| v.abs()).fold(f64::INFINITY, f64::min) / amplitude.max(1e-30);
@@ -283,7 +286,7 @@ pub fn q_function(x: f64) -> f64 {
     if x > 8.5 {
         return 0.0; // below 1e-17: nothing a probability of success can show
     }
-    let z = x / std::f64::consts::SQRT_2;
+    let z = x * std::f64::consts::FRAC_1_SQRT_2;
     let t = 1.0 / (1.0 + 0.327_591_1 * z);
     let poly =
         t * (0.254_829_592 + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
@@ -970,7 +973,7 @@ fn strides_past(state: &State, below_first: bool, chips: &ChipRing, j: u64, vain
     *state == State::Search
         && below_first
         && j % SEARCH_STRIDE_BELOW != 0
-        && (chips.get(j - LEAD).start - vain_since) / fs > FULL_SEARCH_S
+        && chips.get(j - LEAD).start - vain_since > FULL_SEARCH_S * fs
 }
 
 /// Whether the chip that made `count` completes the reading of a frame in `state` (while locked, or
