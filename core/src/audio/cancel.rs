@@ -67,6 +67,9 @@ const CLOCK_GAINS: (f64, f64) = (0.0036, 5e-6);
 const START_CHIPS: f64 = 54.0;
 /// Frames the low-passed patterns are run over to reach their periodic steady state.
 const WARM_UP_FRAMES: usize = 12;
+/// The weight of each frame's variance in the residual's power ([`Replica::residual_power`]): about four
+/// frames' average (one frame's, of 54 chips, scatters by a fifth).
+const RESIDUAL_GAIN: f64 = 0.25;
 
 /// One chip of a replica: its interval, its level and the running integral where it starts.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -111,6 +114,11 @@ struct Model {
     period: f64,
     /// Boundaries the smoothed clock has taken in.
     chips: f64,
+    /// What the replica leaves of the chips averaged: the sum and the sum of squares of `y - replica` over
+    /// the frame being averaged, and their variance over the frames before ([`Replica::residual_power`]).
+    error_sum: f64,
+    error_squares: f64,
+    residual_power: Option<f64>,
 }
 
 impl Model {
@@ -152,6 +160,9 @@ impl Model {
             next_start: 0.0,
             period: 0.0,
             chips: START_CHIPS,
+            error_sum: 0.0,
+            error_squares: 0.0,
+            residual_power: None,
         }
     }
 
@@ -177,17 +188,29 @@ impl Model {
         (start, end)
     }
 
-    /// Takes the next chip's value `y` into the average.
+    /// Takes the next chip's value `y` into the average, and what the replica as it stands leaves of it into
+    /// the residual's power.
     fn observe(&mut self, y: f64) {
         let i = self.observe_place;
         self.level_mean[i] += self.level_gain * (y - self.level_mean[i]);
         self.shape_mean[i] += self.shape_gain * (y - self.shape_mean[i]);
+        let error = y - self.value[i];
+        self.error_sum += error;
+        self.error_squares += error * error;
         self.observe_place = if i + 1 == FRAME { 0 } else { i + 1 };
         self.observed += 1;
         if self.observe_place == self.first_place {
             self.frames += 1.0;
             self.level_gain = 1.0 / (self.frames + 1.0).min(LEVEL_MEMORY_FRAMES);
             self.shape_gain = 1.0 / (self.frames + 1.0).min(SHAPE_MEMORY_FRAMES);
+            // The frame's variance (the mean is every decoder's own baseline), averaged over about four.
+            let mean = self.error_sum / FRAME as f64;
+            let variance = (self.error_squares / FRAME as f64 - mean * mean).max(0.0);
+            self.residual_power = Some(match self.residual_power {
+                Some(p) => p + RESIDUAL_GAIN * (variance - p),
+                None => variance,
+            });
+            (self.error_sum, self.error_squares) = (0.0, 0.0);
         }
     }
 
@@ -390,6 +413,13 @@ impl Replica {
             }
             model.solve();
         }
+    }
+
+    /// The power of what the replica leaves of the stage's chips (less the stages below), a chip's variance
+    /// over the last few frames averaged: the noise, and any beacon under this one that no stage below has
+    /// found yet. `None` while nothing is cancelled, or no frame has been averaged.
+    pub fn residual_power(&self) -> Option<f64> {
+        self.model.as_ref().and_then(|m| m.residual_power)
     }
 
     /// The replica of the next chip the stage reads (zero while it cancels nothing).

@@ -88,15 +88,20 @@ const SEARCH_STRIDE_BELOW: u64 = 5;
 /// ... once it has searched this long in vain, seconds; before, every chip, so a beacon lost when the stage
 /// above stumbled (and this one restarted) is found again at once.
 const FULL_SEARCH_S: f64 = 1.0;
-/// After that first second in vain, such a stage listens in turns: it sleeps this long, frames (0.32 s at
-/// 4000 chips/s; its clock stopped, which is most of its cost), ...
-const SLEEP_FRAMES: f64 = 24.0;
+/// After that first second in vain, such a stage listens in turns: it sleeps at most this long, frames
+/// (0.97 s at 4000 chips/s; its clock stopped, which is most of its cost), ...
+const SLEEP_FRAMES: f64 = 72.0;
 /// ... then wakes at a chip boundary of the stage above and searches this long before it sleeps again. A
-/// lamp that comes into range under one already heard is found within about a sleep and a listen (the
-/// clock pulls in within a few frames, the strided search finds a first frame within five more, and its
-/// confirmation takes one to four), and a receiver under one lamp pays a third of a stage below, not a
-/// whole one. Counted in frames, so that a slow chip rate still gets frames enough to be found.
+/// receiver under one lamp pays a seventh of a stage below, not a whole one. Counted in frames, so that a
+/// slow chip rate still gets frames enough to be found (the clock pulls in within a few frames, the strided
+/// search finds a first frame within five more, and its confirmation takes one to four).
 const LISTEN_FRAMES: f64 = 12.0;
+/// It wakes early, at the frame the stage above reads, when what that stage's replica leaves of its chips
+/// ([`Replica::residual_power`]) has grown this many times over what it left when this stage went to sleep:
+/// a lamp coming into range under one already heard shows there long before it can be decoded (at a chip
+/// SNR of 0 dB it doubles the residual), so it is listened for as it comes, each time it has doubled again,
+/// and found within a few frames of being decodable, not within a sleep.
+const WAKE_RISE: f64 = 2.0;
 
 /// What reading 54 chips as a frame gave.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -362,8 +367,10 @@ struct Stage {
     replica_cursors: [Cursor; MAX_STAGES],
     /// Where its search stands.
     search: SearchTimes,
-    /// Asleep (below the first stage, having searched in vain): where it wakes.
+    /// Asleep (below the first stage, having searched in vain): where it wakes at the latest, and the
+    /// residual power of the stage above when it went to sleep ([`WAKE_RISE`]).
     asleep_until: Option<f64>,
+    wake_floor: Option<f64>,
     /// A frame's reading waits on the newest chip while the stages below catch up to it: a locked stage
     /// reads its frames less the beacons the stages below cancel, so that two beacons a few dB apart do not
     /// cost the stronger its frames.
@@ -423,6 +430,7 @@ impl Stage {
             replica_cursors: [Cursor::default(); MAX_STAGES],
             search: SearchTimes { from: 0.0, vain_since: 0.0, listen_until: 0.0 },
             asleep_until: None,
+            wake_floor: None,
             pending: false,
             cleaned: ChipRing::new(2 * MANCHESTER_FRAME_CHIPS + 16),
             lower_cursors: [Cursor::default(); MAX_STAGES],
@@ -782,6 +790,7 @@ fn advance(stages: &mut [Stage], i: usize, window: &Window<'_>, limit: f64, cont
             Some(Change::Unlocked) => stages[i + 1..].iter_mut().for_each(Stage::stop),
             Some(Change::Sleep) => {
                 // Searching, it cancels nothing: no stage below runs.
+                let floor = i.checked_sub(1).and_then(|above| stages[above].replica.residual_power());
                 let stage = &mut stages[i];
                 stage.stop();
                 // The stage above, ahead by at most a piece and a few chips, must not have passed the wake:
@@ -789,6 +798,7 @@ fn advance(stages: &mut [Stage], i: usize, window: &Window<'_>, limit: f64, cont
                 let sleep = (SLEEP_FRAMES * FRAME as f64 * stage.clock.nominal())
                     .max(2.0 * (PIECE as f64 + 8.0 * stage.clock.reach()));
                 stage.asleep_until = Some(stage.clock.next_start() + sleep);
+                stage.wake_floor = floor;
                 return;
             }
         }
@@ -815,6 +825,7 @@ fn run(
     let below_cancels = lower.iter().any(|s| s.running && s.replica.is_active());
     let below_running = lower.first().is_some_and(|s| s.running);
     let wakes_below = lower.first().and_then(|s| s.asleep_until).unwrap_or(f64::INFINITY);
+    let wake_floor = lower.first().filter(|s| s.asleep_until.is_some()).and_then(|s| s.wake_floor);
     let Stage { clock, chips, state, replica, replica_cursors, search, pending, cleaned, lower_cursors, .. } = stage;
     let mut signal = Residual { plain: Plain { window }, uppers, cursors: &mut replica_cursors[..uppers.len()], limit };
     let mut resumed = std::mem::take(pending);
@@ -861,6 +872,9 @@ fn run(
             }
             let read = if below_cancels { &*cleaned } else { &*chips };
             change = cancelling_change(before, state, replica, (chips, read, j), keeps_replica);
+            if change.is_none() && risen_over(wake_floor, before, state, replica) {
+                change = Some(Change::Wake);
+            }
             if change == Some(Change::Unlocked) {
                 *search = SearchTimes::starting(chip.start + chip.period, context.fs);
             }
@@ -963,6 +977,14 @@ fn cancelling_change(
         }
         (None, None) => None,
     }
+}
+
+/// Whether the frame just read (the stage was locked `before` and still is, on to the next frame) left a
+/// residual power risen [`WAKE_RISE`] times over `floor`, that of the sleeping stage below.
+fn risen_over(floor: Option<f64>, before: Option<(u16, u64)>, state: &State, replica: &Replica) -> bool {
+    let Some(floor) = floor else { return false };
+    let read = matches!((before, state.lock()), (Some((_, was)), Some((_, next))) if was != next);
+    read && replica.residual_power().is_some_and(|p| p > WAKE_RISE * floor)
 }
 
 /// Whether a stage below the first (`below_first`), searching, passes over the frame at `j`: once it has

@@ -301,10 +301,11 @@ fn arriving(sample_rate_hz: f64, seconds: f64, from_s: f64, below_db: f64, chip_
 
 #[test]
 fn a_lamp_that_comes_into_range_under_another_is_found_soon() {
-    // The stage below searches in full for a second, then listens for 12 frames in every 36 (0.16 s in
-    // every 0.49 s at 4000 chips/s, 0.65 s in 1.9 s at 1000): the weaker lamp, arriving after that second,
-    // is found within a sleep and a listen, and then kept. Measured: found 0.06 to 0.38 s after it came at
-    // 4000 chips/s, 0.04 s at 1000.
+    // The stage below searches in full for a second, then listens for 12 frames in every 84 (0.16 s in
+    // every 1.1 s at 4000 chips/s), and at once when the residual of the stage above doubles: the weaker
+    // lamp, arriving after that second, is found within a few frames, and then kept. Measured: found 0.05 to
+    // 0.08 s after it came at 4000 chips/s (4 to 6 frames), 0.31 s at 1000 (6 frames); waiting for the timed
+    // wake, it would take up to 84 frames.
     let (strong, weak) = pair_lamps();
     let cases = [
         (48_000.0, 2.3, 10.0, 4000.0),
@@ -324,8 +325,8 @@ fn a_lamp_that_comes_into_range_under_another_is_found_soon() {
         assert!(first(&strong).is_some_and(|t| t < 15.0 * frame_s), "{name}: {:?}", r.beacons);
         let found = first(&weak).map(|t| t - from_s);
         eprintln!("{name}: found {found:?} s after");
-        // Within a sleep and a listen (36 frames) and a few frames to pull in and confirm.
-        assert!(found.is_some_and(|t| t < 44.0 * frame_s), "{name}: found {found:?} s after it came");
+        // Woken by the rise: within a few frames to average the residual, pull in and confirm.
+        assert!(found.is_some_and(|t| t < 12.0 * frame_s), "{name}: found {found:?} s after it came");
         // Every frame from the first on, but one.
         let kept = r.detections.iter().filter(|d| d.crc_ok && d.id == weak.id).count() as f64;
         let true_rate = Beacon { chip_rate_hz, ..weak }.true_chip_rate_hz();
