@@ -302,9 +302,9 @@ fn arriving(sample_rate_hz: f64, seconds: f64, from_s: f64, below_db: f64, chip_
 #[test]
 fn a_lamp_that_comes_into_range_under_another_is_found_soon() {
     // The stage below searches in full for a second, then listens for 12 frames in every 84 (0.16 s in
-    // every 1.1 s at 4000 chips/s), and at once when the residual of the stage above doubles: the weaker
-    // lamp, arriving after that second, is found within a few frames, and then kept. Measured: found 0.05 to
-    // 0.08 s after it came at 4000 chips/s (4 to 6 frames), 0.31 s at 1000 (6 frames); waiting for the timed
+    // every 1.1 s at 4000 chips/s), and at once when the residual of the stage above grows by half: the weaker
+    // lamp, arriving after that second, is found within a few frames, and then kept. Measured: found 0.03 to
+    // 0.08 s after it came at 4000 chips/s (3 to 6 frames), 0.31 s at 1000 (6 frames); waiting for the timed
     // wake, it would take up to 84 frames.
     let (strong, weak) = pair_lamps();
     let cases = [
