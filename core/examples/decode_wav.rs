@@ -1,0 +1,43 @@
+//! The production decoder alone on a WAV file, for profilers (`valgrind --tool=callgrind`, `perf`) and for
+//! checking that a change to the decoder leaves its detections as they were: prints one line a detection,
+//! or with `--count` only how many there were.
+//!
+//! `cargo run --release -p lumisurvey-core --example decode_wav -- FILE [--cancel N] [--rates R,R..] [--count]`
+
+use lumisurvey_core::audio::wav::read_wav;
+use lumisurvey_core::audio::{DecoderConfig, MoreChipRates, RobustDecoder};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut args = std::env::args().skip(1);
+    let usage = "usage: decode_wav FILE [--cancel N] [--rates R,R..] [--count]";
+    let path = args.next().ok_or(usage)?;
+    let audio = read_wav(std::path::Path::new(&path), 0)?;
+    let mut config = DecoderConfig::new(f64::from(audio.sample_rate_hz));
+    let mut count = false;
+    while let Some(arg) = args.next() {
+        match arg.as_str() {
+            "--cancel" => config.cancellations = args.next().ok_or(usage)?.parse()?,
+            "--rates" => {
+                let rates: Vec<f64> = args.next().ok_or(usage)?.split(',').map(str::parse).collect::<Result<_, _>>()?;
+                let (&first, more) = rates.split_first().ok_or(usage)?;
+                config.chip_rate_hz = first;
+                config.more_chip_rates = MoreChipRates::new(more).ok_or("too many rates")?;
+            }
+            "--count" => count = true,
+            _ => return Err(usage.into()),
+        }
+    }
+    let mut decoder = RobustDecoder::new(&config.check()?);
+    let mut out = Vec::new();
+    for chunk in audio.samples.chunks(4096) {
+        decoder.push(chunk, &mut out);
+    }
+    if count {
+        println!("{} detections", out.len());
+    } else {
+        for d in &out {
+            println!("{d:?}");
+        }
+    }
+    Ok(())
+}
