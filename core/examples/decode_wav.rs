@@ -1,6 +1,6 @@
 //! The production decoder alone on a WAV file, for profilers (`valgrind --tool=callgrind`, `perf`) and for
 //! checking that a change to the decoder leaves its detections as they were: prints one line a detection,
-//! or with `--count` only how many there were.
+//! or with `--count` only how many there were and how long the decoding took (the file read apart).
 //!
 //! `cargo run --release -p lumisurvey-core --example decode_wav -- FILE [--cancel N] [--rates R,R..] [--count]`
 
@@ -29,11 +29,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let mut decoder = RobustDecoder::new(&config.check()?);
     let mut out = Vec::new();
+    let started = std::time::Instant::now();
     for chunk in audio.samples.chunks(4096) {
         decoder.push(chunk, &mut out);
     }
+    let took = started.elapsed();
     if count {
-        println!("{} detections", out.len());
+        println!("{} detections in {:.2} ms", out.len(), took.as_secs_f64() * 1e3);
     } else {
         for d in &out {
             println!("{d:?}");

@@ -154,6 +154,7 @@ fn the_light_field_tracks_the_walk_far_closer_than_nearest_match() {
         e[e.len() / 2]
     };
     let (bayes, wknn) = (median(&bayes), median(&wknn));
-    // Measured 2026-12-17: see the README's tracking table (the target: at most 0.35 m, a third of wknn's).
+    // The README's tracking table gives these (the target: at most 0.35 m, a third of wknn's).
+    eprintln!("the 30 s walk: GP Bayes median {bayes:.3} m, weighted kNN {wknn:.3} m");
     assert!(bayes <= 0.35 && bayes <= wknn / 3.0, "Bayes median {bayes:.3} m, weighted kNN {wknn:.3} m");
 }

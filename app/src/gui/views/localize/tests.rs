@@ -93,7 +93,7 @@ fn it_follows_a_simulated_walk_through_the_demo_office() {
     h.state_mut().view.tracking.set_truth(Some(truth));
     play(&mut h, &detections, 30.0);
     let (median, steps) = h.state().view.tracking().median_error_m().expect("steps located");
-    // Measured: 0.81 m over 58 steps.
+    eprintln!("weighted kNN live: median {median:.2} m over {steps} steps");
     assert!(steps >= 50 && median < 2.0, "median {median:.2} m over {steps} steps");
     h.get_by_label_contains("against the simulated walk: median");
     let latest = h.state().view.tracking().latest().cloned().expect("a step");
