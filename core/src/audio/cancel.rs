@@ -37,6 +37,10 @@
 //! card's anti-alias filter smears an edge over a sample or two; a chip of the beacon below whose end falls
 //! on such an edge keeps an error of at most an eighth of a sample of the swing, a hundredth of a 12-sample
 //! chip. The sweep (`make sweep`) measures the depth reached.
+//!
+//! What the fit leaves of the stage's chips, their variance about it over the last few frames, is the
+//! residual's power ([`Replica::residual_power`]): the noise and whatever lies under the beacon unfound. A
+//! stage below that sleeps, having found nothing there, wakes when it grows.
 
 use super::chips::{Chip, ChipRing, Plain, Signal, Window};
 use crate::frame::{MANCHESTER_FRAME_CHIPS, manchester_frame_chips};
@@ -93,6 +97,9 @@ struct Model {
     shape_mean: [f64; FRAME],
     /// The replica at each place: the fitted step and droop, without the mean or the smear.
     value: [f64; FRAME],
+    /// The fitted chip at each place, smear included, without the mean: what the residual's power is
+    /// measured against.
+    fitted: [f64; FRAME],
     /// The place in the frame of the next chip laid, of the next chip averaged, and of the first chip
     /// averaged (a frame of averaging ends there).
     place: usize,
@@ -114,10 +121,12 @@ struct Model {
     period: f64,
     /// Boundaries the smoothed clock has taken in.
     chips: f64,
-    /// What the replica leaves of the chips averaged: the sum and the sum of squares of `y - replica` over
-    /// the frame being averaged, and their variance over the frames before ([`Replica::residual_power`]).
+    /// What the fit leaves of the chips averaged: the sum and the sum of squares of `y - fitted` over the
+    /// frame being averaged and how many chips it has had, and their variance over the whole frames before
+    /// ([`Replica::residual_power`]).
     error_sum: f64,
     error_squares: f64,
+    errors: usize,
     residual_power: Option<f64>,
 }
 
@@ -147,6 +156,7 @@ impl Model {
             level_mean: [0.0; FRAME],
             shape_mean: [0.0; FRAME],
             value: [0.0; FRAME],
+            fitted: [0.0; FRAME],
             place: place % FRAME,
             observe_place: place % FRAME,
             first_place: place % FRAME,
@@ -162,6 +172,7 @@ impl Model {
             chips: START_CHIPS,
             error_sum: 0.0,
             error_squares: 0.0,
+            errors: 0,
             residual_power: None,
         }
     }
@@ -188,29 +199,32 @@ impl Model {
         (start, end)
     }
 
-    /// Takes the next chip's value `y` into the average, and what the replica as it stands leaves of it into
-    /// the residual's power.
+    /// Takes the next chip's value `y` into the average, and what the fit as it stands leaves of it into the
+    /// residual's power.
     fn observe(&mut self, y: f64) {
         let i = self.observe_place;
         self.level_mean[i] += self.level_gain * (y - self.level_mean[i]);
         self.shape_mean[i] += self.shape_gain * (y - self.shape_mean[i]);
-        let error = y - self.value[i];
+        let error = y - self.fitted[i];
         self.error_sum += error;
         self.error_squares += error * error;
+        self.errors += 1;
         self.observe_place = if i + 1 == FRAME { 0 } else { i + 1 };
         self.observed += 1;
         if self.observe_place == self.first_place {
             self.frames += 1.0;
             self.level_gain = 1.0 / (self.frames + 1.0).min(LEVEL_MEMORY_FRAMES);
             self.shape_gain = 1.0 / (self.frames + 1.0).min(SHAPE_MEMORY_FRAMES);
-            // The frame's variance (the mean is every decoder's own baseline), averaged over about four.
-            let mean = self.error_sum / FRAME as f64;
-            let variance = (self.error_squares / FRAME as f64 - mean * mean).max(0.0);
-            self.residual_power = Some(match self.residual_power {
-                Some(p) => p + RESIDUAL_GAIN * (variance - p),
-                None => variance,
-            });
-            (self.error_sum, self.error_squares) = (0.0, 0.0);
+            // A whole frame's variance (the mean is every decoder's own baseline), averaged over about four.
+            if self.errors == FRAME {
+                let mean = self.error_sum / FRAME as f64;
+                let variance = (self.error_squares / FRAME as f64 - mean * mean).max(0.0);
+                self.residual_power = Some(match self.residual_power {
+                    Some(p) => p + RESIDUAL_GAIN * (variance - p),
+                    None => variance,
+                });
+            }
+            (self.error_sum, self.error_squares, self.errors) = (0.0, 0.0, 0);
         }
     }
 
@@ -240,6 +254,7 @@ impl Model {
         self.solves = self.solves.wrapping_add(1);
         let Some(shape) = &self.shape else {
             self.value = [0.0; FRAME];
+            self.fitted = [0.0; FRAME];
             return;
         };
         let y_mean = self.level_mean.iter().sum::<f64>() / FRAME as f64;
@@ -247,6 +262,9 @@ impl Model {
         let scale = if shape.power > 0.0 { num / shape.power } else { shape.swing };
         for (v, u) in self.value.iter_mut().zip(&shape.unit) {
             *v = scale * u;
+        }
+        for (f, c) in self.fitted.iter_mut().zip(&shape.centred) {
+            *f = scale * c;
         }
     }
 
@@ -391,6 +409,9 @@ impl Replica {
         }
         model.place = place(newest.max(first));
         model.solve();
+        // What was averaged before there was a fit says nothing of what the fit leaves: the residual's power
+        // starts with the first whole frame after it.
+        (model.error_sum, model.error_squares, model.errors) = (0.0, 0.0, 0);
         let last = chips.get(newest.saturating_sub(1));
         let from = chips.get(first.min(newest.saturating_sub(1)));
         let span = newest.saturating_sub(1) - first.min(newest.saturating_sub(1)) + 1;
@@ -415,9 +436,10 @@ impl Replica {
         }
     }
 
-    /// The power of what the replica leaves of the stage's chips (less the stages below), a chip's variance
-    /// over the last few frames averaged: the noise, and any beacon under this one that no stage below has
-    /// found yet. `None` while nothing is cancelled, or no frame has been averaged.
+    /// The power of what the fit leaves of the stage's chips (less the stages below), a chip's variance over
+    /// the last few frames averaged: the noise, and any beacon under this one that no stage below has found
+    /// yet (the beacon's own smear is fitted, and leaves little however strong it is). `None` while nothing
+    /// is cancelled, or no whole frame has been averaged since the lock.
     pub fn residual_power(&self) -> Option<f64> {
         self.model.as_ref().and_then(|m| m.residual_power)
     }

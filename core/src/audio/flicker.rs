@@ -218,9 +218,9 @@ fn references(t_s: f64) -> [(f64, f64); TERMS] {
     out
 }
 
-/// The Taylor coefficients of `sin r / r` and `cos r` in powers of `r^2`, to the eleventh and the tenth
-/// power of `r`.
+/// The Taylor coefficients of `sin r / r` in powers of `r^2`, to the eleventh power of `r`, ...
 const SIN_TAYLOR: [f64; 6] = [1.0, -1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362_880.0, -1.0 / 39_916_800.0];
+/// ... and of `cos r`, to the tenth.
 const COS_TAYLOR: [f64; 6] = [1.0, -1.0 / 2.0, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40_320.0, -1.0 / 3_628_800.0];
 
 /// `(sin, cos)` of `turns` whole turns (`2 pi turns` radians), to 2e-9: the angle is reduced to the nearest

@@ -101,8 +101,8 @@ const LISTEN_FRAMES: f64 = 12.0;
 /// to sleep: a lamp coming into range under one already heard shows there long before it can be decoded (at
 /// a chip SNR of -3 dB it adds half the noise), so it is listened for as it comes, each time the residual
 /// has grown so again, and found within a few frames of being decodable, not within a sleep. (Four 60 s
-/// walks through the demo office track as with sleeps of 24 frames: the medians' mean 0.94 m by weighted
-/// kNN, 0.29 m by GP Bayes, against 0.94 and 0.31 m.)
+/// walks through the demo office track as with sleeps of 24 frames: the medians' mean 0.95 m by weighted
+/// kNN, 0.31 m by GP Bayes, against 0.94 and 0.31 m.)
 const WAKE_RISE: f64 = std::f64::consts::SQRT_2;
 
 /// What reading 54 chips as a frame gave.
@@ -369,9 +369,10 @@ struct Stage {
     replica_cursors: [Cursor; MAX_STAGES],
     /// Where its search stands.
     search: SearchTimes,
-    /// Asleep (below the first stage, having searched in vain): where it wakes at the latest, and the
-    /// residual power of the stage above when it went to sleep ([`WAKE_RISE`]).
+    /// Asleep (below the first stage, having searched in vain): where it wakes at the latest.
     asleep_until: Option<f64>,
+    /// The residual power of the stage above when it went to sleep: it wakes early once that has grown
+    /// [`WAKE_RISE`] times.
     wake_floor: Option<f64>,
     /// A frame's reading waits on the newest chip while the stages below catch up to it: a locked stage
     /// reads its frames less the beacons the stages below cancel, so that two beacons a few dB apart do not
@@ -458,6 +459,7 @@ impl Stage {
     fn stop(&mut self) {
         self.running = false;
         self.asleep_until = None;
+        self.wake_floor = None;
         self.replica.stop();
     }
 
@@ -808,8 +810,9 @@ fn advance(stages: &mut [Stage], i: usize, window: &Window<'_>, limit: f64, cont
 }
 
 /// Reads stage `i`'s chips up to `limit`, stopping early at a chip that starts or stops its cancelling, that
-/// ends its listening or the sleep of the stage below, or before a frame's reading that the stages below
-/// (`lower`) must first catch up to.
+/// ends its listening or the sleep of the stage below (on its timer, or at a frame read that finds its
+/// residual grown, [`WAKE_RISE`]), or before a frame's reading that the stages below (`lower`) must first
+/// catch up to.
 /// The last stage (`last`) has no stage below to read its replica, and keeps none, unless it is the first:
 /// the first stage's replica also tells the flicker fit which part of each chip is the beacon's own.
 fn run(
@@ -986,7 +989,8 @@ fn cancelling_change(
 fn risen_over(floor: Option<f64>, before: Option<(u16, u64)>, state: &State, replica: &Replica) -> bool {
     let Some(floor) = floor else { return false };
     let read = matches!((before, state.lock()), (Some((_, was)), Some((_, next))) if was != next);
-    read && replica.residual_power().is_some_and(|p| p > WAKE_RISE * floor)
+    // (A floor of nothing, from a capture of digital silence under the beacon, would wake it at every frame.)
+    read && replica.residual_power().is_some_and(|p| p > WAKE_RISE * floor.max(1e-30))
 }
 
 /// Whether a stage below the first (`below_first`), searching, passes over the frame at `j`: once it has

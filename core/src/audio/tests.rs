@@ -302,9 +302,9 @@ fn arriving(sample_rate_hz: f64, seconds: f64, from_s: f64, below_db: f64, chip_
 #[test]
 fn a_lamp_that_comes_into_range_under_another_is_found_soon() {
     // The stage below searches in full for a second, then listens for 12 frames in every 84 (0.16 s in
-    // every 1.1 s at 4000 chips/s), and at once when the residual of the stage above grows by half: the weaker
+    // every 1.1 s at 4000 chips/s), and at once when the residual of the stage above grows by 41 %: the weaker
     // lamp, arriving after that second, is found within a few frames, and then kept. Measured: found 0.03 to
-    // 0.08 s after it came at 4000 chips/s (3 to 6 frames), 0.31 s at 1000 (6 frames); waiting for the timed
+    // 0.05 s after it came at 4000 chips/s (3 to 4 frames), 0.31 s at 1000 (6 frames); waiting for the timed
     // wake, it would take up to 84 frames.
     let (strong, weak) = pair_lamps();
     let cases = [
@@ -572,9 +572,9 @@ fn any_chunking_gives_the_same_detections() {
 
 #[test]
 fn a_stage_that_sleeps_and_wakes_gives_the_same_detections_whatever_the_chunking() {
-    // The stage below searches in vain from 0.05 s, sleeps from about 1.05 s and listens in turns; the weaker
-    // lamp arrives at 1.8 s.
-    let x = arriving(48_000.0, 2.6, 1.8, 10.0, 4000.0);
+    // The stage below searches in vain from 0.05 s, sleeps from about 1.05 s, wakes on its timer to listen
+    // at about 2.0 and 3.2 s, and early, for its residual grown, once the weaker lamp arrives at 3.5 s.
+    let x = arriving(48_000.0, 4.5, 3.5, 10.0, 4000.0);
     let config = DecoderConfig::new(48_000.0).check().unwrap();
     let whole = RobustDecoder::new(&config).decode(&x).detections;
     let (_, weak) = pair_lamps();
