@@ -199,33 +199,55 @@ impl Model {
         (start, end)
     }
 
-    /// Takes the next chip's value `y` into the average, and what the fit as it stands leaves of it into the
-    /// residual's power.
-    fn observe(&mut self, y: f64) {
-        let i = self.observe_place;
-        self.level_mean[i] += self.level_gain * (y - self.level_mean[i]);
-        self.shape_mean[i] += self.shape_gain * (y - self.shape_mean[i]);
-        let error = y - self.fitted[i];
-        self.error_sum += error;
-        self.error_squares += error * error;
-        self.errors += 1;
-        self.observe_place = if i + 1 == FRAME { 0 } else { i + 1 };
-        self.observed += 1;
-        if self.observe_place == self.first_place {
-            self.frames += 1.0;
-            self.level_gain = 1.0 / (self.frames + 1.0).min(LEVEL_MEMORY_FRAMES);
-            self.shape_gain = 1.0 / (self.frames + 1.0).min(SHAPE_MEMORY_FRAMES);
-            // A whole frame's variance (the mean is every decoder's own baseline), averaged over about four.
-            if self.errors == FRAME {
-                let mean = self.error_sum / FRAME as f64;
-                let variance = (self.error_squares / FRAME as f64 - mean * mean).max(0.0);
-                self.residual_power = Some(match self.residual_power {
-                    Some(p) => p + RESIDUAL_GAIN * (variance - p),
-                    None => variance,
-                });
+    /// Takes the next chips' values into the average, and what the fit as it stands leaves of them into the
+    /// residual's power: a run of places at a time, up to the frame's end or the end of a frame of
+    /// averaging, so that a chip costs its arithmetic and little more.
+    fn observe(&mut self, values: impl IntoIterator<Item = f64>) {
+        let mut values = values.into_iter();
+        loop {
+            let i = self.observe_place;
+            let to_first = if self.first_place > i { self.first_place - i } else { self.first_place + FRAME - i };
+            let end = FRAME.min(i + to_first);
+            let (level_gain, shape_gain) = (self.level_gain, self.shape_gain);
+            let (mut error_sum, mut error_squares, mut n) = (self.error_sum, self.error_squares, 0);
+            let places = self.level_mean[i..end].iter_mut().zip(&mut self.shape_mean[i..end]).zip(&self.fitted[i..end]);
+            for (((level, shape), fitted), y) in places.zip(values.by_ref()) {
+                *level += level_gain * (y - *level);
+                *shape += shape_gain * (y - *shape);
+                let error = y - fitted;
+                error_sum += error;
+                error_squares += error * error;
+                n += 1;
             }
-            (self.error_sum, self.error_squares, self.errors) = (0.0, 0.0, 0);
+            (self.error_sum, self.error_squares) = (error_sum, error_squares);
+            self.errors += n;
+            self.observed += n as u64;
+            self.observe_place = if i + n == FRAME { 0 } else { i + n };
+            if n > 0 && self.observe_place == self.first_place {
+                self.end_averaging_frame();
+            }
+            if i + n < end {
+                return;
+            }
         }
+    }
+
+    /// A frame of averaging is in: the averages' weights move towards their memories, and the frame's
+    /// variance about the fit goes into the residual's power.
+    fn end_averaging_frame(&mut self) {
+        self.frames += 1.0;
+        self.level_gain = 1.0 / (self.frames + 1.0).min(LEVEL_MEMORY_FRAMES);
+        self.shape_gain = 1.0 / (self.frames + 1.0).min(SHAPE_MEMORY_FRAMES);
+        // A whole frame's variance (the mean is every decoder's own baseline), averaged over about four.
+        if self.errors == FRAME {
+            let mean = self.error_sum / FRAME as f64;
+            let variance = (self.error_squares / FRAME as f64 - mean * mean).max(0.0);
+            self.residual_power = Some(match self.residual_power {
+                Some(p) => p + RESIDUAL_GAIN * (variance - p),
+                None => variance,
+            });
+        }
+        (self.error_sum, self.error_squares, self.errors) = (0.0, 0.0, 0);
     }
 
     /// The replica of the next chip laid; moves on to the one after.
@@ -404,9 +426,7 @@ impl Replica {
         let mut model = Model::new(id, place(first));
         let newest = chips.count().saturating_sub(1);
         model.observed = first;
-        for k in first..newest {
-            model.observe(chips.value(k));
-        }
+        model.observe((first..newest).map(|k| chips.value(k)));
         model.place = place(newest.max(first));
         model.solve();
         // What was averaged before there was a fit says nothing of what the fit leaves: the residual's power
@@ -429,9 +449,8 @@ impl Replica {
     /// frame's, which `read` holds), and refits the coefficients.
     pub fn refit(&mut self, read: &ChipRing, to: u64) {
         if let Some(model) = &mut self.model {
-            for k in model.observed..to {
-                model.observe(read.value(k));
-            }
+            let from = model.observed;
+            model.observe((from..to).map(|k| read.value(k)));
             model.solve();
         }
     }
@@ -592,7 +611,7 @@ mod tests {
         let frames = 400;
         for k in 0..frames * FRAME {
             let other = if rng.uniform() < 0.5 { 0.1 } else { -0.1 };
-            fit.observe(level(&truth.x[k % FRAME]) + other + 0.01 * rng.gaussian());
+            fit.observe([level(&truth.x[k % FRAME]) + other + 0.01 * rng.gaussian()]);
             if k % FRAME == FRAME - 1 {
                 fit.solve();
                 if k > 20 * FRAME {
