@@ -7,7 +7,17 @@
 use lumisurvey_core::audio::wav::read_wav;
 use lumisurvey_core::audio::{DecoderConfig, MoreChipRates, RobustDecoder};
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
+fn main() -> std::process::ExitCode {
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("decode_wav: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let usage = "usage: decode_wav FILE [--cancel N] [--rates R,R..] [--count]";
     let path = args.next().ok_or(usage)?;

@@ -369,11 +369,8 @@ struct Stage {
     replica_cursors: [Cursor; MAX_STAGES],
     /// Where its search stands.
     search: SearchTimes,
-    /// Asleep (below the first stage, having searched in vain): where it wakes at the latest.
-    asleep_until: Option<f64>,
-    /// The residual power of the stage above when it went to sleep: it wakes early once that has grown
-    /// [`WAKE_RISE`] times.
-    wake_floor: Option<f64>,
+    /// Asleep (below the first stage, having searched in vain), and how it wakes.
+    asleep: Option<Asleep>,
     /// A frame's reading waits on the newest chip while the stages below catch up to it: a locked stage
     /// reads its frames less the beacons the stages below cancel, so that two beacons a few dB apart do not
     /// cost the stronger its frames.
@@ -409,6 +406,16 @@ impl SearchTimes {
     }
 }
 
+/// A stage below the first asleep, having searched in vain.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Asleep {
+    /// Where it wakes at the latest, samples.
+    until: f64,
+    /// The residual power of the stage above when it went to sleep: it wakes early once that has grown
+    /// [`WAKE_RISE`] times.
+    floor: Option<f64>,
+}
+
 /// What a chip changed in a stage's cancelling, or what it waits for.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Change {
@@ -432,8 +439,7 @@ impl Stage {
             replica: Replica::new(replica_entries),
             replica_cursors: [Cursor::default(); MAX_STAGES],
             search: SearchTimes { from: 0.0, vain_since: 0.0, listen_until: 0.0 },
-            asleep_until: None,
-            wake_floor: None,
+            asleep: None,
             pending: false,
             cleaned: ChipRing::new(2 * MANCHESTER_FRAME_CHIPS + 16),
             lower_cursors: [Cursor::default(); MAX_STAGES],
@@ -458,14 +464,13 @@ impl Stage {
     /// Stops the stage: a stage above no longer cancels a beacon, or it goes to sleep.
     fn stop(&mut self) {
         self.running = false;
-        self.asleep_until = None;
-        self.wake_floor = None;
+        self.asleep = None;
         self.replica.stop();
     }
 
     fn restart(&mut self, uppers: &[Stage], window: &Window<'_>, position: f64) {
         self.running = true;
-        self.asleep_until = None;
+        self.asleep = None;
         self.pending = false;
         self.state = State::Search;
         self.replica.stop();
@@ -801,8 +806,7 @@ fn advance(stages: &mut [Stage], i: usize, window: &Window<'_>, limit: f64, cont
                 // then it wakes the stage at the same chip however the samples came.
                 let sleep = (SLEEP_FRAMES * FRAME as f64 * stage.clock.nominal())
                     .max(2.0 * (PIECE as f64 + 8.0 * stage.clock.reach()));
-                stage.asleep_until = Some(stage.clock.next_start() + sleep);
-                stage.wake_floor = floor;
+                stage.asleep = Some(Asleep { until: stage.clock.next_start() + sleep, floor });
                 return;
             }
         }
@@ -829,8 +833,9 @@ fn run(
     let keeps_replica = !last || i == 0;
     let below_cancels = lower.iter().any(|s| s.running && s.replica.is_active());
     let below_running = lower.first().is_some_and(|s| s.running);
-    let wakes_below = lower.first().and_then(|s| s.asleep_until).unwrap_or(f64::INFINITY);
-    let wake_floor = lower.first().filter(|s| s.asleep_until.is_some()).and_then(|s| s.wake_floor);
+    let asleep_below = lower.first().and_then(|s| s.asleep);
+    let wakes_below = asleep_below.map_or(f64::INFINITY, |a| a.until);
+    let wake_floor = asleep_below.and_then(|a| a.floor);
     let Stage { clock, chips, state, replica, replica_cursors, search, pending, cleaned, lower_cursors, .. } = stage;
     let mut signal = Residual { plain: Plain { window }, uppers, cursors: &mut replica_cursors[..uppers.len()], limit };
     let mut resumed = std::mem::take(pending);
@@ -876,8 +881,9 @@ fn run(
                 quiet = quiet_until(state);
             }
             let read = if below_cancels { &*cleaned } else { &*chips };
-            change = cancelling_change(before, state, replica, (chips, read, j), keeps_replica);
-            if change.is_none() && risen_over(wake_floor, before, state, replica) {
+            let refit;
+            (change, refit) = cancelling_change(before, state, replica, (chips, read, j), keeps_replica);
+            if refit && risen_over(wake_floor, replica) {
                 change = Some(Change::Wake);
             }
             if change == Some(Change::Unlocked) {
@@ -953,44 +959,41 @@ fn less_flicker(i: usize, chip: &Chip, replica: &Replica, flicker: &mut FlickerC
 }
 
 /// What the step from a lock of `before` (its ID and next frame's start, [`State::lock`]) to `state` changed
-/// in a stage's cancelling: a lock starts the replica (if the stage keeps one), fitted on the two frames that
-/// made it; a frame read while locked (at `j`, of `read`, the stage's `chips` less the stages below) refits
-/// it; an unlock stops it.
+/// in a stage's cancelling, and whether it refit the replica: a lock starts the replica (if the stage keeps
+/// one), fitted on the two frames that made it; a frame read while locked (at `j`, of `read`, the stage's
+/// `chips` less the stages below) refits it; an unlock stops it.
 fn cancelling_change(
     before: Option<(u16, u64)>,
     state: &State,
     replica: &mut Replica,
     (chips, read, j): (&ChipRing, &ChipRing, u64),
     keeps_replica: bool,
-) -> Option<Change> {
+) -> (Option<Change>, bool) {
     match (before, state.lock()) {
         (None, Some((id, next))) => {
             if keeps_replica {
                 replica.start(id, next, chips, next.saturating_sub(2 * FRAME + LEAD));
             }
-            Some(Change::Locked)
+            (Some(Change::Locked), false)
         }
         (Some(_), None) => {
             replica.stop();
-            Some(Change::Unlocked)
+            (Some(Change::Unlocked), false)
         }
-        (Some((_, was)), Some((_, next))) => {
-            if was != next {
-                replica.refit(read, j + FRAME);
-            }
-            None
+        (Some((_, was)), Some((_, next))) if was != next => {
+            replica.refit(read, j + FRAME);
+            (None, true)
         }
-        (None, None) => None,
+        _ => (None, false),
     }
 }
 
-/// Whether the frame just read (the stage was locked `before` and still is, on to the next frame) left a
-/// residual power risen [`WAKE_RISE`] times over `floor`, that of the sleeping stage below.
-fn risen_over(floor: Option<f64>, before: Option<(u16, u64)>, state: &State, replica: &Replica) -> bool {
+/// Whether the replica just refit leaves a residual power risen [`WAKE_RISE`] times over `floor`, that of
+/// the sleeping stage below.
+fn risen_over(floor: Option<f64>, replica: &Replica) -> bool {
     let Some(floor) = floor else { return false };
-    let read = matches!((before, state.lock()), (Some((_, was)), Some((_, next))) if was != next);
     // (A floor of nothing, from a capture of digital silence under the beacon, would wake it at every frame.)
-    read && replica.residual_power().is_some_and(|p| p > WAKE_RISE * floor.max(1e-30))
+    replica.residual_power().is_some_and(|p| p > WAKE_RISE * floor.max(1e-30))
 }
 
 /// Whether a stage below the first (`below_first`), searching, passes over the frame at `j`: once it has
