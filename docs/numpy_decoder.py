@@ -1,6 +1,6 @@
 """The numpy side of the README's speed comparison: the paper's Manchester decoder (Liu et al., Section IV),
-vectorized, with the paper's global threshold or an adaptive one (the mean over the two frames' worth of
-samples around each sample), run in-process on a WAV file. Prints the best of `--runs` decodings (the file
+vectorized, with the paper's global threshold or an adaptive one (the mean of the two frames' worth of samples
+from a frame before each sample), run in-process on a WAV file. Prints the best of `--runs` decodings (the file
 read apart) and the IDs found, with how many frames of each passed their CRC (FRAME.md).
 
     lumisurvey simulate audio --seconds 60 -o m60.wav
@@ -10,7 +10,10 @@ The steps are the paper's, as `core/src/audio/paper.rs` takes them: binarize; a 
 samples, rounded; the start point maximizing Eq. 2 (`sum_i |S_o(i) - Lu/2|`, every start point at once from
 a cumulative sum); each interval a chip by majority; then every 54-chip window that opens with the sync (in
 either polarity, as FRAME.md asks of a Manchester receiver) and holds valid Manchester is read and checked by
-its CRC-8/SMBUS. Every step is whole-array numpy; only the final tally is Python.
+its CRC-8/SMBUS. Every step is whole-array numpy; only the final tally is Python. Both polarities' frames are
+counted (`paper.rs` keeps the polarity with more good frames and reads on a frame after each good one); on a
+clean capture the counts agree (4443 frames of 0x1234 on the 60 s file above, as `decode-audio --decoder
+paper` finds).
 """
 
 import argparse
@@ -49,9 +52,17 @@ def read_wav(path):
         return x, w.getframerate()
 
 
+def prefix_sums(values, dtype):
+    """`[0, v0, v0 + v1, ..]`, summed in `dtype` straight into place (no copy of the capture-long array)."""
+    out = np.empty(len(values) + 1, dtype=dtype)
+    out[0] = 0
+    np.cumsum(values, dtype=dtype, out=out[1:])
+    return out
+
+
 def above_local_mean(x, half):
-    """Whether each sample is above the mean of the samples within `half` of it (fewer at the ends)."""
-    c = np.concatenate(([0.0], np.cumsum(x, dtype=np.float64)))
+    """Whether each sample `i` is above the mean of samples `i - half .. i + half - 1` (fewer at the ends)."""
+    c = prefix_sums(x, np.float64)
     n = len(x)
     if n <= 2 * half:
         i = np.arange(n)
@@ -73,13 +84,17 @@ def decode(x, fs, chip_rate, adaptive):
         binary = above_local_mean(x, FRAME_CHIPS * unit)
     else:
         binary = x > x.mean(dtype=np.float64)
-    ones = np.concatenate(([0], np.cumsum(binary, dtype=np.int32)))
+    ones = prefix_sums(binary, np.int32)
     counts = ones[unit:] - ones[:-unit]  # ones in [i, i + Lu)
     # Eq. 2 for every start point: |2 S_o - Lu| summed over the intervals of each (in place: the arrays are
-    # the size of the capture, and a temporary less is a pass over memory less).
-    deviation = 2 * counts[: len(counts) // unit * unit] - unit
+    # the size of the capture, and a temporary less is a pass over memory less). Interval positions run to
+    # the capture's last whole one; the rows of Lu take all but the last few, which go to their start points.
+    deviation = 2 * counts - unit
     np.abs(deviation, out=deviation)
-    start = int(np.argmax(deviation.reshape(-1, unit).sum(axis=0)))
+    whole = len(deviation) // unit * unit
+    scores = deviation[:whole].reshape(-1, unit).sum(axis=0)
+    scores[: len(deviation) - whole] += deviation[whole:]
+    start = int(np.argmax(scores))
     chips = (2 * counts[start::unit] > unit).astype(np.uint8)
     if len(chips) < FRAME_CHIPS:
         return []
@@ -106,8 +121,9 @@ def main():
     parser.add_argument("--runs", type=int, default=25)
     args = parser.parse_args()
     x, fs = read_wav(args.wav)
+    runs = max(1, args.runs)
     best, found = float("inf"), []
-    for _ in range(max(1, args.runs)):
+    for _ in range(runs):
         began = time.perf_counter()
         found = decode(x, fs, args.chip_rate, args.threshold == "adaptive")
         best = min(best, time.perf_counter() - began)
@@ -116,7 +132,7 @@ def main():
         tally[ident] = tally.get(ident, 0) + 1
     seconds = len(x) / fs
     print(f"numpy {np.__version__}, {args.threshold} threshold: {seconds:.1f} s of audio decoded in "
-          f"{best * 1e3:.1f} ms (best of {args.runs}), {seconds / best:,.0f}x real time")
+          f"{best * 1e3:.1f} ms (best of {runs}), {seconds / best:,.0f}x real time")
     for ident, frames in sorted(tally.items()):
         print(f"0x{ident:04x}: {frames} frames")
 

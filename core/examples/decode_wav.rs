@@ -19,22 +19,27 @@ fn main() -> std::process::ExitCode {
 
 fn run() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
-    let usage = "usage: decode_wav FILE [--cancel N] [--rates R,R..] [--count]";
+    let usage = "usage: FILE [--cancel N] [--rates R,R..] [--count]";
     let path = args.next().ok_or(usage)?;
     let audio = read_wav(std::path::Path::new(&path), 0)?;
     let mut config = DecoderConfig::new(f64::from(audio.sample_rate_hz));
     let mut count = false;
     while let Some(arg) = args.next() {
         match arg.as_str() {
-            "--cancel" => config.cancellations = args.next().ok_or(usage)?.parse()?,
+            "--cancel" => {
+                let n = args.next().ok_or(usage)?;
+                config.cancellations = n.parse().map_err(|e| format!("--cancel {n}: {e}"))?;
+            }
             "--rates" => {
-                let rates: Vec<f64> = args.next().ok_or(usage)?.split(',').map(str::parse).collect::<Result<_, _>>()?;
+                let list = args.next().ok_or(usage)?;
+                let rates: Vec<f64> =
+                    list.split(',').map(str::parse).collect::<Result<_, _>>().map_err(|e| format!("--rates {list}: {e}"))?;
                 let (&first, more) = rates.split_first().ok_or(usage)?;
                 config.chip_rate_hz = first;
                 config.more_chip_rates = MoreChipRates::new(more).ok_or("too many rates")?;
             }
             "--count" => count = true,
-            _ => return Err(usage.into()),
+            other => return Err(format!("unknown argument {other}; {usage}").into()),
         }
     }
     let mut decoder = RobustDecoder::new(&config.check()?);

@@ -211,6 +211,7 @@ impl Model {
             let (level_gain, shape_gain) = (self.level_gain, self.shape_gain);
             let (mut error_sum, mut error_squares, mut n) = (self.error_sum, self.error_squares, 0);
             let places = self.level_mean[i..end].iter_mut().zip(&mut self.shape_mean[i..end]).zip(&self.fitted[i..end]);
+            // The places first: a zip takes from its first iterator first, so the run's end takes no value.
             for (((level, shape), fitted), y) in places.zip(values.by_ref()) {
                 *level += level_gain * (y - *level);
                 *shape += shape_gain * (y - *shape);
@@ -631,6 +632,25 @@ mod tests {
         assert!(bias < 0.8 * 0.008, "biased by {bias}");
         assert!(worst < 0.8 * 0.04, "worst chip off by {worst}");
         assert!((fit.beta[0] - 0.1).abs() < 0.01, "{:?}", fit.beta);
+    }
+
+    #[test]
+    fn chips_averaged_in_one_run_or_one_by_one_fit_alike() {
+        // The averaging goes a run of places at a time: over frames of averaging that start mid-frame, in
+        // one call or a chip a call, the averages, the residual's power and the counts agree exactly.
+        let mut rng = crate::sim::Rng::new(9);
+        let values: Vec<f64> = (0..7 * FRAME + 23).map(|_| rng.gaussian()).collect();
+        let (mut whole, mut one_by_one) = (Model::new(0x1234, 17), Model::new(0x1234, 17));
+        whole.fitted[3] = 0.25;
+        one_by_one.fitted[3] = 0.25;
+        whole.observe(values.iter().copied());
+        for &y in &values {
+            one_by_one.observe([y]);
+        }
+        one_by_one.observe([]);
+        assert_eq!(whole, one_by_one);
+        assert_eq!((whole.observed, whole.frames, whole.observe_place), (values.len() as u64, 7.0, (17 + 23) % FRAME));
+        assert!(whole.residual_power.is_some_and(|p| p > 0.5), "{:?}", whole.residual_power);
     }
 
     #[test]

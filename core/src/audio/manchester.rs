@@ -406,7 +406,8 @@ impl SearchTimes {
     }
 }
 
-/// A stage below the first asleep, having searched in vain.
+/// The sleep of a stage below the first that searched in vain: when it wakes at the latest, and what wakes it
+/// early.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Asleep {
     /// Where it wakes at the latest, samples.
@@ -881,8 +882,8 @@ fn run(
                 quiet = quiet_until(state);
             }
             let read = if below_cancels { &*cleaned } else { &*chips };
-            let refit;
-            (change, refit) = cancelling_change(before, state, replica, (chips, read, j), keeps_replica);
+            let (changed, refit) = cancelling_change(before, state, replica, (chips, read, j), keeps_replica);
+            change = changed;
             if refit && risen_over(wake_floor, replica) {
                 change = Some(Change::Wake);
             }
@@ -959,9 +960,10 @@ fn less_flicker(i: usize, chip: &Chip, replica: &Replica, flicker: &mut FlickerC
 }
 
 /// What the step from a lock of `before` (its ID and next frame's start, [`State::lock`]) to `state` changed
-/// in a stage's cancelling, and whether it refit the replica: a lock starts the replica (if the stage keeps
-/// one), fitted on the two frames that made it; a frame read while locked (at `j`, of `read`, the stage's
-/// `chips` less the stages below) refits it; an unlock stops it.
+/// in a stage's cancelling, and whether it read a frame while locked (and so refit the replica, if the stage
+/// keeps one): a lock starts the replica (if the stage keeps one), fitted on the two frames that made it; a
+/// frame read while locked (at `j`, of `read`, the stage's `chips` less the stages below) refits it; an
+/// unlock stops it.
 fn cancelling_change(
     before: Option<(u16, u64)>,
     state: &State,
