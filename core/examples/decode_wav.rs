@@ -32,8 +32,11 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             }
             "--rates" => {
                 let list = args.next().ok_or(usage)?;
-                let rates: Vec<f64> =
-                    list.split(',').map(str::parse).collect::<Result<_, _>>().map_err(|e| format!("--rates {list}: {e}"))?;
+                let rates: Vec<f64> = list
+                    .split(',')
+                    .map(str::parse)
+                    .collect::<Result<_, _>>()
+                    .map_err(|e| format!("--rates {list}: {e}"))?;
                 let (&first, more) = rates.split_first().ok_or(usage)?;
                 config.chip_rate_hz = first;
                 config.more_chip_rates = MoreChipRates::new(more).ok_or("too many rates")?;
