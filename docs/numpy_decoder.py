@@ -17,6 +17,8 @@ paper` finds).
 """
 
 import argparse
+import math
+import os
 import time
 import wave
 
@@ -43,13 +45,20 @@ assert CRC8[CRC8[0x12] ^ 0x34] == 0xF1, "FRAME.md's vector: ID 0x1234 has CRC 0x
 
 
 def read_wav(path):
-    """The first channel of a 16-bit PCM WAV, in full-scale units, and its sample rate."""
-    with wave.open(path) as w:
-        if w.getsampwidth() != 2:
-            raise SystemExit(f"{path}: {8 * w.getsampwidth()}-bit samples; this reads 16-bit PCM")
-        raw = np.frombuffer(w.readframes(w.getnframes()), dtype="<i2")
-        x = raw[:: w.getnchannels()].astype(np.float32) / 32768.0
-        return x, w.getframerate()
+    """The first channel of a 16-bit PCM WAV, in full-scale units, and its sample rate; a file that is not
+    one ends the script with one line saying why."""
+    try:
+        with wave.open(path) as w:
+            if w.getsampwidth() != 2:
+                raise SystemExit(f"{path}: {8 * w.getsampwidth()}-bit samples; this reads 16-bit PCM")
+            # No more frames than the file can hold, whatever its header claims.
+            frame_bytes = 2 * w.getnchannels()
+            frames = min(w.getnframes(), os.path.getsize(path) // frame_bytes)
+            raw = np.frombuffer(w.readframes(frames), dtype="<i2")
+            x = raw[: len(raw) // w.getnchannels() * w.getnchannels() : w.getnchannels()]
+            return x.astype(np.float32) / 32768.0, w.getframerate()
+    except (OSError, EOFError, wave.Error) as e:
+        raise SystemExit(f"{path}: not a readable WAV file ({e})") from None
 
 
 def prefix_sums(values, dtype):
@@ -121,6 +130,9 @@ def main():
     parser.add_argument("--runs", type=int, default=25)
     args = parser.parse_args()
     x, fs = read_wav(args.wav)
+    # FRAME.md's chip rates, and at least two samples a chip.
+    if not (math.isfinite(args.chip_rate) and 1000.0 <= args.chip_rate <= min(8000.0, fs / 2)):
+        raise SystemExit(f"chip rate {args.chip_rate}: it must be from 1000 to 8000 chips/s, at most half of {fs} Hz")
     runs = max(1, args.runs)
     best, found = float("inf"), []
     for _ in range(runs):

@@ -18,10 +18,15 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run() -> Result<(), Box<dyn std::error::Error>> {
-    let mut args = std::env::args().skip(1);
     let usage = "usage: FILE [--cancel N] [--rates R,R..] [--count]";
-    let path = args.next().ok_or(usage)?;
-    let audio = read_wav(std::path::Path::new(&path), 0)?;
+    let mut args_os = std::env::args_os().skip(1);
+    // The file's name may be any bytes; an option must be text.
+    let path = std::path::PathBuf::from(args_os.next().ok_or(usage)?);
+    let options: Vec<String> = args_os
+        .map(|a| a.into_string().map_err(|a| format!("an option that is not text: {}", a.to_string_lossy())))
+        .collect::<Result<_, _>>()?;
+    let mut args = options.into_iter();
+    let audio = read_wav(&path, 0)?;
     let mut config = DecoderConfig::new(f64::from(audio.sample_rate_hz));
     let mut count = false;
     while let Some(arg) = args.next() {
