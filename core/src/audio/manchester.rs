@@ -882,7 +882,8 @@ fn run(
                 quiet = quiet_until(state);
             }
             let read = if below_cancels { &*cleaned } else { &*chips };
-            let (changed, refit) = cancelling_change(before, state, replica, (chips, read, j), keeps_replica);
+            let Cancelling { change: changed, refit } =
+                cancelling_change(before, state, replica, (chips, read, j), keeps_replica);
             change = changed;
             if refit && risen_over(wake_floor, replica) {
                 change = Some(Change::Wake);
@@ -970,8 +971,8 @@ fn cancelling_change(
     replica: &mut Replica,
     (chips, read, j): (&ChipRing, &ChipRing, u64),
     keeps_replica: bool,
-) -> (Option<Change>, bool) {
-    match (before, state.lock()) {
+) -> Cancelling {
+    let (change, refit) = match (before, state.lock()) {
         (None, Some((id, next))) => {
             if keeps_replica {
                 replica.start(id, next, chips, next.saturating_sub(2 * FRAME + LEAD));
@@ -987,7 +988,15 @@ fn cancelling_change(
             (None, true)
         }
         _ => (None, false),
-    }
+    };
+    Cancelling { change, refit }
+}
+
+/// What [`cancelling_change`] did.
+struct Cancelling {
+    change: Option<Change>,
+    /// A frame was read while locked, and the replica (if the stage keeps one) refit on it.
+    refit: bool,
 }
 
 /// Whether the replica just refit leaves a residual power risen [`WAKE_RISE`] times over `floor`, that of
