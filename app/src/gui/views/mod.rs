@@ -6,6 +6,8 @@
 //! of [`ViewId`] with an entry in [`ViewId::ALL`], a field of [`Views`], a variant of `Command` and of
 //! `Action`; the compiler then names each match that still misses it.
 
+#[cfg(test)]
+pub(crate) mod alone;
 pub mod light;
 pub mod live;
 pub mod localize;

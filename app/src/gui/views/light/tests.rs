@@ -6,49 +6,24 @@ use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 
 use super::{Layer, LightCommand, LightView};
-use crate::gui::command::Command;
-use crate::gui::context::{Context, Outbox};
-use crate::gui::jobs::Spawner;
 use crate::gui::session::Session;
 use crate::gui::settings::Settings;
-use crate::gui::views::View;
+use crate::gui::views::alone;
 use crate::gui::views::survey::DEMO_SURVEY;
 
-struct Alone {
-    view: LightView,
-    session: Session,
-    settings: Settings,
-}
-
-fn frame(ui: &mut egui::Ui, a: &mut Alone) {
-    let jobs = Spawner::inline();
-    let mut out = Outbox::default();
-    let mut cx = Context { session: &a.session, settings: &mut a.settings, jobs: &jobs, out: &mut out };
-    a.view.ui(ui, &mut cx);
-    for command in out.take().0 {
-        if let Command::Light(c) = command {
-            let mut out = Outbox::default();
-            let mut cx = Context { session: &a.session, settings: &mut a.settings, jobs: &jobs, out: &mut out };
-            a.view.apply(c, &mut cx);
-        }
-    }
-}
+type Alone = alone::Alone<LightView>;
 
 fn harness() -> Harness<'static, Alone> {
     let mut view = LightView::default();
     let survey = lumisurvey_core::survey::load_str(DEMO_SURVEY, "surveys/demo.ron").unwrap();
     view.offer_open_survey(3, &survey);
-    let alone = Alone { view, session: Session::default(), settings: Settings::default() };
-    let mut h = Harness::builder().with_size(egui::vec2(1200.0, 800.0)).build_ui_state(frame, alone);
+    let mut h = Alone::new(view, Session::default(), Settings::default()).harness([1200.0, 800.0]);
     h.run_steps(2);
     h
 }
 
 fn apply(h: &mut Harness<'static, Alone>, command: LightCommand) {
-    let jobs = Spawner::inline();
-    let mut out = Outbox::default();
-    let a = h.state_mut();
-    a.view.apply(command, &mut Context { session: &a.session, settings: &mut a.settings, jobs: &jobs, out: &mut out });
+    h.state_mut().apply(command);
     h.run_steps(3);
 }
 

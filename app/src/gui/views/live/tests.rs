@@ -10,20 +10,12 @@ use lumisurvey_core::sim::{AudioScenario, Beacon};
 use super::{LiveAction, LiveCommand, LiveView};
 use crate::gui::actions::ActionStates;
 use crate::gui::command::Command;
-use crate::gui::context::{Context, Outbox};
-use crate::gui::jobs::Spawner;
 use crate::gui::session::data::{BeaconTable, Window};
 use crate::gui::session::{Session, SessionCommand};
 use crate::gui::settings::Settings;
-use crate::gui::views::View;
+use crate::gui::views::{View, alone};
 
-/// The view, what it reads, and what it asked of the window.
-struct Alone {
-    view: LiveView,
-    session: Session,
-    settings: Settings,
-    asked: Vec<Command>,
-}
+type Alone = alone::Alone<LiveView>;
 
 /// A second of beacon 0x1234 at 4000 chips/s, decoded as the capture's decode thread would.
 fn canned_session() -> Session {
@@ -47,40 +39,9 @@ fn canned_session_with(hurt: impl FnOnce(&mut [f32])) -> Session {
     Session::canned(window, table)
 }
 
-/// One frame as the window runs it: the view's logic and drawing, then its own commands applied.
-fn frame(ui: &mut egui::Ui, a: &mut Alone) {
-    let jobs = Spawner::inline();
-    let mut out = Outbox::default();
-    let mut cx = Context { session: &a.session, settings: &mut a.settings, jobs: &jobs, out: &mut out };
-    a.view.logic(&mut cx);
-    a.view.ui(ui, &mut cx);
-    let (commands, _, _) = out.take();
-    for command in commands {
-        match command {
-            Command::Live(c) => {
-                let mut out = Outbox::default();
-                a.view.apply(
-                    c,
-                    &mut Context { session: &a.session, settings: &mut a.settings, jobs: &jobs, out: &mut out },
-                );
-                a.asked.extend(out.take().0);
-            }
-            Command::App(_)
-            | Command::Session(_)
-            | Command::Survey(_)
-            | Command::Localize(_)
-            | Command::Light(_)
-            | Command::Photos(_) => {
-                a.asked.push(command);
-            }
-        }
-    }
-}
-
 fn harness() -> Harness<'static, Alone> {
     let settings = Settings { window_s: 0.1, ..Settings::default() };
-    let alone = Alone { view: LiveView::default(), session: canned_session(), settings, asked: Vec::new() };
-    Harness::new_ui_state(frame, alone)
+    Alone::new(LiveView::default(), canned_session(), settings).harness_from(Harness::builder())
 }
 
 #[test]
@@ -155,22 +116,11 @@ fn frozen_the_chip_rate_is_guessed_and_used() {
 
 #[test]
 fn the_window_length_keys_stay_in_range() {
-    let mut a = Alone {
-        view: LiveView::default(),
-        session: Session::default(),
-        settings: Settings::default(),
-        asked: Vec::new(),
-    };
+    let mut a = Alone::new(LiveView::default(), Session::default(), Settings::default());
     let (lo, hi) = crate::gui::settings::WINDOW_RANGE_S;
     for (command, end) in [(LiveCommand::LongerWindow, hi), (LiveCommand::ShorterWindow, lo)] {
         for _ in 0..20 {
-            let mut cx = Context {
-                session: &a.session,
-                settings: &mut a.settings,
-                jobs: &Spawner::inline(),
-                out: &mut Outbox::default(),
-            };
-            a.view.apply(command, &mut cx);
+            a.apply(command);
         }
         assert_eq!(a.settings.window_s, end);
     }
@@ -179,9 +129,8 @@ fn the_window_length_keys_stay_in_range() {
 /// The harness frozen on the canned second, drawn at a size where the plot has room.
 fn frozen_harness(session: Session) -> Harness<'static, Alone> {
     let settings = Settings { window_s: 0.1, ..Settings::default() };
-    let alone = Alone { view: LiveView::default(), session, settings, asked: Vec::new() };
-    let mut h =
-        Harness::builder().with_size(egui::vec2(1280.0, 800.0)).with_step_dt(1.0 / 60.0).build_ui_state(frame, alone);
+    let builder = Harness::builder().with_size(egui::vec2(1280.0, 800.0)).with_step_dt(1.0 / 60.0);
+    let mut h = Alone::new(LiveView::default(), session, settings).harness_from(builder);
     h.run_steps(1);
     h.get_by_role_and_label(Role::Button, "Freeze").click();
     h.run_steps(3);

@@ -199,7 +199,7 @@ impl LocalizeView {
     }
 
     /// Starts indexing the wanted map if it is not loaded or loading, and takes a finished one.
-    fn load_map(&mut self, cx: &Context<'_>) {
+    pub(super) fn load_map(&mut self, cx: &Context<'_>) {
         let Some(key) = self.wanted() else { return };
         if self.loading.wants(&key) && self.loaded.as_ref().is_none_or(|l| l.key != key) {
             let known = self.plot.known_plans();
@@ -227,7 +227,7 @@ impl LocalizeView {
 
     /// With the Bayes method chosen, puts the loaded map's light map to use: the one made last if it is of
     /// this map, else one a job makes. A file tracked by the other method is tracked again.
-    fn load_light(&mut self, cx: &mut Context<'_>) {
+    pub(super) fn load_light(&mut self, cx: &mut Context<'_>) {
         let Some(loaded) = self.loaded.as_ref().filter(|_| self.bayes) else { return };
         let key = loaded.key.clone();
         if self.tracking.bayes().is_some() && self.light_key.as_ref() == Some(&key) {

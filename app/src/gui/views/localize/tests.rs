@@ -14,42 +14,15 @@ use super::tracking::Truth;
 use super::{LocalizeAction, LocalizeCommand, LocalizeView};
 use crate::gui::actions::ActionStates;
 use crate::gui::command::Command;
-use crate::gui::context::{Context, Outbox};
-use crate::gui::jobs::Spawner;
 use crate::gui::session::Session;
 use crate::gui::settings::{Settings, SourceKind};
-use crate::gui::views::View;
 use crate::gui::views::survey::DEMO_SURVEY;
+use crate::gui::views::{View, alone};
 
-struct Alone {
-    view: LocalizeView,
-    session: Session,
-    settings: Settings,
-    asked: Vec<Command>,
-}
+type Alone = alone::Alone<LocalizeView>;
 
 fn demo() -> Survey {
     load_str(DEMO_SURVEY, "surveys/demo.ron").unwrap()
-}
-
-fn frame(ui: &mut egui::Ui, a: &mut Alone) {
-    let jobs = Spawner::inline();
-    let mut out = Outbox::default();
-    let mut cx = Context { session: &a.session, settings: &mut a.settings, jobs: &jobs, out: &mut out };
-    a.view.load_map(&cx);
-    a.view.load_light(&mut cx);
-    a.view.ui(ui, &mut cx);
-    for command in out.take().0 {
-        match command {
-            Command::Localize(c) => {
-                let mut out = Outbox::default();
-                let mut cx = Context { session: &a.session, settings: &mut a.settings, jobs: &jobs, out: &mut out };
-                a.view.apply(c, &mut cx);
-                a.asked.extend(out.take().0);
-            }
-            other => a.asked.push(other),
-        }
-    }
 }
 
 fn harness() -> Harness<'static, Alone> {
@@ -57,8 +30,7 @@ fn harness() -> Harness<'static, Alone> {
     let survey = demo();
     view.offer_open_survey(7, &survey, None);
     let settings = Settings { source: SourceKind::Walk, ..Settings::default() };
-    let alone = Alone { view, session: Session::default(), settings, asked: Vec::new() };
-    let mut h = Harness::builder().with_size(egui::vec2(1100.0, 700.0)).build_ui_state(frame, alone);
+    let mut h = Alone::new(view, Session::default(), settings).harness([1100.0, 700.0]);
     h.run_steps(2);
     h
 }
@@ -128,13 +100,7 @@ fn the_method_switch_changes_the_estimate_and_a_click_gives_the_error() {
     // The true spot, clicked 1 m east of the estimate: the error says 1.00 m.
     let (x, y, _) = knn;
     h.state_mut().asked.clear();
-    let mut out = Outbox::default();
-    let jobs = Spawner::inline();
-    let a = h.state_mut();
-    a.view.apply(
-        LocalizeCommand::ClickTruth(x + 1.0, y),
-        &mut Context { session: &a.session, settings: &mut a.settings, jobs: &jobs, out: &mut out },
-    );
+    h.state_mut().apply(LocalizeCommand::ClickTruth(x + 1.0, y));
     h.run_steps(2);
     h.get_by_label("1.00 m from the spot clicked");
 }
@@ -191,13 +157,7 @@ fn gp_bayes_fits_the_models_and_follows_the_walk_with_an_ellipse() {
     h.get_by_role_and_label(Role::RadioButton, "GP Bayes").click();
     h.run_steps(3);
     assert!(h.state().view.tracking().bayes().is_some());
-    let mut out = Outbox::default();
-    let jobs = Spawner::inline();
-    let a = h.state_mut();
-    a.view.apply(
-        LocalizeCommand::ClearTrail,
-        &mut Context { session: &a.session, settings: &mut a.settings, jobs: &jobs, out: &mut out },
-    );
+    h.state_mut().apply(LocalizeCommand::ClearTrail);
     h.run_steps(2);
     assert!(h.state().view.tracking().bayes().is_some(), "the filter starts afresh, still Bayes");
     assert_eq!(h.state().view.tracking().config().window_s, 0.5);

@@ -10,44 +10,18 @@ use lumisurvey_core::frame::BeaconId;
 use lumisurvey_core::sim::{Beacon, PhotoLamp, PhotoScene};
 
 use super::{PhotoCommand, PhotoSettings, PhotoView, plots};
-use crate::gui::command::Command;
-use crate::gui::context::{Context, Outbox};
-use crate::gui::jobs::Spawner;
 use crate::gui::session::Session;
 use crate::gui::settings::Settings;
-use crate::gui::views::View;
+use crate::gui::views::alone;
 
-struct Alone {
-    view: PhotoView,
-    session: Session,
-    settings: Settings,
-}
-
-fn run(a: &mut Alone, command: PhotoCommand) {
-    let jobs = Spawner::inline();
-    let mut out = Outbox::default();
-    a.view.apply(command, &mut Context { session: &a.session, settings: &mut a.settings, jobs: &jobs, out: &mut out });
-}
-
-fn frame(ui: &mut egui::Ui, a: &mut Alone) {
-    let jobs = Spawner::inline();
-    let mut out = Outbox::default();
-    let mut cx = Context { session: &a.session, settings: &mut a.settings, jobs: &jobs, out: &mut out };
-    a.view.ui(ui, &mut cx);
-    for command in out.take().0 {
-        if let Command::Photos(c) = command {
-            run(a, c);
-        }
-    }
-}
+type Alone = alone::Alone<PhotoView>;
 
 /// The view with a cameras file of its own that does not exist: the user's calibrations are not read.
 fn harness() -> Harness<'static, Alone> {
     let cameras =
         std::env::temp_dir().join(format!("lumisurvey-photos-{}-none", std::process::id())).join("cameras.ron");
     let view = PhotoView { cameras_path: Some(cameras), ..PhotoView::default() };
-    let alone = Alone { view, session: Session::default(), settings: Settings::default() };
-    Harness::builder().with_size(egui::vec2(1200.0, 800.0)).build_ui_state(frame, alone)
+    Alone::new(view, Session::default(), Settings::default()).harness([1200.0, 800.0])
 }
 
 /// The table's rows so far, and how many photos it lists.
@@ -78,8 +52,8 @@ fn a_photo_is_decoded_and_every_step_drawn() {
     let path = dir.join("wall.png");
     write_photo(&path, 0x1234, 640, 960, 1);
     let mut h = harness();
-    run(h.state_mut(), PhotoCommand::Set(given_row_time()));
-    run(h.state_mut(), PhotoCommand::Open(path.clone()));
+    h.state_mut().apply(PhotoCommand::Set(given_row_time()));
+    h.state_mut().apply(PhotoCommand::Open(path.clone()));
     h.run_steps(3);
     let shown = h.state().view.shown.as_ref().expect("decoded");
     let ids: Vec<BeaconId> = shown.decode.trace.beacons().map(|(_, b)| b.id).collect();
@@ -98,7 +72,7 @@ fn a_photo_is_decoded_and_every_step_drawn() {
 
     // The slider's alpha moves the threshold at once, and the photo is decoded again with it.
     let before = h.state().view.shown.as_ref().unwrap().decode.trace.regions[0].curve.l_thr.clone();
-    run(h.state_mut(), PhotoCommand::Set(PhotoSettings { alpha: 0.3, ..given_row_time() }));
+    h.state_mut().apply(PhotoCommand::Set(PhotoSettings { alpha: 0.3, ..given_row_time() }));
     let moved = &h.state().view.shown.as_ref().unwrap().decode.trace.regions[0].curve;
     assert!((moved.alpha - 0.3).abs() < 1e-6 && moved.l_thr != before, "the threshold follows the slider at once");
     h.run_steps(3);
@@ -118,8 +92,8 @@ fn a_broken_cameras_file_is_told_and_the_photo_still_decodes() {
     std::fs::write(&cameras, b"(cameras: [oops").unwrap();
     let mut h = harness();
     h.state_mut().view.cameras_path = Some(cameras.clone());
-    run(h.state_mut(), PhotoCommand::Set(given_row_time()));
-    run(h.state_mut(), PhotoCommand::Open(path));
+    h.state_mut().apply(PhotoCommand::Set(given_row_time()));
+    h.state_mut().apply(PhotoCommand::Open(path));
     h.run_steps(3);
     let shown = h.state().view.shown.as_ref().expect("decoded");
     let ids: Vec<BeaconId> = shown.decode.trace.beacons().map(|(_, b)| b.id).collect();
@@ -137,8 +111,8 @@ fn a_folder_fills_the_table_and_a_broken_file_is_told_not_fatal() {
     std::fs::write(dir.join("c.jpg"), b"not a jpeg").unwrap();
     std::fs::write(dir.join("notes.txt"), b"skipped").unwrap();
     let mut h = harness();
-    run(h.state_mut(), PhotoCommand::Set(given_row_time()));
-    run(h.state_mut(), PhotoCommand::OpenFolder(dir.clone()));
+    h.state_mut().apply(PhotoCommand::Set(given_row_time()));
+    h.state_mut().apply(PhotoCommand::OpenFolder(dir.clone()));
     h.run_steps(3);
     let (rows, total) = table_rows(&h.state().view);
     assert_eq!(total, 3, "PNG and JPEG files only");
@@ -154,7 +128,7 @@ fn a_folder_fills_the_table_and_a_broken_file_is_told_not_fatal() {
     let shown = h.state().view.shown.as_ref().expect("b.png shown");
     assert_eq!(shown.key.path, dir.join("b.png"));
     // The broken one opened alone is told in the panel, not a panic.
-    run(h.state_mut(), PhotoCommand::Open(dir.join("c.jpg")));
+    h.state_mut().apply(PhotoCommand::Open(dir.join("c.jpg")));
     h.run_steps(3);
     assert!(h.state().view.shown.is_none());
     let problem = h.state().view.problem.clone().expect("a message");
@@ -162,11 +136,9 @@ fn a_folder_fills_the_table_and_a_broken_file_is_told_not_fatal() {
     // An empty folder is a warning, nothing more: the table stays as it was.
     let empty = scratch("empty");
     let a = h.state_mut();
-    let jobs = Spawner::inline();
-    let mut out = Outbox::default();
-    let mut cx = Context { session: &a.session, settings: &mut a.settings, jobs: &jobs, out: &mut out };
-    a.view.apply(PhotoCommand::OpenFolder(empty.clone()), &mut cx);
-    let notice = out.take().1.expect("a notice");
+    a.said.clear();
+    a.apply(PhotoCommand::OpenFolder(empty.clone()));
+    let notice = a.said.last().expect("a notice");
     assert!(notice.is_error && notice.text.contains("no PNG or JPEG photo"), "{notice:?}");
     assert_eq!(table_rows(&h.state().view).1, 3);
     let _ = std::fs::remove_dir_all(dir);
@@ -181,8 +153,8 @@ fn a_photo_wider_than_the_texture_limit_is_shown_downscaled() {
     let mut h = harness();
     let limit = h.ctx.input(|i| i.max_texture_side);
     assert!(limit < 5000, "the harness's limit is {limit}");
-    run(h.state_mut(), PhotoCommand::Set(given_row_time()));
-    run(h.state_mut(), PhotoCommand::Open(path));
+    h.state_mut().apply(PhotoCommand::Set(given_row_time()));
+    h.state_mut().apply(PhotoCommand::Open(path));
     h.run_steps(3);
     let shown = h.state().view.shown.as_ref().expect("decoded");
     let previews = shown.previews.as_ref().unwrap();

@@ -16,34 +16,18 @@ use super::plan::CALIBRATE_PROMPT;
 use super::tagging::{Kind, Tagging};
 use super::{SurveyAction, SurveyCommand, SurveyView};
 use crate::gui::actions::{Action, ActionStates};
-use crate::gui::command::Command;
-use crate::gui::context::{Context, Notice, Outbox};
-use crate::gui::jobs::Spawner;
+use crate::gui::context::Outbox;
 use crate::gui::session::Session;
 use crate::gui::session::data::{BeaconTable, Window};
 use crate::gui::settings::Settings;
-use crate::gui::views::View;
+use crate::gui::views::{View, alone};
 
 const LAMP_A: BeaconId = BeaconId::Manchester(0x0001);
 const LAMP_B: BeaconId = BeaconId::Manchester(0x0002);
 /// Heard by the session but not in the survey.
 const STRANGER: BeaconId = BeaconId::Manchester(0x00ff);
 
-struct Alone {
-    view: SurveyView,
-    session: Session,
-    settings: Settings,
-    asked: Vec<Command>,
-    /// What the status bar was told, in order.
-    said: Vec<Notice>,
-}
-
-impl Alone {
-    /// The last thing the status bar was told.
-    fn last_said(&self) -> &str {
-        self.said.last().map_or("", |n| n.text.as_str())
-    }
-}
+type Alone = alone::Alone<SurveyView>;
 
 /// A 10 x 8 m floor (a 500 x 400 px plan at 50 px/m, no image), lamps A and B, and a 3 x 3 grid of
 /// fingerprints hearing A from -20 dBFS (near it) to -40 dBFS.
@@ -79,40 +63,6 @@ fn data_dir(name: &str) -> PathBuf {
     dir
 }
 
-/// One frame as the window runs it: the view's logic, drawing and prompts, then its own commands applied.
-fn frame(ui: &mut egui::Ui, a: &mut Alone) {
-    let jobs = Spawner::inline();
-    let mut out = Outbox::default();
-    let mut cx = Context { session: &a.session, settings: &mut a.settings, jobs: &jobs, out: &mut out };
-    a.view.logic(&mut cx);
-    a.view.ui(ui, &mut cx);
-    a.view.overlay_ui(ui.ctx(), &mut cx);
-    let (commands, notice, _) = out.take();
-    a.said.extend(notice);
-    for command in commands {
-        match command {
-            Command::Survey(c) => {
-                let mut out = Outbox::default();
-                a.view.apply(
-                    c,
-                    &mut Context { session: &a.session, settings: &mut a.settings, jobs: &jobs, out: &mut out },
-                );
-                let (asked, notice, _) = out.take();
-                a.asked.extend(asked);
-                a.said.extend(notice);
-            }
-            Command::App(_)
-            | Command::Session(_)
-            | Command::Live(_)
-            | Command::Localize(_)
-            | Command::Light(_)
-            | Command::Photos(_) => {
-                a.asked.push(command);
-            }
-        }
-    }
-}
-
 fn harness(name: &str) -> Harness<'static, Alone> {
     let dir = data_dir(name);
     let mut settings = Settings::default();
@@ -130,7 +80,7 @@ fn harness(name: &str) -> Harness<'static, Alone> {
     };
     table.add(&heard);
     let session = Session::canned(Window::default(), table);
-    Harness::new_ui_state(frame, Alone { view, session, settings, asked: Vec::new(), said: Vec::new() })
+    Alone::new(view, session, settings).harness_from(Harness::builder())
 }
 
 #[test]
@@ -165,14 +115,7 @@ fn a_heard_beacon_is_added_and_undone_and_the_undo_says_what() {
     assert!(!states.is_enabled(Action::Survey(SurveyAction::Redo)));
     assert!(!states.is_enabled(Action::Survey(SurveyAction::AcceptTag)), "no tag to accept");
 
-    let a = h.state_mut();
-    let mut cx = Context {
-        session: &a.session,
-        settings: &mut a.settings,
-        jobs: &Spawner::inline(),
-        out: &mut Outbox::default(),
-    };
-    a.view.apply(SurveyCommand::Undo, &mut cx);
+    h.state_mut().apply(SurveyCommand::Undo);
     h.run_steps(2);
     assert_eq!(h.state().view.doc().survey.beacons.len(), 2);
     h.get_by_role_and_label(Role::Button, "Add 0x00ff");
@@ -369,10 +312,7 @@ fn a_floor_added_from_a_plan_asks_for_its_scale_in_the_panel_and_on_the_plan() {
     h.run_steps(2);
     let png = data_dir("new-floor-plan").join("upstairs.png");
     image::RgbImage::new(200, 100).save(&png).unwrap();
-    let a = h.state_mut();
-    let mut out = Outbox::default();
-    let mut cx = Context { session: &a.session, settings: &mut a.settings, jobs: &Spawner::inline(), out: &mut out };
-    a.view.apply(SurveyCommand::AddFloor(png), &mut cx);
+    h.state_mut().apply(SurveyCommand::AddFloor(png));
     h.run_steps(3);
     assert_eq!(h.get_all_by_label(CALIBRATE_PROMPT).count(), 2, "in the panel and over the plan");
     h.get_by_label_contains("px/m (a guess)");
