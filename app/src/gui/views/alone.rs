@@ -1,6 +1,10 @@
-//! One view by itself, for the views' tests: what the window does for a view each frame (its logic, its
-//! drawing, its prompts, and its own commands applied through its `apply`), without the window. What the
-//! view asks of the window or of another view is kept, not applied, and so is what it tells the status bar.
+//! One view by itself, for the views' tests: what the window does for a view each frame, without the window
+//! (`LumiApp::logic` and `LumiApp::show`): the view's logic and its commands applied, then its drawing and
+//! prompts and their commands applied; a command that asks for more of the view's own is followed in turn,
+//! as the window's queue does. What the view asks of the window or of another view is kept, not applied, and
+//! so is what it tells the status bar; a file dialog it opens is dropped.
+
+use std::collections::VecDeque;
 
 use egui_kittest::{Harness, HarnessBuilder};
 
@@ -18,13 +22,15 @@ use crate::gui::settings::Settings;
 
 /// A view with commands of its own, which the window's one match routes to it.
 pub trait Routed: View {
+    /// The view's command enum (the payload of its variant of `Command`).
     type Own;
     /// The view's own command in `command`, or `command` back.
     fn own(command: Command) -> Result<Self::Own, Command>;
+    /// The view's `apply`.
     fn apply_own(&mut self, command: Self::Own, cx: &mut Context<'_>);
 
-    /// What a frame runs before drawing: the view's logic, or less of it where the test feeds the view what
-    /// the logic would take from the session.
+    /// What a frame runs before drawing: the view's logic, or, where a test feeds the view what the logic
+    /// would take from the session, the rest of it.
     fn logic_alone(&mut self, cx: &mut Context<'_>) {
         self.logic(cx);
     }
@@ -54,38 +60,52 @@ impl<V: Routed + 'static> Alone<V> {
         builder.build_ui_state(Self::frame, self)
     }
 
-    /// One frame as the window runs it for the view shown.
+    /// One frame as the window runs it for the view shown: its logic, and what that asks, before drawing.
     pub fn frame(ui: &mut egui::Ui, a: &mut Self) {
         let jobs = Spawner::inline();
         let mut out = Outbox::default();
+        a.view.logic_alone(&mut Context { session: &a.session, settings: &mut a.settings, jobs: &jobs, out: &mut out });
+        a.route(out);
+        let mut out = Outbox::default();
         let mut cx = Context { session: &a.session, settings: &mut a.settings, jobs: &jobs, out: &mut out };
-        a.view.logic_alone(&mut cx);
         a.view.ui(ui, &mut cx);
         a.view.overlay_ui(ui.ctx(), &mut cx);
-        a.keep(out);
+        a.route(out);
     }
 
-    /// Applies `command` as the window would.
+    /// Applies `command`, and the view's own commands it asks for in turn, as the window would.
     pub fn apply(&mut self, command: V::Own) {
-        let jobs = Spawner::inline();
-        let mut out = Outbox::default();
-        self.view.apply_own(
-            command,
-            &mut Context { session: &self.session, settings: &mut self.settings, jobs: &jobs, out: &mut out },
-        );
-        self.keep(out);
+        let mut queue = VecDeque::from([command]);
+        while let Some(command) = queue.pop_front() {
+            let jobs = Spawner::inline();
+            let mut out = Outbox::default();
+            self.view.apply_own(
+                command,
+                &mut Context { session: &self.session, settings: &mut self.settings, jobs: &jobs, out: &mut out },
+            );
+            queue.extend(self.keep_others(out));
+        }
     }
 
-    /// The view's own commands in `out` applied (and what they ask kept), the rest kept.
-    fn keep(&mut self, mut out: Outbox) {
-        let (commands, notice, _) = out.take();
+    /// The view's own commands in `out` applied in turn; the rest, and the notice, kept.
+    fn route(&mut self, out: Outbox) {
+        for own in self.keep_others(out) {
+            self.apply(own);
+        }
+    }
+
+    /// Keeps what `out` asks of others and tells the user; returns the view's own commands in it.
+    fn keep_others(&mut self, mut out: Outbox) -> Vec<V::Own> {
+        let (commands, notice, _dialogs) = out.take();
         self.said.extend(notice);
+        let mut own = Vec::new();
         for command in commands {
             match V::own(command) {
-                Ok(own) => self.apply(own),
+                Ok(c) => own.push(c),
                 Err(other) => self.asked.push(other),
             }
         }
+        own
     }
 
     /// What the user was told last.
@@ -94,6 +114,7 @@ impl<V: Routed + 'static> Alone<V> {
     }
 }
 
+// The five differ only in their view, command and variant.
 macro_rules! routed {
     ($view:ty, $own:ty, $variant:ident $(, $extra:item)*) => {
         impl Routed for $view {
@@ -114,15 +135,14 @@ macro_rules! routed {
 
 routed!(LiveView, LiveCommand, Live);
 routed!(SurveyView, SurveyCommand, Survey);
-// The tests feed the view the detections of a walk on a clock of their own: the session's, empty, would
-// start its tracking again.
+// The tests play a walk's detections on a clock of their own; the default session's clock stands at 0 s, and
+// the tracking takes a clock gone back for a new capture and starts afresh.
 routed!(
     LocalizeView,
     LocalizeCommand,
     Localize,
     fn logic_alone(&mut self, cx: &mut Context<'_>) {
-        self.load_map(cx);
-        self.load_light(cx);
+        self.keep_current(cx);
     }
 );
 routed!(LightView, LightCommand, Light);

@@ -4,7 +4,8 @@
 //!
 //! A new view is a folder here (its struct implementing [`View`], its command and action enums), a variant
 //! of [`ViewId`] with an entry in [`ViewId::ALL`], a field of [`Views`], a variant of `Command` and of
-//! `Action`; the compiler then names each match that still misses it.
+//! `Action`; the compiler then names each match that still misses it. Its tests run it alone through
+//! `alone.rs`, which takes a line for it.
 
 #[cfg(test)]
 pub(crate) mod alone;

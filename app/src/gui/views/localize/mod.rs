@@ -198,8 +198,19 @@ impl LocalizeView {
         }
     }
 
+    /// Each frame's logic but following the capture: the map and its light map loaded, a tracked file's
+    /// result taken, the simulated walk's truth dropped once the source is another.
+    pub(super) fn keep_current(&mut self, cx: &mut Context<'_>) {
+        self.load_map(cx);
+        self.load_light(cx);
+        self.take_file_track(cx);
+        if cx.settings.source != SourceKind::Walk && self.tracking.truth().is_some() {
+            self.tracking.set_truth(None);
+        }
+    }
+
     /// Starts indexing the wanted map if it is not loaded or loading, and takes a finished one.
-    pub(super) fn load_map(&mut self, cx: &Context<'_>) {
+    fn load_map(&mut self, cx: &Context<'_>) {
         let Some(key) = self.wanted() else { return };
         if self.loading.wants(&key) && self.loaded.as_ref().is_none_or(|l| l.key != key) {
             let known = self.plot.known_plans();
@@ -227,7 +238,7 @@ impl LocalizeView {
 
     /// With the Bayes method chosen, puts the loaded map's light map to use: the one made last if it is of
     /// this map, else one a job makes. A file tracked by the other method is tracked again.
-    pub(super) fn load_light(&mut self, cx: &mut Context<'_>) {
+    fn load_light(&mut self, cx: &mut Context<'_>) {
         let Some(loaded) = self.loaded.as_ref().filter(|_| self.bayes) else { return };
         let key = loaded.key.clone();
         if self.tracking.bayes().is_some() && self.light_key.as_ref() == Some(&key) {
@@ -447,12 +458,7 @@ impl LocalizeView {
 impl View for LocalizeView {
     /// The map is kept current, and the track follows the capture (whether this view shows or not).
     fn logic(&mut self, cx: &mut Context<'_>) {
-        self.load_map(cx);
-        self.load_light(cx);
-        self.take_file_track(cx);
-        if cx.settings.source != SourceKind::Walk && self.tracking.truth().is_some() {
-            self.tracking.set_truth(None);
-        }
+        self.keep_current(cx);
         self.follow(cx.session.fresh_detections(), cx.session.now_s());
     }
 

@@ -101,6 +101,7 @@ fn the_method_switch_changes_the_estimate_and_a_click_gives_the_error() {
     let (x, y, _) = knn;
     h.state_mut().asked.clear();
     h.state_mut().apply(LocalizeCommand::ClickTruth(x + 1.0, y));
+    assert!(h.state().asked.is_empty(), "a click asks nothing of the window: {:?}", h.state().asked);
     h.run_steps(2);
     h.get_by_label("1.00 m from the spot clicked");
 }
