@@ -994,6 +994,7 @@ fn cancelling_change(
 
 /// What [`cancelling_change`] did.
 struct Cancelling {
+    /// The lock started (and the replica with it, if the stage keeps one) or ended (and the replica stopped).
     change: Option<Change>,
     /// A frame was read while locked, and the replica (if the stage keeps one) refit on it.
     refit: bool,
