@@ -4,6 +4,8 @@
 //!
 //! `cargo run --release -p lumisurvey-core --example decode_wav -- FILE [--cancel N] [--rates R,R..] [--count]`
 
+use std::io::Write;
+
 use lumisurvey_core::audio::wav::read_wav;
 use lumisurvey_core::audio::{DecoderConfig, MoreChipRates, RobustDecoder};
 
@@ -57,12 +59,15 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         decoder.push(chunk, &mut out);
     }
     let took = started.elapsed();
-    if count {
-        println!("{} detections in {:.2} ms", out.len(), took.as_secs_f64() * 1e3);
+    // Written, not printed: a reader that stops early (`| head`) ends the output, not in a panic.
+    let mut stdout = std::io::BufWriter::new(std::io::stdout().lock());
+    let written = if count {
+        writeln!(stdout, "{} detections in {:.2} ms", out.len(), took.as_secs_f64() * 1e3)
     } else {
-        for d in &out {
-            println!("{d:?}");
-        }
+        out.iter().try_for_each(|d| writeln!(stdout, "{d:?}"))
+    };
+    match written.and_then(|()| stdout.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(format!("writing the detections: {e}").into()),
+        _ => Ok(()),
     }
-    Ok(())
 }
