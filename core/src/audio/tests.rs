@@ -687,3 +687,36 @@ mod properties {
         }
     }
 }
+
+/// A file decoded through its reader, a block at a time, gives the detections of its samples decoded in one
+/// go; a sample that is not a number, in the third block of the file, ends the decoding with an error that
+/// names it, the two blocks before it decoded.
+#[test]
+fn a_file_read_a_block_at_a_time_decodes_as_its_samples_and_stops_at_a_bad_block() {
+    let s = AudioScenario { seconds: 4.0, ..AudioScenario::new(beacon("0x1234")) };
+    let mut samples = s.render();
+    let config = config_for(&s, Mode::Manchester);
+    let whole = RobustDecoder::new(&config).decode(&samples).detections;
+    let read = |samples: &[f32], out: &mut Vec<Detection>| {
+        let bytes = wav::encode_wav(samples, s.sample_rate_hz as u32, wav::SampleFormat::Float32).unwrap();
+        let mut reader = wav::WavReader::new(std::io::Cursor::new(bytes), 0, "test.wav").unwrap();
+        let seen = std::cell::Cell::new(0);
+        let result = RobustDecoder::new(&config).push_reader(&mut reader, out, &|n| seen.set(n));
+        (result, seen.get())
+    };
+    let mut out = Vec::new();
+    let (result, seen) = read(&samples, &mut out);
+    assert_eq!(result.unwrap(), samples.len());
+    assert_eq!(seen, samples.len() as u64, "progress reaches the end");
+    assert!(whole.len() > 200, "{} frames", whole.len());
+    assert_eq!(out, whole);
+
+    let bad = 2 * (1 << 16) + 1000;
+    samples[bad] = f32::NAN;
+    let mut out = Vec::new();
+    let (result, seen) = read(&samples, &mut out);
+    assert!(matches!(result, Err(wav::WavError::NonFinite { index, .. }) if index == bad), "{result:?}");
+    assert_eq!(seen, 2 << 16, "two blocks decoded");
+    let before = whole.iter().filter(|d| d.t_s < 2.0 * 65_536.0 / 48_000.0 - 0.02).count();
+    assert!(out.len() >= before && out.len() < whole.len(), "{} of {} frames, {before} before", out.len(), whole.len());
+}
