@@ -275,18 +275,19 @@ impl RobustDecoder {
         self.report(samples.len(), detections)
     }
 
-    /// Decodes what `reader` holds a block at a time (memory stays small however long the file), appending
-    /// to `out` and calling `progress` with the samples read so far; returns how many there were.
+    /// Decodes what `reader` holds a block of 65,536 samples at a time (memory stays small however long the
+    /// file), appending to `out` and calling `progress` with the samples read so far; returns how many there
+    /// were.
     pub fn push_reader<R: std::io::Read + std::io::Seek>(
         &mut self,
         reader: &mut wav::WavReader<R>,
         out: &mut Vec<Detection>,
         progress: &dyn Fn(u64),
     ) -> Result<usize, wav::WavError> {
-        let (mut block, mut samples) = (Vec::with_capacity(1 << 16), 0);
+        let (mut block, mut samples) = (Vec::with_capacity(READER_BLOCK), 0);
         loop {
             block.clear();
-            let n = reader.read_into(&mut block, 1 << 16)?;
+            let n = reader.read_into(&mut block, READER_BLOCK)?;
             if n == 0 {
                 return Ok(samples);
             }
@@ -314,6 +315,9 @@ impl RobustDecoder {
         }
     }
 }
+
+/// Samples [`RobustDecoder::push_reader`] reads and decodes at a time.
+const READER_BLOCK: usize = 1 << 16;
 
 /// A report from detections, which it puts in the order of their frames' starts (the stages of a cancelling
 /// decoder read one behind another, so a weaker beacon's frame may come after a later one of the stronger,

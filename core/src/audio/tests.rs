@@ -711,12 +711,13 @@ fn a_file_read_a_block_at_a_time_decodes_as_its_samples_and_stops_at_a_bad_block
     assert!(whole.len() > 200, "{} frames", whole.len());
     assert_eq!(out, whole);
 
-    let bad = 2 * (1 << 16) + 1000;
+    let bad = 2 * READER_BLOCK + 1000;
     samples[bad] = f32::NAN;
     let mut out = Vec::new();
     let (result, seen) = read(&samples, &mut out);
     assert!(matches!(result, Err(wav::WavError::NonFinite { index, .. }) if index == bad), "{result:?}");
-    assert_eq!(seen, 2 << 16, "two blocks decoded");
-    let before = whole.iter().filter(|d| d.t_s < 2.0 * 65_536.0 / 48_000.0 - 0.02).count();
+    assert_eq!(seen, 2 * READER_BLOCK as u64, "two blocks decoded");
+    let two_blocks_s = (2 * READER_BLOCK) as f64 / s.sample_rate_hz;
+    let before = whole.iter().filter(|d| d.t_s < two_blocks_s - 0.02).count();
     assert!(out.len() >= before && out.len() < whole.len(), "{} of {} frames, {before} before", out.len(), whole.len());
 }
